@@ -1,0 +1,54 @@
+// napose/correspondences.hpp: a non-owning view of n 2D-3D correspondences and the map from pixels
+// to normalized image coordinates (camera normalization).
+//
+// Frames and units: object points p_i are in the world (object) frame, in any length unit; image
+// points are either normalized coordinates d_i = (x/z, y/z) of the camera frame (f = 1), or pixels
+// together with an intrinsic matrix K = [fx s cx; 0 fy cy; 0 0 1], in which case
+// d_i = (K^-1 [u_i v_i 1]^T)_{xy}. The view never copies: it reads row-major arrays in place
+// (n x 3 object points, n x 2 image points, n weights or none for all ones).
+#pragma once
+
+#include <Eigen/Core>
+
+namespace napose {
+
+// Pixels -> normalized coordinates: d = A [u; v] + b, the top two rows of K^-1 (K upper triangular).
+struct CameraNormalization {
+  Eigen::Matrix2d A = Eigen::Matrix2d::Identity();
+  Eigen::Vector2d b = Eigen::Vector2d::Zero();
+  // Normalized errors -> pixel errors: the top-left 2x2 block of K (the inverse of A).
+  Eigen::Matrix2d K2 = Eigen::Matrix2d::Identity();
+
+  static CameraNormalization identity() { return {}; }
+
+  // Precondition: K is upper triangular with K(2,2) = 1 and fx, fy != 0 (see validate.hpp).
+  static CameraNormalization from_intrinsics(const Eigen::Matrix3d& K) {
+    CameraNormalization c;
+    const double fx = K(0, 0), s = K(0, 1), cx = K(0, 2), fy = K(1, 1), cy = K(1, 2);
+    c.A << 1.0 / fx, -s / (fx * fy), 0.0, 1.0 / fy;
+    c.b << (s * cy - cx * fy) / (fx * fy), -cy / fy;
+    c.K2 = K.topLeftCorner<2, 2>();
+    return c;
+  }
+
+  Eigen::Vector2d operator()(const Eigen::Vector2d& pixel) const { return A * pixel + b; }
+};
+
+struct Correspondences {
+  const double* object_points = nullptr;  // n x 3, row-major
+  const double* image_points = nullptr;   // n x 2, row-major (pixels or normalized, see normalization)
+  const double* weights = nullptr;        // n, or nullptr for w_i = 1
+  int n = 0;
+  CameraNormalization normalization;
+
+  Eigen::Map<const Eigen::Vector3d> p(int i) const {
+    return Eigen::Map<const Eigen::Vector3d>(object_points + 3 * i);
+  }
+  // Normalized image coordinates d_i (f = 1).
+  Eigen::Vector2d d(int i) const {
+    return normalization(Eigen::Map<const Eigen::Vector2d>(image_points + 2 * i));
+  }
+  double w(int i) const { return weights ? weights[i] : 1.0; }
+};
+
+}  // namespace napose

@@ -1,0 +1,106 @@
+// napose/perspective.hpp: Theorem 5, the perspective closed form, through the 9x9 Gram matrix
+// Omega = F^T F accumulated in one pass (the 2n x 9 matrix F is never built).
+//
+// Cost (4) with f = 1, minimized over t for a fixed 3x3 matrix M in place of R:
+//   min_t J(M, t) = vec(M)^T Omega vec(M),  t(M) = -beta T vec(M)            (13)
+// where vec stacks the rows (v of (15)), N_i = I3 (x) p_i^T, beta = (sum Q_i)^-1, T = sum Q_i N_i,
+//   Omega = sum N_i^T Q_i N_i - T^T beta T = sum_k E_k (x) S2[k] - T^T beta T,
+// T = sum_k E_k (x) m1[k]^T (moments.hpp; p centred, which leaves Omega unchanged because
+// beta sum Q_i = I). Theorem 5: v = the eigenvector of Omega's smallest eigenvalue, signed so that
+// det(reshape(v)) > 0; R = the rotation closest to reshape(v) (Lemma 1); t from (13).
+// Preconditions: sum Q_i invertible (the image points span more than one sight ray); for a unique
+// v, n >= 6 non-coplanar points (rank(Omega) <= min(9, 2n - 3), MATH.md).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include "napose/moments.hpp"
+#include "napose/so3.hpp"
+
+namespace napose {
+
+using Matrix9d = Eigen::Matrix<double, 9, 9>;
+using Vector9d = Eigen::Matrix<double, 9, 1>;
+
+// Row-stacked vec(M) (the paper's v) and its inverse.
+inline Vector9d vec_rows(const Eigen::Matrix3d& M) {
+  Vector9d v;
+  v << M.row(0).transpose(), M.row(1).transpose(), M.row(2).transpose();
+  return v;
+}
+inline Eigen::Matrix3d unvec_rows(const Vector9d& v) {
+  Eigen::Matrix3d M;
+  M << v.segment<3>(0).transpose(), v.segment<3>(3).transpose(), v.segment<3>(6).transpose();
+  return M;
+}
+
+// The quadratic form of the cost after eliminating t, in the frame of the centred object points.
+struct PerspectiveSystem {
+  Matrix9d omega;
+  Eigen::Matrix<double, 3, 9> T;
+  Eigen::Matrix3d beta;       // (sum Q_i)^-1
+  Eigen::Vector3d centroid;   // of the object points (world frame)
+
+  // (13) for the centred points: X_i = R (p_i - c) + t_centred.
+  Eigen::Vector3d centred_translation(const Eigen::Matrix3d& R) const {
+    return -beta * (T * vec_rows(R));
+  }
+  // cam_from_world translation: R p_i + t = R (p_i - c) + t_centred.
+  Eigen::Vector3d translation(const Eigen::Matrix3d& R) const {
+    return centred_translation(R) - R * centroid;
+  }
+  // min_t J(R, t) of (4).
+  double cost(const Eigen::Matrix3d& R) const {
+    const Vector9d v = vec_rows(R);
+    return v.dot(omega * v);
+  }
+};
+
+// Returns false when sum Q_i is singular (all image points on one sight ray) or not finite.
+inline bool build_perspective_system(const Moments& m, PerspectiveSystem* sys) {
+  const auto& E = q_basis();
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+  sys->omega.setZero();
+  sys->T.setZero();
+  for (int k = 0; k < 4; ++k) {
+    S += m.m0[k] * E[k];
+    for (int r = 0; r < 3; ++r)
+      for (int s = 0; s < 3; ++s) {
+        if (E[k](r, s) == 0.0) continue;
+        sys->omega.block<3, 3>(3 * r, 3 * s) += E[k](r, s) * m.S2[k];
+        sys->T.block<1, 3>(r, 3 * s) += E[k](r, s) * m.m1[k].transpose();
+      }
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(S);
+  const Eigen::Vector3d lambda = eig.eigenvalues();
+  if (!lambda.allFinite() || !(lambda(0) > 1e-14 * lambda(2))) return false;
+  sys->beta = eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  sys->omega -= sys->T.transpose() * sys->beta * sys->T;
+  sys->omega = 0.5 * (sys->omega + sys->omega.transpose()).eval();
+  sys->centroid = m.centroid;
+  return true;
+}
+
+// Theorem 5's projection of an eigenvector onto SO(3), as the paper prints it: sign so that
+// det(reshape(v)) > 0, then the closest rotation.
+inline Eigen::Matrix3d rotation_from_eigenvector(const Vector9d& v) {
+  const Eigen::Matrix3d A = unvec_rows(v);
+  return nearest_rotation(A.determinant() >= 0.0 ? A : Eigen::Matrix3d(-A));
+}
+
+// Theorem 5: the rotation from the eigenvector of Omega's smallest eigenvalue.
+inline Eigen::Matrix3d perspective_rotation(const PerspectiveSystem& sys) {
+  const Eigen::SelfAdjointEigenSolver<Matrix9d> eig(sys.omega);
+  return rotation_from_eigenvector(eig.eigenvectors().col(0));
+}
+
+// Omega of Theorem 5 for c (normalized coordinates); equals F^T F of the paper. Zero when sum Q_i
+// is singular.
+inline Matrix9d perspective_omega(const Correspondences& c) {
+  PerspectiveSystem sys;
+  if (!build_perspective_system(accumulate_moments(c), &sys)) return Matrix9d::Zero();
+  return sys.omega;
+}
+
+}  // namespace napose

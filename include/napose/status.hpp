@@ -1,0 +1,36 @@
+// napose/status.hpp: the outcome of a solve, as a value (the kernels never throw).
+#pragma once
+
+#include <cstdint>
+
+namespace napose {
+
+// Why a solve did or did not produce a trustworthy pose. Only kOk means success.
+enum class Status : std::uint8_t {
+  kOk = 0,
+  // The points do not determine a pose: all object points (nearly) identical or collinear, all
+  // image points on one sight ray, or a near-singular system (Omega, S = sum Q_i, P~ P~^T).
+  kDegenerate,
+  // The object points are (nearly) coplanar; the non-planar solvers cannot use them.
+  kPlanarUnsupported,
+  // Fewer effective points (non-zero weight) than the method needs.
+  kTooFewPoints,
+  // The iteration hit max_iterations before its stopping rule held.
+  kNotConverged,
+  // The best pose found leaves some points behind the camera (depth <= 0).
+  kBehindCamera,
+};
+
+constexpr const char* to_string(Status status) {
+  switch (status) {
+    case Status::kOk: return "ok";
+    case Status::kDegenerate: return "degenerate";
+    case Status::kPlanarUnsupported: return "planar_unsupported";
+    case Status::kTooFewPoints: return "too_few_points";
+    case Status::kNotConverged: return "not_converged";
+    case Status::kBehindCamera: return "behind_camera";
+  }
+  return "unknown";
+}
+
+}  // namespace napose
