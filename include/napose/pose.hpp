@@ -30,7 +30,7 @@ constexpr const char* to_string(Method method) {
 
 // Default stopping tolerances. Theorem 6 stops when |w| / alpha < tol (the tangent of the last
 // rotation step); LHM stops when the relative decrease of its object-space error is < tol.
-constexpr double kDefaultTheorem6Tol = 1e-12;
+constexpr double kDefaultTheorem6Tol = 1e-10;
 constexpr double kDefaultLhmTol = 1e-5;  // objpose.m's TOL
 constexpr double kLhmEpsilon = 1e-8;     // objpose.m's EPSILON: stop when the error is below it
 

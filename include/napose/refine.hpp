@@ -25,7 +25,8 @@ struct RefineResult {
   Eigen::Matrix3d R;
   int iterations = 0;
   bool converged = false;
-  double cost = 0.0;  // vec(R)^T Omega vec(R) = min_t J(R, t)
+  bool abandoned = false;  // stopped because its cost exceeded abandon_cost
+  double cost = 0.0;       // vec(R)^T Omega vec(R) = min_t J(R, t)
 };
 
 // One Theorem 6 update from R. Returns |w| / alpha (infinity when alpha is not positive).
@@ -42,21 +43,31 @@ inline double theorem6_step(const Matrix9d& omega, Eigen::Matrix3d* R) {
   return q.head<3>().norm() / q(3);
 }
 
-// Theorem 6 from R0 until |w| / alpha < tol or max_iterations updates.
+// Theorem 6 from R0 until |w| / alpha < tol or max_iterations updates. The iteration has also
+// converged when a step below 1e-6 no longer lowers J: the step is then rounding noise, as on
+// distant scenes whose Omega is ill-conditioned. A caller comparing candidates passes abandon_cost:
+// after 3 updates, a candidate whose cost is still above it is given up.
 inline RefineResult refine_theorem6(const PerspectiveSystem& sys, const Eigen::Matrix3d& R0, double tol,
-                                    int max_iterations) {
+                                    int max_iterations,
+                                    double abandon_cost = std::numeric_limits<double>::infinity()) {
   RefineResult r;
   r.R = R0;
+  r.cost = sys.cost(r.R);
   while (r.iterations < max_iterations) {
     const double step = theorem6_step(sys.omega, &r.R);
     ++r.iterations;
+    const double previous_cost = r.cost;
+    r.cost = sys.cost(r.R);
     if (!(step < std::numeric_limits<double>::infinity())) break;
-    if (step < tol) {
+    if (step < tol || (step < 1e-6 && !(r.cost < previous_cost))) {
       r.converged = true;
       break;
     }
+    if (r.iterations >= 3 && r.cost > abandon_cost) {
+      r.abandoned = true;
+      break;
+    }
   }
-  r.cost = sys.cost(r.R);
   return r;
 }
 

@@ -6,8 +6,10 @@
 // kAuto removes Theorem 5's weakness on distant, affine-like scenes, where Omega's smallest
 // eigenvalues nearly coincide and the smallest eigenvector is a mixture (MATH.md): it projects the
 // eigenvectors of the smallest eigenvalues of Omega with both signs, and the Theorem 4 start, refines
-// each with Theorem 6, and keeps the best: fewest points behind the camera first (J is blind to the
-// sign of depth), then the least J. Refinement of a candidate stops early once it is clearly worse
+// each with Theorem 6, and keeps the best: a candidate with every point in front of the camera
+// first (J is blind to the sign of depth), then the least J. When no candidate has every point in
+// front (the data then fit no physical pinhole pose), the least J wins and the status says
+// kBehindCamera. Refinement of a candidate stops early once it is clearly worse
 // than the best found. With n = 4 or 5 points, Omega's null space is not unique (rank(Omega) <=
 // 2n - 3), so more eigenvectors are tried; the Theorem 4 start is unique for n >= 4.
 #pragma once
@@ -102,42 +104,30 @@ inline PoseResult solve_auto(const Correspondences& c, const Moments& m, const P
             [&](int a, int b) { return start_cost[a] < start_cost[b]; });
 
   struct Best {
-    Eigen::Matrix3d R;
+    // NaN until a candidate is kept: finish() then reports kDegenerate.
+    Eigen::Matrix3d R = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
     double cost = std::numeric_limits<double>::infinity();
-    int num_behind = std::numeric_limits<int>::max();
+    bool in_front = false;
     int iterations = 0;
     bool converged = false;
   } best;
   int total_iterations = 0;
   for (int k = 0; k < num_starts; ++k) {
-    Eigen::Matrix3d R = starts[order[k]];
-    int iterations = 0;
-    bool converged = false, abandoned = false;
-    while (iterations < max_iterations) {
-      const double step = theorem6_step(sys.omega, &R);
-      ++iterations;
-      if (!(step < std::numeric_limits<double>::infinity())) break;
-      if (step < tol) {
-        converged = true;
-        break;
-      }
-      // Clearly worse than a candidate with every point in front: stop refining it.
-      if (iterations >= 3 && best.num_behind == 0 && sys.cost(R) > 4.0 * best.cost) {
-        abandoned = true;
-        break;
-      }
-    }
-    total_iterations += iterations;
-    if (abandoned) continue;
-    const double cost = sys.cost(R);
-    if (best.num_behind == 0 && !(cost < best.cost)) continue;  // cannot win: skip the O(n) check
-    const int num_behind = evaluate_pose(c, R, sys.translation(R)).num_behind;
-    if (num_behind < best.num_behind || (num_behind == best.num_behind && cost < best.cost)) {
+    // A candidate clearly worse than one with every point in front is not refined to the end.
+    const double abandon_cost = best.in_front ? 4.0 * best.cost : std::numeric_limits<double>::infinity();
+    const RefineResult refined = refine_theorem6(sys, starts[order[k]], tol, max_iterations, abandon_cost);
+    total_iterations += refined.iterations;
+    if (refined.abandoned) continue;
+    const Eigen::Matrix3d& R = refined.R;
+    const double cost = refined.cost;
+    if (best.in_front && !(cost < best.cost)) continue;  // cannot win: skip the O(n) check
+    const bool in_front = evaluate_pose(c, R, sys.translation(R)).num_behind == 0;
+    if ((in_front && !best.in_front) || (in_front == best.in_front && cost < best.cost)) {
       best.R = R;
       best.cost = cost;
-      best.num_behind = num_behind;
-      best.iterations = iterations;
-      best.converged = converged;
+      best.in_front = in_front;
+      best.iterations = refined.iterations;
+      best.converged = refined.converged;
     }
   }
   PoseResult r = finish(c, best.R, sys.translation(best.R), Method::kAuto,
