@@ -12,6 +12,8 @@
 // v, n >= 6 non-coplanar points (rank(Omega) <= min(9, 2n - 3), MATH.md).
 #pragma once
 
+#include <cmath>
+
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
@@ -57,29 +59,41 @@ struct PerspectiveSystem {
   }
 };
 
+// beta = (sum Q_i)^-1 in closed form. With W = m0[0] and s = image_spread / W,
+// sum Q_i = W [I2, -d_avg; -d_avg^T, s + |d_avg|^2], whose inverse by blocks (Schur complement s) is
+// beta = [I2 + d_avg d_avg^T / s, d_avg / s; d_avg^T / s, 1 / s] / W. Inverting sum Q_i numerically
+// instead loses the digits of s on distant scenes, where s is tiny beside |d_avg|^2.
+// Returns false when s vanishes (all image points on one sight ray).
+inline bool sum_q_inverse(const Moments& m, Eigen::Matrix3d* beta) {
+  const double W = m.m0[0];
+  const double s = m.image_spread / W;
+  const Eigen::Vector2d& d = m.image_centroid;
+  if (!(s > 1e-24 * (1.0 + d.squaredNorm())) || !std::isfinite(s)) return false;
+  beta->topLeftCorner<2, 2>() = Eigen::Matrix2d::Identity() + d * d.transpose() / s;
+  beta->topRightCorner<2, 1>() = d / s;
+  beta->bottomLeftCorner<1, 2>() = d.transpose() / s;
+  (*beta)(2, 2) = 1.0 / s;
+  *beta /= W;
+  return true;
+}
+
 // Returns false when sum Q_i is singular (all image points on one sight ray) or not finite.
 inline bool build_perspective_system(const Moments& m, PerspectiveSystem* sys) {
+  if (!sum_q_inverse(m, &sys->beta)) return false;
   const auto& E = q_basis();
-  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
   sys->omega.setZero();
   sys->T.setZero();
-  for (int k = 0; k < 4; ++k) {
-    S += m.m0[k] * E[k];
+  for (int k = 0; k < 4; ++k)
     for (int r = 0; r < 3; ++r)
       for (int s = 0; s < 3; ++s) {
         if (E[k](r, s) == 0.0) continue;
         sys->omega.block<3, 3>(3 * r, 3 * s) += E[k](r, s) * m.S2[k];
         sys->T.block<1, 3>(r, 3 * s) += E[k](r, s) * m.m1[k].transpose();
       }
-  }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(S);
-  const Eigen::Vector3d lambda = eig.eigenvalues();
-  if (!lambda.allFinite() || !(lambda(0) > 1e-14 * lambda(2))) return false;
-  sys->beta = eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
   sys->omega -= sys->T.transpose() * sys->beta * sys->T;
   sys->omega = 0.5 * (sys->omega + sys->omega.transpose()).eval();
   sys->centroid = m.centroid;
-  return true;
+  return sys->omega.allFinite();
 }
 
 // Theorem 5's projection of an eigenvector onto SO(3), as the paper prints it: sign so that

@@ -153,12 +153,12 @@ inline PoseResult solve(const Correspondences& c, const SolveOptions& options = 
   const ObjectShape shape = classify_object(m);
   if (shape == ObjectShape::kDegenerate) return failed(Status::kDegenerate);
 
+  if (shape == ObjectShape::kPlanar) return failed(Status::kPlanarUnsupported);
   if (method == Method::kLhm) {
     const PoseResult r = lhm(c, options.tol > 0.0 ? options.tol : kDefaultLhmTol, options.max_iterations);
     if (!r.success() && r.status != Status::kNotConverged) return failed(r.status);
     return detail::finish(c, r.R, r.t, method, r.status, r.iterations);
   }
-  if (shape == ObjectShape::kPlanar) return failed(Status::kPlanarUnsupported);
 
   PerspectiveSystem sys;
   if (!build_perspective_system(m, &sys)) return failed(Status::kDegenerate);
