@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Install everything needed and run every test: the C++ doctest tests (CMake + ctest) and the
+# Python tests (pytest). Exits non-zero if anything fails.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+bash scripts/bootstrap.sh test
+
+if [ ! -f tests/cpp/CMakeLists.txt ]; then
+  echo "test.sh: tests/cpp/CMakeLists.txt is missing: the C++ tests cannot be built" >&2
+  exit 1
+fi
+if [ ! -d tests/python ]; then
+  echo "test.sh: tests/python is missing" >&2
+  exit 1
+fi
+
+# Eigen comes from the venv's cmeel-eigen: CMakeLists.txt asks this Python for its cmeel.prefix.
+.venv/bin/cmake -S . -B build/cpp -G Ninja \
+  -DCMAKE_MAKE_PROGRAM="$PWD/.venv/bin/ninja" \
+  -DCMAKE_BUILD_TYPE=Release \
+  -DNAPOSE_BUILD_TESTS=ON \
+  -DPython_EXECUTABLE="$PWD/.venv/bin/python"
+.venv/bin/cmake --build build/cpp --parallel 2
+
+status=0
+.venv/bin/ctest --test-dir build/cpp --output-on-failure --no-tests=error --parallel 2 || status=1
+.venv/bin/python -m pytest tests/python -q || status=1
+
+if [ "$status" -ne 0 ]; then
+  echo "test.sh: FAILED" >&2
+fi
+exit "$status"

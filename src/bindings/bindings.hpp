@@ -1,0 +1,62 @@
+// bindings.hpp: the pieces of the napose._core extension and what they share. Each register_*()
+// lives in its own register_*.cpp and is called from module.cpp.
+#pragma once
+
+#include <cstddef>
+#include <limits>
+#include <optional>
+#include <string>
+
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+
+#include "napose/correspondences.hpp"
+#include "napose/validate.hpp"
+
+namespace napose::bindings {
+
+namespace nb = nanobind;
+
+// Input arrays, read in place: float64, C-contiguous, on the CPU. An array that already has this
+// form (napose.solve() makes sure of it) is wrapped without a copy.
+using ObjectPoints = nb::ndarray<const double, nb::shape<-1, 3>, nb::c_contig, nb::device::cpu>;
+using ImagePoints = nb::ndarray<const double, nb::shape<-1, 2>, nb::c_contig, nb::device::cpu>;
+using Weights = nb::ndarray<const double, nb::shape<-1>, nb::c_contig, nb::device::cpu>;
+using Intrinsics = nb::ndarray<const double, nb::shape<3, 3>, nb::c_contig, nb::device::cpu>;
+
+void register_solve(nb::module_& m);
+void register_diagnostics(nb::module_& m);
+
+// "<argument>: <problem> (row i)" as a ValueError.
+[[noreturn]] inline void raise_input_error(const InputError& error) {
+  std::string message = std::string(error.argument) + ": " + error.problem;
+  if (error.index >= 0) message += " (row " + std::to_string(error.index) + ")";
+  throw nb::value_error(message.c_str());
+}
+
+// A view of the arrays (no copy). Checks that the row counts agree and fit in an int; the values
+// are checked by napose::validate().
+inline Correspondences make_correspondences(const ObjectPoints& object_points,
+                                            const ImagePoints& image_points,
+                                            const std::optional<Weights>& weights) {
+  const std::size_t n = object_points.shape(0);
+  if (image_points.shape(0) != n)
+    throw nb::value_error(("image_points: has " + std::to_string(image_points.shape(0)) +
+                           " rows but object_points has " + std::to_string(n))
+                              .c_str());
+  if (weights && weights->shape(0) != n)
+    throw nb::value_error(("weights: has " + std::to_string(weights->shape(0)) +
+                           " entries but object_points has " + std::to_string(n) + " rows")
+                              .c_str());
+  if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+    throw nb::value_error("object_points: too many rows");
+
+  Correspondences c;
+  c.object_points = object_points.data();
+  c.image_points = image_points.data();
+  c.weights = weights ? weights->data() : nullptr;
+  c.n = static_cast<int>(n);
+  return c;
+}
+
+}  // namespace napose::bindings

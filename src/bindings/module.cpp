@@ -1,0 +1,8 @@
+// module.cpp: the napose._core extension module.
+#include "bindings.hpp"
+
+NB_MODULE(_core, m) {
+  m.doc() = "napose's C++ core (use the napose package rather than this module directly)";
+  napose::bindings::register_solve(m);
+  napose::bindings::register_diagnostics(m);
+}

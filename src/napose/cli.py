@@ -1,0 +1,77 @@
+"""The ``napose`` command line: ``napose demo`` and ``napose reproduce``."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+_REPRODUCE_MODULE = "napose.reproduce.cli"
+
+
+def _version() -> str:
+    from importlib.metadata import version
+
+    return version("napose")
+
+
+def _load_reproduce():
+    """napose.reproduce.cli, or None after printing why it cannot be imported."""
+    try:
+        return importlib.import_module(_REPRODUCE_MODULE)
+    except ModuleNotFoundError as error:
+        if error.name in ("napose.reproduce", _REPRODUCE_MODULE):
+            print(
+                "napose reproduce: this installation of napose has no experiment module "
+                f"({_REPRODUCE_MODULE} is missing).",
+                file=sys.stderr,
+            )
+        else:
+            print(
+                f"napose reproduce: cannot import {_REPRODUCE_MODULE}: {error}. "
+                "Install the experiment's extras: pip install 'napose[peers,plot]'.",
+                file=sys.stderr,
+            )
+        return None
+
+
+def _command(argv: list[str]) -> str | None:
+    """The subcommand named in argv (the first word that is not an option)."""
+    return next((arg for arg in argv if not arg.startswith("-")), None)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+
+    parser = argparse.ArgumentParser(
+        prog="napose", description="napose: camera pose from 2D-3D correspondences (PnP)."
+    )
+    parser.add_argument("--version", action="version", version=f"napose {_version()}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    from napose import demo
+
+    demo_parser = commands.add_parser(
+        "demo",
+        help="solve a few random scenes with every method and print the errors",
+        description=demo.__doc__,
+    )
+    demo.configure(demo_parser)
+    demo_parser.set_defaults(run=demo.run)
+
+    reproduce_parser = commands.add_parser(
+        "reproduce", help="run the paper's experiment", add_help=False
+    )
+    if _command(argv) == "reproduce":
+        reproduce = _load_reproduce()
+        if reproduce is None:
+            return 2
+        reproduce_parser.add_argument(
+            "-h", "--help", action="help", help="show this help message and exit"
+        )
+        reproduce.configure(reproduce_parser)
+        reproduce_parser.set_defaults(run=reproduce.run)
+
+    args = parser.parse_args(argv)
+    code = args.run(args)
+    return 0 if code is None else int(code)
