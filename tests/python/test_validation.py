@@ -1,0 +1,326 @@
+"""Invalid input raises ValueError naming the argument; anything else is a result, never another
+exception type."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+import napose
+import scenes
+
+
+def _valid(n=10, seed=0):
+    rng = np.random.default_rng(seed)
+    scene = scenes.make_scene(rng, n, distance="near", fov="wide")
+    K = scenes.make_K()
+    return scene.object_points, scenes.to_pixels(scene.image_points, K), K, np.ones(n), scene
+
+
+def _name(argument: str) -> str:
+    """A regex matching the argument's name as a word ("K" must not match inside other words)."""
+    return rf"(?<![A-Za-z_]){re.escape(argument)}(?![A-Za-z_])"
+
+
+def _raises(argument, *args, **kwargs):
+    with pytest.raises(ValueError, match=_name(argument)):
+        napose.solve(*args, **kwargs)
+
+
+# ----------------------------------------------------------------------------------------------
+# Shapes
+# ----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [np.zeros(9), np.zeros((10, 4)), np.zeros((10, 2)), np.zeros((10, 3, 1)), np.zeros(()),
+     np.zeros((3, 10))],
+    ids=["1-D", "(n,4)", "(n,2)", "3-D", "0-D", "transposed"],
+)
+def test_object_points_shape(bad):
+    _, pix, K, _, _ = _valid()
+    _raises("object_points", bad, pix, K)
+
+
+@pytest.mark.parametrize(
+    "bad", [np.zeros(20), np.zeros((10, 3)), np.zeros((10, 1)), np.zeros((10, 2, 1)),
+            np.zeros((2, 10))],
+    ids=["1-D", "(n,3)", "(n,1)", "3-D", "transposed"],
+)
+def test_image_points_shape(bad):
+    obj, _, K, _, _ = _valid()
+    _raises("image_points", obj, bad, K)
+
+
+@pytest.mark.parametrize("m", [9, 11, 0])
+def test_row_count_mismatch(m):
+    obj, pix, K, _, _ = _valid()
+    rows = np.resize(pix, (m, 2))
+    _raises("image_points", obj, rows, K)
+
+
+@pytest.mark.parametrize("length", [9, 11, 0])
+def test_weights_length(length):
+    obj, pix, K, _, _ = _valid()
+    _raises("weights", obj, pix, K, weights=np.ones(length))
+
+
+def test_weights_shape():
+    obj, pix, K, _, _ = _valid()
+    _raises("weights", obj, pix, K, weights=np.ones((10, 1)))
+    _raises("weights", obj, pix, K, weights=np.ones((1, 10)))
+    _raises("weights", obj, pix, K, weights=1.0)
+
+
+@pytest.mark.parametrize("shape", [(2, 2), (3, 4), (4, 4), (9,), (3,), (1, 3, 3), ()])
+def test_K_shape(shape):
+    obj, pix, _, _, _ = _valid()
+    _raises("K", obj, pix, np.ones(shape))
+
+
+# ----------------------------------------------------------------------------------------------
+# Values
+# ----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("argument", ["object_points", "image_points", "weights", "K"])
+def test_non_finite(argument, value):
+    obj, pix, K, w, _ = _valid()
+    args = {"object_points": obj.copy(), "image_points": pix.copy(), "K": K.copy(),
+            "weights": w.copy()}
+    bad = args[argument]
+    bad.flat[bad.size // 2 if argument != "K" else 2] = value  # K: cx
+    _raises(argument, args["object_points"], args["image_points"], args["K"],
+            weights=args["weights"])
+
+
+def test_negative_weight():
+    obj, pix, K, w, _ = _valid()
+    w[4] = -1e-3
+    _raises("weights", obj, pix, K, weights=w)
+
+
+def test_all_zero_weights():
+    obj, pix, K, _, _ = _valid()
+    _raises("weights", obj, pix, K, weights=np.zeros(10))
+
+
+@pytest.mark.parametrize(
+    "K",
+    [
+        np.diag([0.0, 800.0, 1.0]),  # fx = 0: singular
+        np.diag([800.0, 0.0, 1.0]),  # fy = 0: singular
+        np.zeros((3, 3)),
+        np.diag([-800.0, 800.0, 1.0]),  # fx < 0
+        np.array([[800.0, 0, 320], [5.0, 800, 240], [0, 0, 1]]),  # not upper triangular
+        np.array([[800.0, 0, 320], [0, 800, 240], [0, 0, 2]]),  # last row not [0, 0, 1]
+        np.array([[800.0, 0, 320], [0, 800, 240], [1e-3, 0, 1]]),
+    ],
+    ids=["fx=0", "fy=0", "zeros", "fx<0", "lower", "K22=2", "K20"],
+)
+def test_bad_K(K):
+    obj, pix, _, _, _ = _valid()
+    _raises("K", obj, pix, K)
+
+
+@pytest.mark.parametrize("method", ["AUTO", "", "epnp", "perspective+", "lhm "])
+def test_unknown_method(method):
+    obj, pix, K, _, _ = _valid()
+    _raises("method", obj, pix, K, method=method)
+
+
+@pytest.mark.parametrize("tol", [0.0, -1e-6, -1.0, np.nan, -np.inf])
+def test_bad_tol(tol):
+    obj, pix, K, _, _ = _valid()
+    _raises("tol", obj, pix, K, tol=tol)
+
+
+@pytest.mark.parametrize("max_iterations", [0, -1, -100])
+def test_bad_max_iterations(max_iterations):
+    obj, pix, K, _, _ = _valid()
+    _raises("max_iterations", obj, pix, K, max_iterations=max_iterations)
+
+
+# ----------------------------------------------------------------------------------------------
+# dtypes
+# ----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("argument", ["object_points", "image_points", "weights", "K"])
+@pytest.mark.parametrize("dtype", [np.complex128, np.complex64, "U8", object])
+def test_refused_dtypes(argument, dtype):
+    obj, pix, K, w, _ = _valid()
+    args = {"object_points": obj, "image_points": pix, "K": K, "weights": w}
+    args[argument] = args[argument].astype(dtype)
+    _raises(argument, args["object_points"], args["image_points"], args["K"],
+            weights=args["weights"])
+
+
+def test_ragged_lists_refused():
+    _, pix, K, _, _ = _valid(n=3)
+    _raises("object_points", [[0.0, 1.0, 2.0], [1.0, 2.0], [3.0, 4.0, 5.0]], pix, K)
+
+
+def test_integer_input_accepted(rng):
+    """Integer arrays are converted (object points on an integer grid, integer weights, an
+    integer K); the pose is still exact on noise-free data."""
+    R = scenes.random_rotation(rng)
+    t = np.array([0.3, -0.2, 12.0])
+    p_int = rng.integers(-3, 4, size=(20, 3))
+    p_int[:6] = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1], [-1, 2, 1]]
+    K_int = np.array([[800, 0, 320], [0, 800, 240], [0, 0, 1]])
+    pix = scenes.to_pixels(scenes.project(R, t, p_int.astype(float)), K_int.astype(float))
+    for method in ("auto", "perspective", "perspective+iter"):
+        res = napose.solve(p_int, pix, K_int, weights=np.full(20, 2, dtype=np.int32),
+                           method=method)
+        assert res.success, res.status
+        rot, trans = scenes.pose_errors(res.R, res.t, R, t)
+        assert rot < 1e-8 and trans < 1e-8
+    ref = napose.solve(p_int.astype(float), pix, K_int.astype(float), weights=np.full(20, 2.0))
+    res = napose.solve(p_int, pix, K_int, weights=np.full(20, 2, dtype=np.int64))
+    np.testing.assert_array_equal(res.R, ref.R)
+    np.testing.assert_array_equal(res.t, ref.t)
+
+
+def test_non_contiguous_and_list_input(rng):
+    """Strided views, Fortran order, float32 and nested lists give the float64 answer."""
+    scene = scenes.make_scene(rng, 15, distance="near", fov="wide", noise=1e-3)
+    ref = napose.solve(scene.object_points, scene.image_points)
+    big = np.zeros((30, 6))
+    big[::2, ::2] = scene.object_points
+    variants = [
+        (big[::2, ::2], scene.image_points),
+        (np.asfortranarray(scene.object_points), np.asfortranarray(scene.image_points)),
+        (scene.object_points.tolist(), scene.image_points.tolist()),
+    ]
+    for obj, img in variants:
+        res = napose.solve(obj, img)
+        np.testing.assert_array_equal(res.R, ref.R)
+        np.testing.assert_array_equal(res.t, ref.t)
+    res32 = napose.solve(scene.object_points.astype(np.float32),
+                         scene.image_points.astype(np.float32))
+    assert res32.success
+    assert scenes.rotation_angle(res32.R, ref.R) < 1e-4
+
+
+def test_inputs_not_modified(rng):
+    scene = scenes.make_scene(rng, 12, distance="near", fov="wide", noise=1e-3, weights=True)
+    K = scenes.make_K()
+    pix = scenes.to_pixels(scene.image_points, K)
+    copies = [a.copy() for a in (scene.object_points, pix, K, scene.weights)]
+    for method in scenes.ALL_METHODS:
+        napose.solve(scene.object_points, pix, K, weights=scene.weights, method=method)
+    for before, after in zip(copies, (scene.object_points, pix, K, scene.weights)):
+        np.testing.assert_array_equal(before, after)
+
+
+@pytest.mark.parametrize("method", ["auto", "affine", "perspective", "affine+iter",
+                                    "perspective+iter"])
+@pytest.mark.parametrize("n", [0, 1, 2, 3])
+def test_too_few_points_is_a_result(method, n):
+    obj, pix, K, _, _ = _valid(n=10)
+    res = napose.solve(obj[:n], pix[:n], K, method=method)
+    assert not res.success
+    assert res.status == "too_few_points"
+
+
+@pytest.mark.parametrize("n", [0, 1, 2])
+def test_lhm_too_few_points_is_a_result(n):
+    obj, pix, K, _, _ = _valid(n=10)
+    res = napose.solve(obj[:n], pix[:n], K, method="lhm")
+    assert not res.success
+    assert res.status == "too_few_points"
+
+
+def test_zero_weights_count_as_missing_points():
+    """Points with weight 0 do not count: 10 points of which 7 have weight 0 are too few."""
+    obj, pix, K, _, _ = _valid(n=10)
+    w = np.zeros(10)
+    w[:3] = 1.0
+    for method in ("auto", "perspective", "perspective+iter", "affine", "affine+iter"):
+        res = napose.solve(obj, pix, K, weights=w, method=method)
+        assert res.status == "too_few_points", (method, res.status)
+
+
+# ----------------------------------------------------------------------------------------------
+# Properties (hypothesis)
+# ----------------------------------------------------------------------------------------------
+
+_floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
+_shapes = hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=8)
+
+
+def _maybe_array(shape_strategy=_shapes):
+    return hnp.arrays(np.float64, shape_strategy, elements=_floats)
+
+
+@given(
+    obj=_maybe_array(st.one_of(_shapes, st.tuples(st.integers(0, 12), st.just(3)))),
+    img=_maybe_array(st.one_of(_shapes, st.tuples(st.integers(0, 12), st.just(2)))),
+    K=st.one_of(st.none(), _maybe_array(st.one_of(_shapes, st.just((3, 3))))),
+    weights=st.one_of(st.none(), _maybe_array(st.one_of(_shapes, st.tuples(st.integers(0, 12))))),
+    method=st.sampled_from(scenes.ALL_METHODS),
+)
+def test_random_input_gives_value_error_or_result(obj, img, K, weights, method):
+    try:
+        res = napose.solve(obj, img, K, weights=weights, method=method)
+    except ValueError as error:
+        assert re.search(r"object_points|image_points|weights|\bK\b", str(error)), str(error)
+        return
+    assert isinstance(res, napose.PoseResult)
+    assert res.status in scenes.STATUSES
+
+
+@given(
+    n=st.integers(6, 40),
+    seed=st.integers(0, 2**32 - 1),
+    argument=st.sampled_from(["object_points", "image_points", "weights", "K"]),
+    bad=st.sampled_from([np.nan, np.inf, -np.inf]),
+    position=st.floats(0.0, 1.0, exclude_max=True),
+    method=st.sampled_from(scenes.ALL_METHODS),
+)
+def test_non_finite_anywhere_names_the_argument(n, seed, argument, bad, position, method):
+    rng = np.random.default_rng(seed)
+    scene = scenes.make_scene(rng, n, distance="near", fov="wide", weights=True)
+    K = scenes.make_K()
+    args = {"object_points": scene.object_points.copy(),
+            "image_points": scenes.to_pixels(scene.image_points, K), "K": K,
+            "weights": scene.weights.copy()}
+    target = args[argument]
+    if argument == "K":
+        entries = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2)]  # the free entries of K
+        target[entries[int(position * len(entries))]] = bad
+    else:
+        target.flat[int(position * target.size)] = bad
+    with pytest.raises(ValueError, match=_name(argument)):
+        napose.solve(args["object_points"], args["image_points"], args["K"],
+                     weights=args["weights"], method=method)
+
+
+@given(
+    n=st.integers(1, 30),
+    seed=st.integers(0, 2**32 - 1),
+    method=st.sampled_from(scenes.ALL_METHODS),
+    scale=st.sampled_from([1e-6, 1.0, 1e6]),
+)
+def test_arbitrary_finite_data_gives_a_result(n, seed, method, scale):
+    """Finite random (even meaningless) data never raises: it gives a result whose status is a
+    known string; when success is claimed, R is a finite rotation, t finite, and every point lies
+    in front of the camera."""
+    rng = np.random.default_rng(seed)
+    obj = scale * rng.normal(size=(n, 3))
+    img = rng.normal(size=(n, 2))
+    res = napose.solve(obj, img, method=method)
+    assert res.status in scenes.STATUSES
+    if res.success:
+        assert np.all(np.isfinite(res.R)) and np.all(np.isfinite(res.t))
+        np.testing.assert_allclose(res.R @ res.R.T, np.eye(3), atol=1e-9)
+        assert np.linalg.det(res.R) > 0
+        assert np.all(scenes.camera_points(res.R, res.t, obj)[:, 2] > 0)
