@@ -38,6 +38,17 @@ def _assert_exact(scene, res, rot_tol=ROT_TOL, trans_tol=TRANS_TOL):
     )
 
 
+def _theorem5_tolerance(scene) -> float:
+    """Theorem 5 alone takes the eigenvector of Omega's smallest eigenvalue, so in floating point its
+    error is about eps / g, g = lambda_2 / lambda_max the relative gap above the null eigenvalue
+    (measured: rotation error x g <= 6.5e-17 over 300 distant, narrow scenes). On distant scenes g
+    falls to 1e-9 and below: this is the weakness of Theorem 5 that Theorem 6 and "auto" remove.
+    The claim tested is exactness up to that conditioning, with a margin of 15x."""
+    omega = napose._core.perspective_omega(scene.object_points, scene.image_points, scene.weights)
+    lam = np.linalg.eigvalsh(omega)
+    return max(ROT_TOL, 1e-15 / (lam[1] / lam[-1]))
+
+
 @pytest.mark.parametrize("method", scenes.PERSPECTIVE_METHODS)
 @pytest.mark.parametrize("distance", scenes.DISTANCES)
 @pytest.mark.parametrize("fov", scenes.FIELDS_OF_VIEW)
@@ -47,7 +58,8 @@ def test_perspective_methods_exact_on_noise_free_data(rng, method, distance, fov
         res = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
                            method=method)
         rot, trans = scenes.pose_errors(res.R, res.t, scene.R, scene.t)
-        if not (res.success and rot < ROT_TOL and trans < TRANS_TOL):
+        tol = _theorem5_tolerance(scene) if method == "perspective" else ROT_TOL
+        if not (res.success and rot < tol and trans < tol * TRANS_TOL / ROT_TOL):
             failures.append(f"{scene.label} w={scene.weights is not None}: {res.status} "
                             f"rot {rot:.2e} trans {trans:.2e}")
     assert not failures, f"{len(failures)}/{SCENES_PER_GEOMETRY} inexact:\n" + "\n".join(failures)
