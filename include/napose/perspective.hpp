@@ -12,6 +12,7 @@
 // v, n >= 6 non-coplanar points (rank(Omega) <= min(9, 2n - 3), MATH.md).
 #pragma once
 
+#include <array>
 #include <cmath>
 
 #include <Eigen/Core>
@@ -77,21 +78,32 @@ inline bool sum_q_inverse(const Moments& m, Eigen::Matrix3d* beta) {
   return true;
 }
 
-// Returns false when sum Q_i is singular (all image points on one sight ray) or not finite.
-inline bool build_perspective_system(const Moments& m, PerspectiveSystem* sys) {
-  if (!sum_q_inverse(m, &sys->beta)) return false;
+// The Gram matrix of Theorem 5 with t eliminated, for points in D coordinates (D = 3, or 2 for the
+// in-plane coordinates of a planar object): M (3 x D) maps them into the camera frame, vec(M) stacks
+// its rows, and min_t J(M, t) = vec(M)^T omega vec(M) with
+//   omega = sum_k E_k (x) S2[k] - T^T beta T,  T = sum_k E_k (x) m1[k]^T,  t(M) = -beta T vec(M).
+template <int D>
+void reduced_gram(const std::array<Eigen::Matrix<double, D, D>, 4>& S2,
+                  const std::array<Eigen::Matrix<double, D, 1>, 4>& m1, const Eigen::Matrix3d& beta,
+                  Eigen::Matrix<double, 3 * D, 3 * D>* omega, Eigen::Matrix<double, 3, 3 * D>* T) {
   const auto& E = q_basis();
-  sys->omega.setZero();
-  sys->T.setZero();
+  omega->setZero();
+  T->setZero();
   for (int k = 0; k < 4; ++k)
     for (int r = 0; r < 3; ++r)
       for (int s = 0; s < 3; ++s) {
         if (E[k](r, s) == 0.0) continue;
-        sys->omega.block<3, 3>(3 * r, 3 * s) += E[k](r, s) * m.S2[k];
-        sys->T.block<1, 3>(r, 3 * s) += E[k](r, s) * m.m1[k].transpose();
+        omega->template block<D, D>(D * r, D * s) += E[k](r, s) * S2[k];
+        T->template block<1, D>(r, D * s) += E[k](r, s) * m1[k].transpose();
       }
-  sys->omega -= sys->T.transpose() * sys->beta * sys->T;
-  sys->omega = 0.5 * (sys->omega + sys->omega.transpose()).eval();
+  *omega -= T->transpose() * beta * *T;
+  *omega = 0.5 * (*omega + omega->transpose()).eval();
+}
+
+// Returns false when sum Q_i is singular (all image points on one sight ray) or not finite.
+inline bool build_perspective_system(const Moments& m, PerspectiveSystem* sys) {
+  if (!sum_q_inverse(m, &sys->beta)) return false;
+  reduced_gram<3>(m.S2, m.m1, sys->beta, &sys->omega, &sys->T);
   sys->centroid = m.centroid;
   return sys->omega.allFinite();
 }

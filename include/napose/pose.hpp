@@ -1,6 +1,8 @@
 // napose/pose.hpp: methods, options and the result of a solve.
 #pragma once
 
+#include <array>
+
 #include <Eigen/Core>
 
 #include "napose/status.hpp"
@@ -40,6 +42,21 @@ struct SolveOptions {
   int max_iterations = 100;
 };
 
+// Another local minimum of J (4), refined by Theorem 6: the mirror pose of a planar target.
+struct AlternativePose {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  double cost = 0.0;
+  double reprojection_rms = 0.0;
+  bool in_front = false;  // every point of positive weight has depth > 0
+};
+constexpr int kMaxAlternatives = 1;
+
+// A planar pose is ambiguous when its alternative has every point in front and a cost less than
+// this many times the best's (reprojection errors within a factor sqrt(2)): with residuals of the
+// size the best pose leaves, the data cannot tell the two apart.
+constexpr double kAmbiguousCostRatio = 2.0;
+
 // A pose cam_from_world: X_cam = R p_world + t.
 struct PoseResult {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
@@ -50,6 +67,10 @@ struct PoseResult {
   int total_iterations = 0;   // all Theorem 6 updates over every candidate refined by kAuto
   double cost = 0.0;          // J of eq. (4) at (R, t), normalized coordinates, with the weights
   double reprojection_rms = 0.0;  // sqrt(sum w_i |e_i|^2 / sum w_i), in pixels when K was given
+  // Planar targets, iterating methods: the other local minimum, sorted by cost after this one.
+  std::array<AlternativePose, kMaxAlternatives> alternatives;
+  int num_alternatives = 0;
+  bool ambiguous = false;  // see kAmbiguousCostRatio
 
   bool success() const { return status == Status::kOk; }
 };

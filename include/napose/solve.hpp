@@ -12,6 +12,9 @@
 // kBehindCamera. Refinement of a candidate stops early once it is clearly worse
 // than the best found. With n = 4 or 5 points, Omega's null space is not unique (rank(Omega) <=
 // 2n - 3), so more eigenvectors are tried; the Theorem 4 start is unique for n >= 4.
+// Planar objects take the planar variants (planar.hpp) and, with the iterating methods, report the
+// other local minimum of their two-fold ambiguity in PoseResult::alternatives. LHM is not run on
+// planar objects (kPlanarUnsupported).
 #pragma once
 
 #include <algorithm>
@@ -28,6 +31,7 @@
 #include "napose/lhm.hpp"
 #include "napose/moments.hpp"
 #include "napose/perspective.hpp"
+#include "napose/planar.hpp"
 #include "napose/pose.hpp"
 #include "napose/refine.hpp"
 #include "napose/so3.hpp"
@@ -50,11 +54,12 @@ inline ObjectShape classify_object(const Moments& m) {
   return ObjectShape::kGeneral;
 }
 
-// Minimum number of points of positive weight each method needs.
-constexpr int min_points(Method method) {
+// Minimum number of points of positive weight each method needs: Theorem 5 needs rank(Omega) = 8,
+// so 2n - 3 >= 8 (n >= 6), or 2n - 3 >= 5 (n >= 4) for the 6 unknowns of a planar object.
+constexpr int min_points(Method method, ObjectShape shape) {
   switch (method) {
     case Method::kPerspective:
-    case Method::kPerspectiveIter: return 6;
+    case Method::kPerspectiveIter: return shape == ObjectShape::kPlanar ? 4 : 6;
     case Method::kLhm: return 3;
     default: return 4;
   }
@@ -80,11 +85,75 @@ inline PoseResult finish(const Correspondences& c, const Eigen::Matrix3d& R, con
   return r;
 }
 
+// A local minimum of J reached by Theorem 6 from one start.
+struct Candidate {
+  // NaN until a candidate is kept: finish() then reports kDegenerate.
+  Eigen::Matrix3d R = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  double cost = std::numeric_limits<double>::infinity();
+  bool in_front = false;
+  int iterations = 0;
+  bool converged = false;
+
+  // Every point in front first (J is blind to the sign of depth), then the least J.
+  bool better_than(const Candidate& other) const {
+    return (in_front && !other.in_front) || (in_front == other.in_front && cost < other.cost);
+  }
+};
+
+inline Candidate make_candidate(const Correspondences& c, const PerspectiveSystem& sys, const RefineResult& r) {
+  Candidate k;
+  k.R = r.R;
+  k.cost = r.cost;
+  k.in_front = evaluate_pose(c, r.R, sys.translation(r.R)).num_behind == 0;
+  k.iterations = r.iterations;
+  k.converged = r.converged;
+  return k;
+}
+
+inline bool same_rotation(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return rotation_vector(a * b.transpose()).norm() < 1e-6;
+}
+
+// Refines every start with Theorem 6, starting from the one of least cost, and keeps the best.
+// A start clearly worse than a candidate with every point in front is abandoned (refine.hpp).
+template <std::size_t N>
+Candidate best_refined(const Correspondences& c, const PerspectiveSystem& sys,
+                       const std::array<Eigen::Matrix3d, N>& starts, int num_starts, double tol,
+                       int max_iterations, int* total_iterations) {
+  std::array<int, N> order;
+  std::array<double, N> start_cost;
+  for (int k = 0; k < num_starts; ++k) {
+    order[k] = k;
+    start_cost[k] = sys.cost(starts[k]);
+  }
+  std::sort(order.begin(), order.begin() + num_starts,
+            [&](int a, int b) { return start_cost[a] < start_cost[b]; });
+  Candidate best;
+  for (int k = 0; k < num_starts; ++k) {
+    const double abandon_cost = best.in_front ? 4.0 * best.cost : std::numeric_limits<double>::infinity();
+    const RefineResult refined = refine_theorem6(sys, starts[order[k]], tol, max_iterations, abandon_cost);
+    *total_iterations += refined.iterations;
+    if (refined.abandoned) continue;
+    if (best.in_front && !(refined.cost < best.cost)) continue;  // cannot win: skip the O(n) check
+    const Candidate candidate = make_candidate(c, sys, refined);
+    if (candidate.better_than(best)) best = candidate;
+  }
+  return best;
+}
+
+inline PoseResult finish_candidate(const Correspondences& c, const PerspectiveSystem& sys,
+                                   const Candidate& best, Method method, int total_iterations) {
+  PoseResult r = finish(c, best.R, sys.translation(best.R), method,
+                        best.converged ? Status::kOk : Status::kNotConverged, best.iterations);
+  r.total_iterations = total_iterations;
+  return r;
+}
+
+// kAuto on a non-planar object: the eigenvectors of Omega's smallest eigenvalues with both signs
+// (more of them when n = 4, 5 leave Omega a larger null space) and the Theorem 4 start.
 inline PoseResult solve_auto(const Correspondences& c, const Moments& m, const PerspectiveSystem& sys,
                              double tol, int max_iterations) {
-  constexpr int kMaxStarts = 2 * 5 + 1;
-  std::array<Eigen::Matrix3d, kMaxStarts> starts;
-  std::array<double, kMaxStarts> start_cost;
+  std::array<Eigen::Matrix3d, 2 * 5 + 1> starts;
   int num_starts = 0;
   const int num_eigenvectors = m.num_effective >= 5 ? 3 : 5;
   const Eigen::SelfAdjointEigenSolver<Matrix9d> eig(sys.omega);
@@ -95,44 +164,64 @@ inline PoseResult solve_auto(const Correspondences& c, const Moments& m, const P
   }
   AffinePose affine;
   if (affine_pose(m, &affine)) starts[num_starts++] = affine.R;
-  std::array<int, kMaxStarts> order;
-  for (int k = 0; k < num_starts; ++k) {
-    order[k] = k;
-    start_cost[k] = sys.cost(starts[k]);
-  }
-  std::sort(order.begin(), order.begin() + num_starts,
-            [&](int a, int b) { return start_cost[a] < start_cost[b]; });
-
-  struct Best {
-    // NaN until a candidate is kept: finish() then reports kDegenerate.
-    Eigen::Matrix3d R = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    double cost = std::numeric_limits<double>::infinity();
-    bool in_front = false;
-    int iterations = 0;
-    bool converged = false;
-  } best;
   int total_iterations = 0;
-  for (int k = 0; k < num_starts; ++k) {
-    // A candidate clearly worse than one with every point in front is not refined to the end.
-    const double abandon_cost = best.in_front ? 4.0 * best.cost : std::numeric_limits<double>::infinity();
-    const RefineResult refined = refine_theorem6(sys, starts[order[k]], tol, max_iterations, abandon_cost);
-    total_iterations += refined.iterations;
-    if (refined.abandoned) continue;
-    const Eigen::Matrix3d& R = refined.R;
-    const double cost = refined.cost;
-    if (best.in_front && !(cost < best.cost)) continue;  // cannot win: skip the O(n) check
-    const bool in_front = evaluate_pose(c, R, sys.translation(R)).num_behind == 0;
-    if ((in_front && !best.in_front) || (in_front == best.in_front && cost < best.cost)) {
-      best.R = R;
-      best.cost = cost;
-      best.in_front = in_front;
-      best.iterations = refined.iterations;
-      best.converged = refined.converged;
+  const Candidate best = best_refined(c, sys, starts, num_starts, tol, max_iterations, &total_iterations);
+  return finish_candidate(c, sys, best, Method::kAuto, total_iterations);
+}
+
+// A planar object (planar.hpp). The closed forms alone return their pose. The iterating methods
+// refine their start(s) (kAuto: both signs of planar Theorem 5 and both planar Theorem 4 poses),
+// then refine the mirror of the best pose, and report the other local minimum as the alternative.
+inline PoseResult solve_planar(const Correspondences& c, const Moments& m, const PerspectiveSystem& sys,
+                               Method method, double tol, int max_iterations) {
+  const PlanarSystem planar = build_planar_system(m, sys);
+  const bool affine_start = method == Method::kAffine || method == Method::kAffineIter;
+  std::array<Eigen::Matrix3d, 4> starts;
+  int num_starts = 0;
+  std::array<Eigen::Matrix3d, 2> R_affine;
+  std::array<Eigen::Vector3d, 2> t_affine;
+  if (affine_start || method == Method::kAuto) {
+    if (planar_affine_poses(m, planar.basis, &R_affine, &t_affine)) {
+      // Both have the same affine cost (11); the one of least J (4) first.
+      if (sys.cost(R_affine[1]) < sys.cost(R_affine[0])) {
+        std::swap(R_affine[0], R_affine[1]);
+        std::swap(t_affine[0], t_affine[1]);
+      }
+      starts[num_starts++] = R_affine[0];
+      if (method == Method::kAuto) starts[num_starts++] = R_affine[1];
+    } else if (affine_start) {
+      PoseResult r;
+      r.method = method;
+      r.status = Status::kDegenerate;
+      return r;
     }
   }
-  PoseResult r = finish(c, best.R, sys.translation(best.R), Method::kAuto,
-                        best.converged ? Status::kOk : Status::kNotConverged, best.iterations);
-  r.total_iterations = total_iterations;
+  if (!affine_start) {
+    const std::array<Eigen::Matrix3d, 2> R_persp = planar_perspective_rotations(planar, sys);
+    starts[num_starts++] = R_persp[0];
+    if (method == Method::kAuto) starts[num_starts++] = R_persp[1];
+  }
+  if (method == Method::kAffine) return finish(c, R_affine[0], t_affine[0], method, Status::kOk, 0);
+  if (method == Method::kPerspective)
+    return finish(c, starts[0], sys.translation(starts[0]), method, Status::kOk, 0);
+
+  int total_iterations = 0;
+  const Candidate best = best_refined(c, sys, starts, num_starts, tol, max_iterations, &total_iterations);
+  PoseResult r = finish_candidate(c, sys, best, method, total_iterations);
+  if (!r.R.allFinite()) return r;
+  const RefineResult mirror = refine_theorem6(
+      sys, mirrored_rotation(best.R, sys.centred_translation(best.R), planar.basis), tol, max_iterations);
+  r.total_iterations += mirror.iterations;
+  if (mirror.converged && !same_rotation(mirror.R, best.R)) {
+    AlternativePose& alt = r.alternatives[r.num_alternatives++];
+    alt.R = mirror.R;
+    alt.t = sys.translation(mirror.R);
+    const PoseFit fit = evaluate_pose(c, alt.R, alt.t);
+    alt.cost = fit.cost;
+    alt.reprojection_rms = fit.reprojection_rms;
+    alt.in_front = fit.num_behind == 0;
+    r.ambiguous = alt.in_front && alt.cost < kAmbiguousCostRatio * r.cost;
+  }
   return r;
 }
 
@@ -149,12 +238,13 @@ inline PoseResult solve(const Correspondences& c, const SolveOptions& options = 
     return r;
   };
   const Moments m = accumulate_moments(c);
-  if (m.num_effective < min_points(method)) return failed(Status::kTooFewPoints);
+  if (m.num_effective < min_points(method, ObjectShape::kPlanar)) return failed(Status::kTooFewPoints);
   const ObjectShape shape = classify_object(m);
   if (shape == ObjectShape::kDegenerate) return failed(Status::kDegenerate);
+  if (m.num_effective < min_points(method, shape)) return failed(Status::kTooFewPoints);
 
-  if (shape == ObjectShape::kPlanar) return failed(Status::kPlanarUnsupported);
   if (method == Method::kLhm) {
+    if (shape == ObjectShape::kPlanar) return failed(Status::kPlanarUnsupported);
     const PoseResult r = lhm(c, options.tol > 0.0 ? options.tol : kDefaultLhmTol, options.max_iterations);
     if (!r.success() && r.status != Status::kNotConverged) return failed(r.status);
     return detail::finish(c, r.R, r.t, method, r.status, r.iterations);
@@ -163,6 +253,7 @@ inline PoseResult solve(const Correspondences& c, const SolveOptions& options = 
   PerspectiveSystem sys;
   if (!build_perspective_system(m, &sys)) return failed(Status::kDegenerate);
   const double tol = options.tol > 0.0 ? options.tol : kDefaultTheorem6Tol;
+  if (shape == ObjectShape::kPlanar) return detail::solve_planar(c, m, sys, method, tol, options.max_iterations);
   if (method == Method::kAuto) return detail::solve_auto(c, m, sys, tol, options.max_iterations);
 
   Eigen::Matrix3d R;

@@ -1,0 +1,554 @@
+// napose/camera.hpp: camera models that map camera-frame points to pixels and back: pinhole K
+// (fx, fy, cx, cy, skew), OpenCV's radial-tangential distortion (4, 5 or 8 coefficients
+// k1 k2 p1 p2 [k3 [k4 k5 k6]], the rational model when k4..k6 are given) and OpenCV's fisheye
+// (equidistant, k1..k4) model.
+//
+// Frames and units: X_cam is a point (or any non-zero direction) in the camera frame, the camera
+// looking along +z; pixels are (u, v). K = [fx skew cx; 0 fy cy; 0 0 1] maps the distorted
+// normalized point (xd, yd) to the pixel: u = fx xd + skew yd + cx, v = fy yd + cy.
+//   radtan:  x = X/Z, y = Y/Z, r2 = x^2 + y^2,
+//            g = (1 + k1 r2 + k2 r2^2 + k3 r2^3) / (1 + k4 r2 + k5 r2^2 + k6 r2^3),
+//            xd = x g + 2 p1 x y + p2 (r2 + 2 x^2),  yd = y g + p1 (r2 + 2 y^2) + 2 p2 x y.
+//   fisheye: r = |(X, Y)|, theta = atan2(r, Z) (so that points with Z <= 0 project too),
+//            theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8),
+//            (xd, yd) = theta_d (X, Y) / r.
+// With skew = 0 these are exactly cv2.projectPoints and cv2.fisheye.projectPoints (whose alpha is
+// skew / fx).
+//
+// Valid range. A model is used only where it is one-to-one, so that unproject() inverts project():
+//   pinhole: Z > 0.
+//   radtan:  Z > 0, r2 < max_r2 (the first r2 where r g(r) stops increasing, or where the rational
+//            denominator vanishes; +inf when neither happens) and det(d(xd, yd) / d(x, y)) > 0 (the
+//            tangential terms do not fold the plane there).
+//   fisheye: theta < max_theta (the first theta where d theta_d / d theta reaches 0, at most pi).
+// max_r2, max_theta and max_theta_d are computed once by make_camera() from the coefficients.
+//
+// Everything here is a value computation: no exceptions, no heap allocation.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <optional>
+
+#include <Eigen/Core>
+
+#include "napose/validate.hpp"
+
+namespace napose {
+
+namespace detail {
+inline constexpr double kPi = 3.14159265358979323846;
+}  // namespace detail
+
+struct Camera {
+  enum class Model : std::uint8_t { kPinhole, kRadialTangential, kFisheye };
+
+  double fx = 1.0;
+  double fy = 1.0;
+  double cx = 0.0;
+  double cy = 0.0;
+  double skew = 0.0;
+  Model model = Model::kPinhole;
+  // OpenCV's order: radtan k1 k2 p1 p2 k3 k4 k5 k6; fisheye k1 k2 k3 k4. Unused entries are 0.
+  std::array<double, 8> k{};
+  int num_coefficients = 0;  // as given: 0 (pinhole), 4, 5 or 8 (radtan), 4 (fisheye)
+
+  // The valid range (see above), derived from k by make_camera(); not to be set by hand.
+  double max_r2 = std::numeric_limits<double>::infinity();
+  double max_theta = detail::kPi;
+  double max_theta_d = detail::kPi;
+
+  Eigen::Matrix3d K() const {
+    Eigen::Matrix3d K;
+    K << fx, skew, cx, 0.0, fy, cy, 0.0, 0.0, 1.0;
+    return K;
+  }
+  // Normalized errors -> pixel errors: the top-left 2x2 block of K.
+  Eigen::Matrix2d K2() const {
+    Eigen::Matrix2d K2;
+    K2 << fx, skew, 0.0, fy;
+    return K2;
+  }
+};
+
+constexpr const char* to_string(Camera::Model model) {
+  switch (model) {
+    case Camera::Model::kPinhole: return "pinhole";
+    case Camera::Model::kRadialTangential: return "radtan";
+    case Camera::Model::kFisheye: return "fisheye";
+  }
+  return "unknown";
+}
+
+enum class UnprojectStatus : std::uint8_t {
+  kOk = 0,
+  // Newton's method hit its iteration cap, or stalled, before the residual met the tolerance.
+  kNotConverged,
+  // The pixel has no preimage in the model's valid range: beyond the fisheye's largest theta_d,
+  // or where the radial-tangential distortion folds (its Jacobian is singular), or not finite.
+  kOutOfRange,
+};
+
+constexpr const char* to_string(UnprojectStatus status) {
+  switch (status) {
+    case UnprojectStatus::kOk: return "ok";
+    case UnprojectStatus::kNotConverged: return "not_converged";
+    case UnprojectStatus::kOutOfRange: return "out_of_range";
+  }
+  return "unknown";
+}
+
+struct UnprojectOptions {
+  double tol_px = 1e-10;    // converged when |project(bearing) - pixel| <= tol_px
+  int max_iterations = 50;  // Newton steps
+};
+
+namespace detail {
+
+constexpr int kMaxPolynomialDegree = 6;
+
+// p[0] + p[1] x + ... + p[degree] x^degree.
+inline double polynomial(const double* p, int degree, double x) {
+  double y = p[degree];
+  for (int i = degree - 1; i >= 0; --i) y = y * x + p[i];
+  return y;
+}
+
+// A root of p in [a, b], where p(a) = pa and p(b) have opposite signs, by bisection to the last bit.
+inline double bisect_root(const double* p, int degree, double a, double b, double pa) {
+  for (int i = 0; i < 2100; ++i) {
+    const double mid = 0.5 * (a + b);
+    if (!(mid > a && mid < b)) break;
+    const double pm = polynomial(p, degree, mid);
+    if (pm == 0.0) return mid;
+    if ((pm < 0.0) == (pa < 0.0)) {
+      a = mid;
+      pa = pm;
+    } else {
+      b = mid;
+    }
+  }
+  return 0.5 * (a + b);
+}
+
+// The real roots of p (degree <= kMaxPolynomialDegree) in [lo, hi], ascending, written to roots
+// (room for kMaxPolynomialDegree); returns how many. p is monotonic between the roots of p', found
+// the same way, so each such piece holds at most one root, found by bisection. A root of even
+// multiplicity counts only where p is exactly 0 at it.
+inline int real_roots(const double* p, int degree, double lo, double hi, double* roots) {
+  while (degree > 0 && p[degree] == 0.0) --degree;
+  if (degree == 0) return 0;
+  if (degree == 1) {
+    const double x = -p[0] / p[1];
+    if (!(x >= lo && x <= hi)) return 0;
+    roots[0] = x;
+    return 1;
+  }
+  double derivative[kMaxPolynomialDegree] = {};
+  for (int i = 0; i < degree; ++i) derivative[i] = (i + 1) * p[i + 1];
+  double critical[kMaxPolynomialDegree] = {};
+  const int num_critical = real_roots(derivative, degree - 1, lo, hi, critical);
+
+  int count = 0;
+  const auto add = [&](double x) {
+    if (count == 0 || x > roots[count - 1]) roots[count++] = x;
+  };
+  double a = lo;
+  double pa = polynomial(p, degree, lo);
+  for (int j = 0; j <= num_critical; ++j) {
+    const double b = j < num_critical ? critical[j] : hi;
+    const double pb = polynomial(p, degree, b);
+    if (pa == 0.0) {
+      add(a);
+    } else if (pb != 0.0 && (pa < 0.0) != (pb < 0.0)) {
+      add(bisect_root(p, degree, a, b, pa));
+    }
+    a = b;
+    pa = pb;
+  }
+  if (pa == 0.0) add(a);
+  return count;
+}
+
+// The smallest positive root of p, which has p(0) = 1 > 0 (+inf if none), searched up to Cauchy's
+// bound on the roots' magnitude (or up to hi, if smaller).
+inline double first_positive_root(const double* p, int degree, double hi) {
+  while (degree > 0 && p[degree] == 0.0) --degree;
+  if (degree == 0) return std::numeric_limits<double>::infinity();
+  double bound = 0.0;
+  for (int i = 0; i < degree; ++i) bound = std::fmax(bound, std::fabs(p[i] / p[degree]));
+  hi = std::fmin(hi, 1.0 + bound);
+  double roots[kMaxPolynomialDegree];
+  const int count = real_roots(p, degree, 0.0, hi, roots);
+  return count > 0 ? roots[0] : std::numeric_limits<double>::infinity();
+}
+
+// Radial-tangential distortion of the normalized point x (x = X/Z, y = Y/Z) and, if asked, its
+// Jacobian d(xd, yd) / d(x, y).
+inline Eigen::Vector2d radtan_distort(const Camera& c, const Eigen::Vector2d& point,
+                                      Eigen::Matrix2d* jacobian) {
+  const std::array<double, 8>& k = c.k;
+  const double x = point(0), y = point(1);
+  const double r2 = x * x + y * y;
+  const double numerator = 1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]));
+  const double denominator = 1.0 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]));
+  const double g = numerator / denominator;
+  const double p1 = k[2], p2 = k[3];
+  const double xy = x * y;
+  const Eigen::Vector2d distorted(x * g + 2.0 * p1 * xy + p2 * (r2 + 2.0 * x * x),
+                                  y * g + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * xy);
+  if (jacobian) {
+    const double d_numerator = k[0] + r2 * (2.0 * k[1] + 3.0 * r2 * k[4]);
+    const double d_denominator = k[5] + r2 * (2.0 * k[6] + 3.0 * r2 * k[7]);
+    const double dg = (d_numerator - g * d_denominator) / denominator;  // d g / d r2
+    const double off_diagonal = 2.0 * xy * dg + 2.0 * p1 * x + 2.0 * p2 * y;
+    *jacobian << g + 2.0 * x * x * dg + 2.0 * p1 * y + 6.0 * p2 * x, off_diagonal, off_diagonal,
+        g + 2.0 * y * y * dg + 6.0 * p1 * y + 2.0 * p2 * x;
+  }
+  return distorted;
+}
+
+inline double determinant(const Eigen::Matrix2d& A) { return A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0); }
+
+// Whether the normalized point lies in the radial-tangential model's valid range.
+inline bool radtan_in_range(const Camera& c, const Eigen::Vector2d& point) {
+  if (!(point.squaredNorm() < c.max_r2)) return false;
+  Eigen::Matrix2d jacobian;
+  radtan_distort(c, point, &jacobian);
+  return determinant(jacobian) > 0.0;
+}
+
+// theta_d / theta = 1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8 as a function of
+// t2 = theta^2, and its derivative with respect to t2.
+inline double fisheye_factor(const Camera& c, double t2, double* derivative) {
+  const std::array<double, 8>& k = c.k;
+  if (derivative) *derivative = k[0] + t2 * (2.0 * k[1] + t2 * (3.0 * k[2] + t2 * 4.0 * k[3]));
+  return 1.0 + t2 * (k[0] + t2 * (k[1] + t2 * (k[2] + t2 * k[3])));
+}
+
+inline double fisheye_theta_d(const Camera& c, double theta) {
+  return theta * fisheye_factor(c, theta * theta, nullptr);
+}
+
+// d theta_d / d theta.
+inline double fisheye_slope(const Camera& c, double theta) {
+  double d_factor;
+  const double t2 = theta * theta;
+  return fisheye_factor(c, t2, &d_factor) + 2.0 * t2 * d_factor;
+}
+
+// Fisheye distortion of the camera-frame point X ((xd, yd) = S (X, Y), S = theta_d / r) and, if
+// asked, its Jacobian d(xd, yd) / dX. Written with a = theta / r, which is smooth on the optical
+// axis (a series there), so that the Jacobian has no 1/r.
+inline Eigen::Vector2d fisheye_distort(const Camera& c, const Eigen::Vector3d& X,
+                                       Eigen::Matrix<double, 2, 3>* jacobian) {
+  const double x = X(0), y = X(1), z = X(2);
+  const double r2 = x * x + y * y;
+  const double rho = r2 + z * z;
+  double a;
+  Eigen::Vector3d grad_a;
+  if (z > 0.0 && r2 < 1e-6 * z * z) {
+    // atan(t) / t = h(w) with w = t^2 = r2 / z^2 <= 1e-6: the series is exact to double precision.
+    const double w = r2 / (z * z);
+    const double h = 1.0 + w * (-1.0 / 3.0 + w * (1.0 / 5.0 - w / 7.0));
+    const double dh = -1.0 / 3.0 + w * (2.0 / 5.0 - w * 3.0 / 7.0);
+    a = h / z;
+    const double z3 = z * z * z;
+    grad_a << 2.0 * dh * x / z3, 2.0 * dh * y / z3, -h / (z * z) - 2.0 * dh * r2 / (z3 * z);
+  } else {
+    const double r = std::sqrt(r2);
+    a = std::atan2(r, z) / r;
+    const double da = (z / rho - a) / r2;  // (d a / d r) / r
+    grad_a << da * x, da * y, -1.0 / rho;
+  }
+  const double theta = a * std::sqrt(r2);
+  const double t2 = theta * theta;
+  double d_factor;
+  const double factor = fisheye_factor(c, t2, &d_factor);
+  const double S = a * factor;
+  if (jacobian) {
+    // grad(theta^2) = 2 a (z x, z y, -r2) / rho; grad S = P grad a + a P' grad(theta^2).
+    const Eigen::Vector3d grad_t2 = (2.0 * a / rho) * Eigen::Vector3d(z * x, z * y, -r2);
+    const Eigen::Vector3d grad_S = factor * grad_a + a * d_factor * grad_t2;
+    jacobian->row(0) = x * grad_S.transpose();
+    jacobian->row(1) = y * grad_S.transpose();
+    (*jacobian)(0, 0) += S;
+    (*jacobian)(1, 1) += S;
+  }
+  return Eigen::Vector2d(S * x, S * y);
+}
+
+}  // namespace detail
+
+// Builds a camera, checking its parameters: fx, fy > 0, every value finite, and as many
+// coefficients as the model takes (pinhole: none; radtan: 4, 5 or 8; fisheye: 4). On success the
+// camera is written (with its valid range) and nullopt returned; otherwise the error names the
+// argument ("fx", "fy", "cx", "cy", "skew" or "dist") and *camera is left alone.
+inline std::optional<InputError> make_camera(Camera::Model model, double fx, double fy, double cx,
+                                             double cy, double skew, const double* coefficients,
+                                             int num_coefficients, Camera* camera) {
+  if (!std::isfinite(fx)) return InputError{"fx", "contains NaN or Inf", -1};
+  if (!std::isfinite(fy)) return InputError{"fy", "contains NaN or Inf", -1};
+  if (!std::isfinite(cx)) return InputError{"cx", "contains NaN or Inf", -1};
+  if (!std::isfinite(cy)) return InputError{"cy", "contains NaN or Inf", -1};
+  if (!std::isfinite(skew)) return InputError{"skew", "contains NaN or Inf", -1};
+  if (!(fx > 0.0)) return InputError{"fx", "must be > 0", -1};
+  if (!(fy > 0.0)) return InputError{"fy", "must be > 0", -1};
+  switch (model) {
+    case Camera::Model::kPinhole:
+      if (num_coefficients != 0)
+        return InputError{"dist",
+                          "the pinhole model takes no distortion coefficients (use model "
+                          "'radtan' or 'fisheye')",
+                          -1};
+      break;
+    case Camera::Model::kRadialTangential:
+      if (num_coefficients != 4 && num_coefficients != 5 && num_coefficients != 8)
+        return InputError{"dist",
+                          "the radtan model takes 4, 5 or 8 coefficients (k1 k2 p1 p2 [k3 [k4 "
+                          "k5 k6]])",
+                          -1};
+      break;
+    case Camera::Model::kFisheye:
+      if (num_coefficients != 4)
+        return InputError{"dist", "the fisheye model takes 4 coefficients (k1 k2 k3 k4)", -1};
+      break;
+  }
+  for (int i = 0; i < num_coefficients; ++i)
+    if (!std::isfinite(coefficients[i])) return InputError{"dist", "contains NaN or Inf", i};
+
+  Camera c;
+  c.fx = fx;
+  c.fy = fy;
+  c.cx = cx;
+  c.cy = cy;
+  c.skew = skew;
+  c.model = model;
+  c.num_coefficients = num_coefficients;
+  for (int i = 0; i < num_coefficients; ++i) c.k[i] = coefficients[i];
+
+  const std::array<double, 8>& k = c.k;
+  if (model == Camera::Model::kRadialTangential) {
+    // d(r g) / dr = (N D + 2 s (N' D - N D')) / D^2 with s = r^2, N = 1 + k1 s + k2 s^2 + k3 s^3,
+    // D = 1 + k4 s + k5 s^2 + k6 s^3: the first positive root of its numerator q or of D.
+    const double N[4] = {1.0, k[0], k[1], k[4]};
+    const double D[4] = {1.0, k[5], k[6], k[7]};
+    const double dN[3] = {k[0], 2.0 * k[1], 3.0 * k[4]};
+    const double dD[3] = {k[5], 2.0 * k[6], 3.0 * k[7]};
+    double q[7] = {};
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) q[i + j] += N[i] * D[j];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 4; ++j) q[i + j + 1] += 2.0 * (dN[i] * D[j] - N[j] * dD[i]);
+    const double inf = std::numeric_limits<double>::infinity();
+    c.max_r2 = std::fmin(detail::first_positive_root(q, 6, inf),
+                         detail::first_positive_root(D, 3, inf));
+  } else if (model == Camera::Model::kFisheye) {
+    // d theta_d / d theta = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3 + 9 k4 s^4 with s = theta^2.
+    const double slope[5] = {1.0, 3.0 * k[0], 5.0 * k[1], 7.0 * k[2], 9.0 * k[3]};
+    const double s = detail::first_positive_root(slope, 4, detail::kPi * detail::kPi);
+    c.max_theta = std::fmin(detail::kPi, std::sqrt(s));
+    c.max_theta_d = detail::fisheye_theta_d(c, c.max_theta);
+  }
+  *camera = c;
+  return std::nullopt;
+}
+
+// The same from an intrinsic matrix K (checked by validate_intrinsics(), errors name "K").
+inline std::optional<InputError> make_camera(Camera::Model model, const Eigen::Matrix3d& K,
+                                             const double* coefficients, int num_coefficients,
+                                             Camera* camera) {
+  if (const auto error = validate_intrinsics(K)) return error;
+  return make_camera(model, K(0, 0), K(1, 1), K(0, 2), K(1, 2), K(0, 1), coefficients,
+                     num_coefficients, camera);
+}
+
+// The largest angle (radians) between the optical axis and a point in the valid range along the
+// radius: pi/2 (pinhole), atan(sqrt(max_r2)) (radtan; the tangential terms' fold aside), max_theta
+// (fisheye).
+inline double max_angle(const Camera& c) {
+  switch (c.model) {
+    case Camera::Model::kPinhole: return detail::kPi / 2.0;
+    case Camera::Model::kRadialTangential: return std::atan(std::sqrt(c.max_r2));
+    case Camera::Model::kFisheye: return c.max_theta;
+  }
+  return 0.0;
+}
+
+// Whether X_cam (finite, non-zero) lies in the model's valid range (see the top of this file).
+inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X_cam) {
+  if (!X_cam.allFinite() || X_cam.isZero(0.0)) return false;
+  switch (c.model) {
+    case Camera::Model::kPinhole: return X_cam(2) > 0.0;
+    case Camera::Model::kRadialTangential:
+      return X_cam(2) > 0.0 && detail::radtan_in_range(c, X_cam.head<2>() / X_cam(2));
+    case Camera::Model::kFisheye:
+      return std::atan2(X_cam.head<2>().norm(), X_cam(2)) < c.max_theta;
+  }
+  return false;
+}
+
+// The pixel of X_cam and d pixel / d X_cam (2x3). Meaningful in the valid range (in_valid_range()).
+inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vector3d& X_cam,
+                                             Eigen::Matrix<double, 2, 3>* jacobian) {
+  Eigen::Vector2d distorted;
+  Eigen::Matrix<double, 2, 3> d_distorted;
+  if (c.model == Camera::Model::kFisheye) {
+    distorted = detail::fisheye_distort(c, X_cam, jacobian ? &d_distorted : nullptr);
+  } else {
+    const double inv_z = 1.0 / X_cam(2);
+    const Eigen::Vector2d normalized = X_cam.head<2>() * inv_z;
+    Eigen::Matrix<double, 2, 3> d_normalized;
+    if (jacobian)
+      d_normalized << inv_z, 0.0, -normalized(0) * inv_z, 0.0, inv_z, -normalized(1) * inv_z;
+    if (c.model == Camera::Model::kRadialTangential) {
+      Eigen::Matrix2d d_radtan;
+      distorted = detail::radtan_distort(c, normalized, jacobian ? &d_radtan : nullptr);
+      if (jacobian) d_distorted = d_radtan * d_normalized;
+    } else {
+      distorted = normalized;
+      if (jacobian) d_distorted = d_normalized;
+    }
+  }
+  if (jacobian) *jacobian = c.K2() * d_distorted;
+  return Eigen::Vector2d(c.fx * distorted(0) + c.skew * distorted(1) + c.cx,
+                         c.fy * distorted(1) + c.cy);
+}
+
+inline Eigen::Vector2d project(const Camera& c, const Eigen::Vector3d& X_cam) {
+  return project_with_jacobian(c, X_cam, nullptr);
+}
+
+// The unit bearing of a pixel: the inverse of project() on the valid range. The distortion is
+// inverted by Newton's method with the analytic Jacobian (radtan: in 2D, with a backtracking line
+// search that keeps the iterate in the valid range; fisheye: in theta, safeguarded by bisection on
+// the monotonic range), until |project(bearing) - pixel| <= options.tol_px. On any status but kOk
+// *bearing is NaN.
+inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
+                                 Eigen::Vector3d* bearing, const UnprojectOptions& options = {}) {
+  bearing->setConstant(std::numeric_limits<double>::quiet_NaN());
+  if (!pixel.allFinite()) return UnprojectStatus::kOutOfRange;
+  const double yd = (pixel(1) - c.cy) / c.fy;
+  const Eigen::Vector2d m((pixel(0) - c.cx - c.skew * yd) / c.fx, yd);
+  const Eigen::Matrix2d K2 = c.K2();
+
+  switch (c.model) {
+    case Camera::Model::kPinhole: {
+      *bearing = Eigen::Vector3d(m(0), m(1), 1.0).normalized();
+      return UnprojectStatus::kOk;
+    }
+    case Camera::Model::kRadialTangential: {
+      Eigen::Vector2d x = m;
+      while (!detail::radtan_in_range(c, x)) x *= 0.5;  // reaches the origin's neighbourhood
+      Eigen::Matrix2d J;
+      Eigen::Vector2d error = detail::radtan_distort(c, x, &J) - m;
+      double residual = (K2 * error).norm();
+      for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
+        if (residual <= options.tol_px) {
+          *bearing = Eigen::Vector3d(x(0), x(1), 1.0).normalized();
+          return UnprojectStatus::kOk;
+        }
+        if (iteration == options.max_iterations) break;
+        const double det = detail::determinant(J);
+        if (!(det > 0.0)) return UnprojectStatus::kOutOfRange;
+        const Eigen::Vector2d step =
+            -Eigen::Vector2d(J(1, 1) * error(0) - J(0, 1) * error(1),
+                             -J(1, 0) * error(0) + J(0, 0) * error(1)) /
+            det;
+        bool accepted = false;
+        bool left_range = false;
+        double lambda = 1.0;
+        for (int halving = 0; halving < 60 && !accepted; ++halving, lambda *= 0.5) {
+          const Eigen::Vector2d trial = x + lambda * step;
+          if (!detail::radtan_in_range(c, trial)) {
+            left_range = true;
+            continue;
+          }
+          Eigen::Matrix2d J_trial;
+          const Eigen::Vector2d error_trial = detail::radtan_distort(c, trial, &J_trial) - m;
+          const double residual_trial = (K2 * error_trial).norm();
+          if (residual_trial < residual) {
+            x = trial;
+            J = J_trial;
+            error = error_trial;
+            residual = residual_trial;
+            accepted = true;
+          }
+        }
+        if (!accepted)
+          return left_range ? UnprojectStatus::kOutOfRange : UnprojectStatus::kNotConverged;
+      }
+      return UnprojectStatus::kNotConverged;
+    }
+    case Camera::Model::kFisheye: {
+      const double theta_d = m.norm();
+      if (theta_d == 0.0) {
+        *bearing = Eigen::Vector3d(0.0, 0.0, 1.0);
+        return UnprojectStatus::kOk;
+      }
+      if (!(theta_d < c.max_theta_d)) return UnprojectStatus::kOutOfRange;
+      const Eigen::Vector2d direction = m / theta_d;
+      const double px_per_radian = (K2 * direction).norm();
+      // theta_d(theta) increases on [0, max_theta] from 0 to max_theta_d > theta_d.
+      double lo = 0.0, hi = c.max_theta;
+      double theta = std::fmin(theta_d, 0.5 * (lo + hi));
+      for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
+        const double f = detail::fisheye_theta_d(c, theta) - theta_d;
+        if (std::fabs(f) * px_per_radian <= options.tol_px) {
+          *bearing << std::sin(theta) * direction, std::cos(theta);
+          return UnprojectStatus::kOk;
+        }
+        if (iteration == options.max_iterations) break;
+        if (f < 0.0) {
+          lo = theta;
+        } else {
+          hi = theta;
+        }
+        double next = theta - f / detail::fisheye_slope(c, theta);
+        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+        if (next == theta) break;
+        theta = next;
+      }
+      return UnprojectStatus::kNotConverged;
+    }
+  }
+  return UnprojectStatus::kOutOfRange;
+}
+
+// Checks of the arguments of project() and unproject() over rows of an array; the errors name the
+// argument ("points_cam", "pixels"), the problem and the row.
+inline std::optional<InputError> validate_points(const Camera& c, const double* points_cam, int n) {
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Map<const Eigen::Vector3d> X(points_cam + 3 * i);
+    if (!X.allFinite()) return InputError{"points_cam", "contains NaN or Inf", i};
+    if (X.isZero(0.0)) return InputError{"points_cam", "has zero length", i};
+    if (in_valid_range(c, X)) continue;
+    switch (c.model) {
+      case Camera::Model::kPinhole:
+        return InputError{"points_cam", "is behind the camera (z <= 0)", i};
+      case Camera::Model::kRadialTangential:
+        if (!(X(2) > 0.0)) return InputError{"points_cam", "is behind the camera (z <= 0)", i};
+        return InputError{"points_cam",
+                          "is outside the radial-tangential model's valid range (where the "
+                          "distortion folds)",
+                          i};
+      case Camera::Model::kFisheye:
+        return InputError{"points_cam",
+                          "is outside the fisheye model's valid range (angle from the optical "
+                          "axis beyond the largest where theta_d still increases)",
+                          i};
+    }
+  }
+  return std::nullopt;
+}
+
+inline std::optional<InputError> validate_pixels(const double* pixels, int n) {
+  for (int i = 0; i < n; ++i)
+    if (!(std::isfinite(pixels[2 * i]) && std::isfinite(pixels[2 * i + 1])))
+      return InputError{"pixels", "contains NaN or Inf", i};
+  return std::nullopt;
+}
+
+}  // namespace napose

@@ -1,0 +1,125 @@
+// napose/planar.hpp: planar objects (markers, chessboards), which the paper does not treat.
+//
+// When the centred object points are coplanar, p~_i = a_i e1 + b_i e2 in an orthonormal frame
+// [e1 e2 e3] of their plane (e3 the normal, from the scatter S2[0]), and R p~_i = M (a_i, b_i)^T with
+// M = R [e1 e2] (3x2, orthonormal columns). The elimination of Theorem 5 then gives a 6x6 Omega'
+// in vec(M) (reduced_gram<2> of the in-plane moments); rank(Omega') <= min(6, 2n - 3), so n >= 4
+// coplanar points fix M up to scale. The eigenvector of its smallest eigenvalue is projected on the
+// nearest matrix with orthonormal columns (Lemma 1 transposed: U V^T of its SVD), completed by
+// r3 = m1 x m2, with the sign that puts the centroid in front of the camera.
+//
+// The affine case: A = D~ P~'^+ (2x2) = s P2 M. Completing its columns (a, b) to s times orthonormal
+// 3-vectors needs s^2 = ((|a|^2 + |b|^2) + sqrt((|a|^2 - |b|^2)^2 + 4 (a.b)^2)) / 2 and depth components
+// z1 = sqrt(s^2 - |a|^2) / s, z2 = -sign(a.b) sqrt(s^2 - |b|^2) / s, or both negated: the two-fold
+// ambiguity of a planar target under weak perspective.
+//
+// The mirror of a pose: reflecting M through the plane orthogonal to the centroid's sight ray v,
+// M' = (I - 2 v v^T) M, is exactly the other affine solution; under perspective it is a start from
+// which Theorem 6 reaches the other local minimum of J.
+#pragma once
+
+#include <array>
+#include <cmath>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+
+#include "napose/moments.hpp"
+#include "napose/perspective.hpp"
+
+namespace napose {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+using Matrix32d = Eigen::Matrix<double, 3, 2>;
+
+// Columns e1, e2 span the plane of the centred points (largest spread first), e3 = e1 x e2.
+inline Eigen::Matrix3d plane_basis(const Moments& m) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(m.S2[0]);
+  Eigen::Matrix3d basis;
+  basis.col(0) = eig.eigenvectors().col(2);
+  basis.col(1) = eig.eigenvectors().col(1);
+  basis.col(2) = basis.col(0).cross(basis.col(1));
+  return basis;
+}
+
+// The rotation whose first two columns, in the plane frame, are closest to M: R = [C, c1 x c2] B^T,
+// C = U V^T from the SVD of M.
+inline Eigen::Matrix3d rotation_from_plane_columns(const Matrix32d& M, const Eigen::Matrix3d& basis) {
+  const Eigen::JacobiSVD<Matrix32d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Matrix32d C = svd.matrixU().leftCols<2>() * svd.matrixV().transpose();
+  Eigen::Matrix3d R_plane;
+  R_plane << C.col(0), C.col(1), C.col(0).cross(C.col(1));
+  return R_plane * basis.transpose();
+}
+
+struct PlanarSystem {
+  Matrix6d omega;
+  Eigen::Matrix<double, 3, 6> T;
+  Eigen::Matrix3d basis;
+};
+
+inline PlanarSystem build_planar_system(const Moments& m, const PerspectiveSystem& sys) {
+  PlanarSystem planar;
+  planar.basis = plane_basis(m);
+  const Eigen::Matrix<double, 3, 2> B2 = planar.basis.leftCols<2>();
+  std::array<Eigen::Matrix2d, 4> S2;
+  std::array<Eigen::Vector2d, 4> m1;
+  for (int k = 0; k < 4; ++k) {
+    S2[k] = B2.transpose() * m.S2[k] * B2;
+    m1[k] = B2.transpose() * m.m1[k];
+  }
+  reduced_gram<2>(S2, m1, sys.beta, &planar.omega, &planar.T);
+  return planar;
+}
+
+// Planar Theorem 5: both signs of the eigenvector of Omega's smallest eigenvalue, the one with the
+// centroid in front of the camera (t_centred z > 0) first.
+inline std::array<Eigen::Matrix3d, 2> planar_perspective_rotations(const PlanarSystem& planar,
+                                                                   const PerspectiveSystem& sys) {
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(planar.omega);
+  const Vector6d c = eig.eigenvectors().col(0);
+  const Matrix32d M = Eigen::Map<const Eigen::Matrix<double, 3, 2, Eigen::RowMajor>>(c.data());
+  std::array<Eigen::Matrix3d, 2> R = {rotation_from_plane_columns(M, planar.basis),
+                                      rotation_from_plane_columns(-M, planar.basis)};
+  if (sys.centred_translation(R[0]).z() < 0.0) std::swap(R[0], R[1]);
+  return R;
+}
+
+// Planar Theorem 4: the two weak-perspective poses. Returns false when A is (numerically) zero.
+inline bool planar_affine_poses(const Moments& m, const Eigen::Matrix3d& basis,
+                                std::array<Eigen::Matrix3d, 2>* R, std::array<Eigen::Vector3d, 2>* t) {
+  const Eigen::Matrix<double, 3, 2> B2 = basis.leftCols<2>();
+  const Eigen::Matrix2d P = B2.transpose() * m.S2[0] * B2;
+  Eigen::Matrix2d DP;
+  DP << m.m1[1].transpose() * B2, m.m1[2].transpose() * B2;
+  const Eigen::Matrix2d A = DP * P.inverse();
+  const double a = A.col(0).squaredNorm(), b = A.col(1).squaredNorm(), ab = A.col(0).dot(A.col(1));
+  const double s2 = 0.5 * ((a + b) + std::sqrt((a - b) * (a - b) + 4.0 * ab * ab));
+  if (!(s2 > 0.0) || !std::isfinite(s2)) return false;
+  const double s = std::sqrt(s2);
+  const double z1 = std::sqrt(std::max(0.0, s2 - a)) / s;
+  const double z2 = (ab > 0.0 ? -1.0 : 1.0) * std::sqrt(std::max(0.0, s2 - b)) / s;
+  const Eigen::Vector2d d_avg(m.m0[1] / m.m0[0], m.m0[2] / m.m0[0]);
+  for (int k = 0; k < 2; ++k) {
+    const double sign = k == 0 ? 1.0 : -1.0;
+    Matrix32d M;
+    M << A / s, sign * z1, sign * z2;
+    (*R)[k] = rotation_from_plane_columns(M, basis);
+    (*t)[k] << d_avg / s - (*R)[k].topRows<2>() * m.centroid, 1.0 / s;
+  }
+  return true;
+}
+
+// The start of the other local minimum: M reflected through the plane orthogonal to the sight ray
+// of the centroid (camera frame, t_centred).
+inline Eigen::Matrix3d mirrored_rotation(const Eigen::Matrix3d& R, const Eigen::Vector3d& t_centred,
+                                         const Eigen::Matrix3d& basis) {
+  const Eigen::Vector3d v = t_centred.normalized();
+  const Matrix32d M = R * basis.leftCols<2>();
+  return rotation_from_plane_columns(M - 2.0 * v * (v.transpose() * M), basis);
+}
+
+}  // namespace napose
