@@ -115,7 +115,9 @@ inline bool same_rotation(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 }
 
 // Refines every start with Theorem 6, starting from the one of least cost, and keeps the best.
-// A start clearly worse than a candidate with every point in front is abandoned (refine.hpp).
+// A start clearly worse than a candidate with every point in front is abandoned (refine.hpp), and a
+// start close to where an earlier one ended is skipped.
+constexpr double kSameBasinRad = 0.1;
 template <std::size_t N>
 Candidate best_refined(const Correspondences& c, const PerspectiveSystem& sys,
                        const std::array<Eigen::Matrix3d, N>& starts, int num_starts, double tol,
@@ -129,10 +131,19 @@ Candidate best_refined(const Correspondences& c, const PerspectiveSystem& sys,
   std::sort(order.begin(), order.begin() + num_starts,
             [&](int a, int b) { return start_cost[a] < start_cost[b]; });
   Candidate best;
+  std::array<Eigen::Matrix3d, N> minima;  // where the starts refined so far ended
+  int num_minima = 0;
   for (int k = 0; k < num_starts; ++k) {
-    const double abandon_cost = best.in_front ? 4.0 * best.cost : std::numeric_limits<double>::infinity();
-    const RefineResult refined = refine_theorem6(sys, starts[order[k]], tol, max_iterations, abandon_cost);
+    const Eigen::Matrix3d& start = starts[order[k]];
+    // A start within kSameBasinRad of a minimum already reached would reach it again.
+    bool known_basin = false;
+    for (int j = 0; j < num_minima && !known_basin; ++j)
+      known_basin = rotation_vector(start * minima[j].transpose()).norm() < kSameBasinRad;
+    if (known_basin) continue;
+    const double abandon_cost = best.in_front ? best.cost : std::numeric_limits<double>::infinity();
+    const RefineResult refined = refine_theorem6(sys, start, tol, max_iterations, abandon_cost);
     *total_iterations += refined.iterations;
+    minima[num_minima++] = refined.R;
     if (refined.abandoned) continue;
     if (best.in_front && !(refined.cost < best.cost)) continue;  // cannot win: skip the O(n) check
     const Candidate candidate = make_candidate(c, sys, refined);
