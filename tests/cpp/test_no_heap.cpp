@@ -1,0 +1,68 @@
+// The solvers allocate nothing on the heap: every sum is fixed-size, whatever n is.
+// The whole test executable is built with EIGEN_RUNTIME_NO_MALLOC (CMakeLists.txt), so Eigen
+// asserts on any heap allocation while it is forbidden; operator new is counted as well.
+#include <doctest/doctest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "napose/lhm.hpp"
+#include "napose/solve.hpp"
+#include "scene.hpp"
+
+namespace {
+std::atomic<long> g_new_calls{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  ++g_new_calls;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) {
+  ++g_new_calls;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+using napose::Method;
+using namespace napose_test;
+
+TEST_CASE("lhm and solve allocate nothing") {
+  Rng rng(41);
+  Scene s = random_front_scene(rng, 300, 10.0);
+  s.add_image_noise(rng, 1e-3);
+  s.random_weights(rng);
+  const napose::Correspondences c = s.view();
+  // Warm up function-local statics outside the measured region.
+  napose::solve(c);
+
+  for (Method method : {Method::kAuto, Method::kAffine, Method::kPerspective, Method::kAffineIter,
+                        Method::kPerspectiveIter, Method::kLhm}) {
+    napose::SolveOptions options;
+    options.method = method;
+    const long before = g_new_calls.load();
+    Eigen::internal::set_is_malloc_allowed(false);
+    const napose::PoseResult r = napose::solve(c, options);
+    Eigen::internal::set_is_malloc_allowed(true);
+    const long calls = g_new_calls.load() - before;
+    const std::string name = napose::to_string(method);
+    CAPTURE(name);
+    CHECK(r.success());
+    CHECK(calls == 0);
+  }
+  const long before = g_new_calls.load();
+  Eigen::internal::set_is_malloc_allowed(false);
+  const napose::PoseResult r = napose::lhm(c);
+  Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(g_new_calls.load() - before == 0);
+  CHECK(r.success());
+}
