@@ -8,9 +8,6 @@ import pytest
 import napose
 import scenes
 
-NON_LHM = tuple(m for m in scenes.ALL_METHODS if m != "lhm")
-
-
 def _observe(rng, p, noise=0.0):
     """Images of world points p by a random camera placed 8 units in front of their centroid."""
     R = scenes.random_rotation(rng)
@@ -62,20 +59,10 @@ def test_identical_image_points_are_degenerate(rng, method):
         assert res.status == "degenerate", (n, res.status)
 
 
-@pytest.mark.parametrize("method", NON_LHM)
-@pytest.mark.parametrize("noise", [0.0, 1e-3])
-def test_coplanar_points_are_planar_unsupported(rng, method, noise):
-    for n in (6, 10, 50):
-        p = _coplanar(rng, n)
-        d, _, _ = _observe(rng, p, noise)
-        res = napose.solve(p, d, method=method)
-        assert not res.success
-        assert res.status == "planar_unsupported", (n, res.status)
-
-
 def test_lhm_coplanar_never_claims_a_wrong_pose(rng):
-    """LHM handles planar objects in principle (objpose.m does); napose may either solve them or
-    report a failure status, but a claimed success must be the true pose on noise-free data."""
+    """LHM handles planar objects in principle (objpose.m does), but it stops in the mirror local
+    minimum of a planar target; napose refuses planar input to it (the other methods solve it, see
+    test_planar.py). A claimed success must be the true pose on noise-free data."""
     for n in (6, 10, 50):
         p = _coplanar(rng, n)
         d, R, t = _observe(rng, p)
