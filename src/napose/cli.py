@@ -1,4 +1,4 @@
-"""The ``napose`` command line: ``napose demo`` and ``napose reproduce``."""
+"""The ``napose`` command line: ``napose demo``, ``napose realdata`` and ``napose reproduce``."""
 
 from __future__ import annotations
 
@@ -58,6 +58,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     demo.configure(demo_parser)
     demo_parser.set_defaults(run=demo.run)
+
+    from napose import realdata
+
+    realdata_parser = commands.add_parser(
+        "realdata",
+        help="napose on OpenCV's chessboard views and a COLMAP scene, against their reference poses",
+        description=realdata.__doc__,
+    )
+    realdata.configure(realdata_parser)
+    realdata_parser.set_defaults(run=realdata.run)
 
     reproduce_parser = commands.add_parser(
         "reproduce", help="run the paper's experiment", add_help=False
