@@ -17,9 +17,11 @@
 //
 // Valid range. A model is used only where it is one-to-one, so that unproject() inverts project():
 //   pinhole: Z > 0.
-//   radtan:  Z > 0, r2 < max_r2 (the first r2 where r g(r) stops increasing, or where the rational
-//            denominator vanishes; +inf when neither happens) and det(d(xd, yd) / d(x, y)) > 0 (the
-//            tangential terms do not fold the plane there).
+//   radtan:  Z > 0 and r2 < max_r2: the largest disc around the axis on which the distortion's
+//            Jacobian d(xd, yd) / d(x, y) (symmetric) stays positive definite. It ends where r g(r)
+//            stops increasing, where the rational denominator vanishes, or where the tangential
+//            terms fold the plane, whichever comes first (+inf when none does). On the disc the
+//            distortion is the gradient of a strictly convex function, hence one-to-one.
 //   fisheye: theta < max_theta (the first theta where d theta_d / d theta reaches 0, at most pi).
 // max_r2, max_theta and max_theta_d are computed once by make_camera() from the coefficients.
 //
@@ -38,9 +40,9 @@
 
 namespace napose {
 
-namespace detail {
+namespace camera_detail {
 inline constexpr double kPi = 3.14159265358979323846;
-}  // namespace detail
+}  // namespace camera_detail
 
 struct Camera {
   enum class Model : std::uint8_t { kPinhole, kRadialTangential, kFisheye };
@@ -57,8 +59,8 @@ struct Camera {
 
   // The valid range (see above), derived from k by make_camera(); not to be set by hand.
   double max_r2 = std::numeric_limits<double>::infinity();
-  double max_theta = detail::kPi;
-  double max_theta_d = detail::kPi;
+  double max_theta = camera_detail::kPi;
+  double max_theta_d = camera_detail::kPi;
 
   Eigen::Matrix3d K() const {
     Eigen::Matrix3d K;
@@ -101,11 +103,11 @@ constexpr const char* to_string(UnprojectStatus status) {
 }
 
 struct UnprojectOptions {
-  double tol_px = 1e-10;    // converged when |project(bearing) - pixel| <= tol_px
-  int max_iterations = 50;  // Newton steps
+  double tol_px = 1e-10;    // converged when |project(bearing) - pixel| <= tol_px (see unproject())
+  int max_iterations = 50;  // Newton steps (radtan: 2D steps after the radial start)
 };
 
-namespace detail {
+namespace camera_detail {
 
 constexpr int kMaxPolynomialDegree = 6;
 
@@ -116,7 +118,8 @@ inline double polynomial(const double* p, int degree, double x) {
   return y;
 }
 
-// A root of p in [a, b], where p(a) = pa and p(b) have opposite signs, by bisection to the last bit.
+// A root of p in [a, b], where p(a) = pa and p(b) have opposite signs, by bisection to the last
+// bit.
 inline double bisect_root(const double* p, int degree, double a, double b, double pa) {
   for (int i = 0; i < 2100; ++i) {
     const double mid = 0.5 * (a + b);
@@ -185,6 +188,53 @@ inline double first_positive_root(const double* p, int degree, double hi) {
   return count > 0 ? roots[0] : std::numeric_limits<double>::infinity();
 }
 
+// The radial factor g(r2) of the radial-tangential model and d g / d r2.
+inline double radial_factor(const Camera& c, double r2, double* derivative) {
+  const std::array<double, 8>& k = c.k;
+  const double numerator = 1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]));
+  const double denominator = 1.0 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]));
+  const double g = numerator / denominator;
+  if (derivative) {
+    const double d_numerator = k[0] + r2 * (2.0 * k[1] + 3.0 * r2 * k[4]);
+    const double d_denominator = k[5] + r2 * (2.0 * k[6] + 3.0 * r2 * k[7]);
+    *derivative = (d_numerator - g * d_denominator) / denominator;
+  }
+  return g;
+}
+
+// The undistorted radius r of the radial part alone, r g(r^2) = rho, by Newton's method safeguarded
+// by bisection: r g increases on [0, sqrt(max_r2)), and without bound when max_r2 is infinite. The
+// start of the 2D Newton iteration (which adds the tangential terms); when rho lies beyond the
+// range, a radius just inside it.
+inline double radial_inverse(const Camera& c, double rho) {
+  const auto f = [&](double r) { return r * radial_factor(c, r * r, nullptr) - rho; };
+  double lo = 0.0, hi;
+  if (std::isfinite(c.max_r2)) {
+    hi = std::sqrt(c.max_r2);
+    if (!(f(hi) > 0.0)) return 0.999 * hi;
+  } else {
+    hi = std::fmax(rho, 1.0);
+    for (int i = 0; i < 1000 && !(f(hi) > 0.0); ++i) hi *= 2.0;
+  }
+  double r = std::fmin(rho, 0.5 * hi);
+  for (int iteration = 0; iteration < 200; ++iteration) {
+    double dg;
+    const double g = radial_factor(c, r * r, &dg);
+    const double value = r * g - rho;
+    if (value == 0.0) break;
+    if (value < 0.0) {
+      lo = r;
+    } else {
+      hi = r;
+    }
+    double next = r - value / (g + 2.0 * r * r * dg);
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (next == r) break;
+    r = next;
+  }
+  return r;
+}
+
 // Radial-tangential distortion of the normalized point x (x = X/Z, y = Y/Z) and, if asked, its
 // Jacobian d(xd, yd) / d(x, y).
 inline Eigen::Vector2d radtan_distort(const Camera& c, const Eigen::Vector2d& point,
@@ -192,17 +242,13 @@ inline Eigen::Vector2d radtan_distort(const Camera& c, const Eigen::Vector2d& po
   const std::array<double, 8>& k = c.k;
   const double x = point(0), y = point(1);
   const double r2 = x * x + y * y;
-  const double numerator = 1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]));
-  const double denominator = 1.0 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]));
-  const double g = numerator / denominator;
+  double dg = 0.0;  // d g / d r2
+  const double g = radial_factor(c, r2, jacobian ? &dg : nullptr);
   const double p1 = k[2], p2 = k[3];
   const double xy = x * y;
   const Eigen::Vector2d distorted(x * g + 2.0 * p1 * xy + p2 * (r2 + 2.0 * x * x),
                                   y * g + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * xy);
   if (jacobian) {
-    const double d_numerator = k[0] + r2 * (2.0 * k[1] + 3.0 * r2 * k[4]);
-    const double d_denominator = k[5] + r2 * (2.0 * k[6] + 3.0 * r2 * k[7]);
-    const double dg = (d_numerator - g * d_denominator) / denominator;  // d g / d r2
     const double off_diagonal = 2.0 * xy * dg + 2.0 * p1 * x + 2.0 * p2 * y;
     *jacobian << g + 2.0 * x * x * dg + 2.0 * p1 * y + 6.0 * p2 * x, off_diagonal, off_diagonal,
         g + 2.0 * y * y * dg + 6.0 * p1 * y + 2.0 * p2 * x;
@@ -210,14 +256,28 @@ inline Eigen::Vector2d radtan_distort(const Camera& c, const Eigen::Vector2d& po
   return distorted;
 }
 
-inline double determinant(const Eigen::Matrix2d& A) { return A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0); }
+inline double determinant(const Eigen::Matrix2d& A) {
+  return A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0);
+}
 
-// Whether the normalized point lies in the radial-tangential model's valid range.
+// The smallest determinant of the radial-tangential Jacobian over the circle r2 = x^2 + y^2.
+// With a = 2 r2 g'(r2), B = 8 g + 2 a and t = p1 y + p2 x, which ranges over [-P r, P r] on the
+// circle (P^2 = p1^2 + p2^2), the determinant is g (g + a) + B t + 16 t^2 - 4 P^2 r2: a convex
+// quadratic in t, minimized at t = -B / 32 or at an end of the range.
+inline double min_jacobian_determinant(const Camera& c, double r2) {
+  double dg;
+  const double g = radial_factor(c, r2, &dg);
+  const double a = 2.0 * r2 * dg;
+  const double B = 8.0 * g + 2.0 * a;
+  const double P2 = c.k[2] * c.k[2] + c.k[3] * c.k[3];
+  const double t_max = std::sqrt(P2 * r2);
+  const double t = std::fabs(B) / 32.0 <= t_max ? -B / 32.0 : (B > 0.0 ? -t_max : t_max);
+  return g * (g + a) + B * t + 16.0 * t * t - 4.0 * P2 * r2;
+}
+
+// Whether the normalized point lies in the radial-tangential model's valid range (the disc).
 inline bool radtan_in_range(const Camera& c, const Eigen::Vector2d& point) {
-  if (!(point.squaredNorm() < c.max_r2)) return false;
-  Eigen::Matrix2d jacobian;
-  radtan_distort(c, point, &jacobian);
-  return determinant(jacobian) > 0.0;
+  return point.squaredNorm() < c.max_r2;
 }
 
 // theta_d / theta = 1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8 as a function of
@@ -280,7 +340,7 @@ inline Eigen::Vector2d fisheye_distort(const Camera& c, const Eigen::Vector3d& X
   return Eigen::Vector2d(S * x, S * y);
 }
 
-}  // namespace detail
+}  // namespace camera_detail
 
 // Builds a camera, checking its parameters: fx, fy > 0, every value finite, and as many
 // coefficients as the model takes (pinhole: none; radtan: 4, 5 or 8; fisheye: 4). On success the
@@ -343,14 +403,44 @@ inline std::optional<InputError> make_camera(Camera::Model model, double fx, dou
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 4; ++j) q[i + j + 1] += 2.0 * (dN[i] * D[j] - N[j] * dD[i]);
     const double inf = std::numeric_limits<double>::infinity();
-    c.max_r2 = std::fmin(detail::first_positive_root(q, 6, inf),
-                         detail::first_positive_root(D, 3, inf));
+    c.max_r2 = std::fmin(camera_detail::first_positive_root(q, 6, inf),
+                         camera_detail::first_positive_root(D, 3, inf));
+    // The tangential terms can fold the plane earlier: the first radius where the smallest
+    // Jacobian determinant over its circle reaches 0, found on a grid of angles from the axis
+    // (steps of 0.02 degrees) and refined by bisection.
+    if (k[2] != 0.0 || k[3] != 0.0) {
+      constexpr int kSteps = 4096;
+      const double step = 0.5 * camera_detail::kPi / kSteps;
+      double previous = 0.0;
+      for (int i = 1; i < kSteps; ++i) {
+        const double angle = i * step;
+        const double r2 = std::tan(angle) * std::tan(angle);
+        if (!(r2 < c.max_r2)) break;
+        if (camera_detail::min_jacobian_determinant(c, r2) > 0.0) {
+          previous = angle;
+          continue;
+        }
+        double lo = previous, hi = angle;
+        for (int j = 0; j < 200; ++j) {
+          const double mid = 0.5 * (lo + hi);
+          if (!(mid > lo && mid < hi)) break;
+          if (camera_detail::min_jacobian_determinant(c, std::tan(mid) * std::tan(mid)) > 0.0) {
+            lo = mid;
+          } else {
+            hi = mid;
+          }
+        }
+        c.max_r2 = std::tan(lo) * std::tan(lo);
+        break;
+      }
+    }
   } else if (model == Camera::Model::kFisheye) {
     // d theta_d / d theta = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3 + 9 k4 s^4 with s = theta^2.
     const double slope[5] = {1.0, 3.0 * k[0], 5.0 * k[1], 7.0 * k[2], 9.0 * k[3]};
-    const double s = detail::first_positive_root(slope, 4, detail::kPi * detail::kPi);
-    c.max_theta = std::fmin(detail::kPi, std::sqrt(s));
-    c.max_theta_d = detail::fisheye_theta_d(c, c.max_theta);
+    constexpr double kPi = camera_detail::kPi;
+    const double s = camera_detail::first_positive_root(slope, 4, kPi * kPi);
+    c.max_theta = std::fmin(kPi, std::sqrt(s));
+    c.max_theta_d = camera_detail::fisheye_theta_d(c, c.max_theta);
   }
   *camera = c;
   return std::nullopt;
@@ -365,12 +455,11 @@ inline std::optional<InputError> make_camera(Camera::Model model, const Eigen::M
                      num_coefficients, camera);
 }
 
-// The largest angle (radians) between the optical axis and a point in the valid range along the
-// radius: pi/2 (pinhole), atan(sqrt(max_r2)) (radtan; the tangential terms' fold aside), max_theta
-// (fisheye).
+// The valid range as the largest angle (radians) between the optical axis and a point: pi/2
+// (pinhole), atan(sqrt(max_r2)) (radtan), max_theta (fisheye).
 inline double max_angle(const Camera& c) {
   switch (c.model) {
-    case Camera::Model::kPinhole: return detail::kPi / 2.0;
+    case Camera::Model::kPinhole: return camera_detail::kPi / 2.0;
     case Camera::Model::kRadialTangential: return std::atan(std::sqrt(c.max_r2));
     case Camera::Model::kFisheye: return c.max_theta;
   }
@@ -383,7 +472,7 @@ inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X_cam) {
   switch (c.model) {
     case Camera::Model::kPinhole: return X_cam(2) > 0.0;
     case Camera::Model::kRadialTangential:
-      return X_cam(2) > 0.0 && detail::radtan_in_range(c, X_cam.head<2>() / X_cam(2));
+      return X_cam(2) > 0.0 && camera_detail::radtan_in_range(c, X_cam.head<2>() / X_cam(2));
     case Camera::Model::kFisheye:
       return std::atan2(X_cam.head<2>().norm(), X_cam(2)) < c.max_theta;
   }
@@ -396,7 +485,7 @@ inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vecto
   Eigen::Vector2d distorted;
   Eigen::Matrix<double, 2, 3> d_distorted;
   if (c.model == Camera::Model::kFisheye) {
-    distorted = detail::fisheye_distort(c, X_cam, jacobian ? &d_distorted : nullptr);
+    distorted = camera_detail::fisheye_distort(c, X_cam, jacobian ? &d_distorted : nullptr);
   } else {
     const double inv_z = 1.0 / X_cam(2);
     const Eigen::Vector2d normalized = X_cam.head<2>() * inv_z;
@@ -405,7 +494,7 @@ inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vecto
       d_normalized << inv_z, 0.0, -normalized(0) * inv_z, 0.0, inv_z, -normalized(1) * inv_z;
     if (c.model == Camera::Model::kRadialTangential) {
       Eigen::Matrix2d d_radtan;
-      distorted = detail::radtan_distort(c, normalized, jacobian ? &d_radtan : nullptr);
+      distorted = camera_detail::radtan_distort(c, normalized, jacobian ? &d_radtan : nullptr);
       if (jacobian) d_distorted = d_radtan * d_normalized;
     } else {
       distorted = normalized;
@@ -422,12 +511,15 @@ inline Eigen::Vector2d project(const Camera& c, const Eigen::Vector3d& X_cam) {
 }
 
 // The unit bearing of a pixel: the inverse of project() on the valid range. The distortion is
-// inverted by Newton's method with the analytic Jacobian (radtan: in 2D, with a backtracking line
-// search that keeps the iterate in the valid range; fisheye: in theta, safeguarded by bisection on
-// the monotonic range), until |project(bearing) - pixel| <= options.tol_px. On any status but kOk
-// *bearing is NaN.
+// inverted by Newton's method with the analytic Jacobian (radtan: in 2D, started from the inverse
+// of the radial part alone, with a backtracking line search that keeps the iterate in the valid
+// range; fisheye: in theta, safeguarded by bisection on the monotonic range), until
+// |project(bearing) - pixel| <= options.tol_px, or, for pixels so far out that their own rounding
+// exceeds tol_px, until the Newton step is below the rounding of the iterate. On any status but
+// kOk *bearing is NaN.
 inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
                                  Eigen::Vector3d* bearing, const UnprojectOptions& options = {}) {
+  constexpr double kRoundoff = 4.0 * std::numeric_limits<double>::epsilon();
   bearing->setConstant(std::numeric_limits<double>::quiet_NaN());
   if (!pixel.allFinite()) return UnprojectStatus::kOutOfRange;
   const double yd = (pixel(1) - c.cy) / c.fy;
@@ -440,34 +532,38 @@ inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
       return UnprojectStatus::kOk;
     }
     case Camera::Model::kRadialTangential: {
+      const double rho = m.norm();
       Eigen::Vector2d x = m;
-      while (!detail::radtan_in_range(c, x)) x *= 0.5;  // reaches the origin's neighbourhood
+      if (rho > 0.0) x *= camera_detail::radial_inverse(c, rho) / rho;
+      while (!camera_detail::radtan_in_range(c, x)) x *= 0.5;  // reaches the origin's neighbourhood
       Eigen::Matrix2d J;
-      Eigen::Vector2d error = detail::radtan_distort(c, x, &J) - m;
+      Eigen::Vector2d error = camera_detail::radtan_distort(c, x, &J) - m;
       double residual = (K2 * error).norm();
       for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
-        if (residual <= options.tol_px) {
-          *bearing = Eigen::Vector3d(x(0), x(1), 1.0).normalized();
-          return UnprojectStatus::kOk;
-        }
-        if (iteration == options.max_iterations) break;
-        const double det = detail::determinant(J);
+        const double det = camera_detail::determinant(J);
         if (!(det > 0.0)) return UnprojectStatus::kOutOfRange;
         const Eigen::Vector2d step =
             -Eigen::Vector2d(J(1, 1) * error(0) - J(0, 1) * error(1),
                              -J(1, 0) * error(0) + J(0, 0) * error(1)) /
             det;
+        // Converged: the residual meets the tolerance, or (far outside any image, where the
+        // pixel's own rounding exceeds it) the Newton step is below the rounding of x.
+        if (residual <= options.tol_px || step.norm() <= kRoundoff * x.norm()) {
+          *bearing = Eigen::Vector3d(x(0), x(1), 1.0).normalized();
+          return UnprojectStatus::kOk;
+        }
+        if (iteration == options.max_iterations) break;
         bool accepted = false;
         bool left_range = false;
         double lambda = 1.0;
         for (int halving = 0; halving < 60 && !accepted; ++halving, lambda *= 0.5) {
           const Eigen::Vector2d trial = x + lambda * step;
-          if (!detail::radtan_in_range(c, trial)) {
+          if (!camera_detail::radtan_in_range(c, trial)) {
             left_range = true;
             continue;
           }
           Eigen::Matrix2d J_trial;
-          const Eigen::Vector2d error_trial = detail::radtan_distort(c, trial, &J_trial) - m;
+          const Eigen::Vector2d error_trial = camera_detail::radtan_distort(c, trial, &J_trial) - m;
           const double residual_trial = (K2 * error_trial).norm();
           if (residual_trial < residual) {
             x = trial;
@@ -495,8 +591,10 @@ inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
       double lo = 0.0, hi = c.max_theta;
       double theta = std::fmin(theta_d, 0.5 * (lo + hi));
       for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
-        const double f = detail::fisheye_theta_d(c, theta) - theta_d;
-        if (std::fabs(f) * px_per_radian <= options.tol_px) {
+        const double f = camera_detail::fisheye_theta_d(c, theta) - theta_d;
+        const double step = f / camera_detail::fisheye_slope(c, theta);
+        if (std::fabs(f) * px_per_radian <= options.tol_px ||
+            std::fabs(step) <= kRoundoff * theta) {
           *bearing << std::sin(theta) * direction, std::cos(theta);
           return UnprojectStatus::kOk;
         }
@@ -506,7 +604,7 @@ inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
         } else {
           hi = theta;
         }
-        double next = theta - f / detail::fisheye_slope(c, theta);
+        double next = theta - step;
         if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
         if (next == theta) break;
         theta = next;

@@ -1,11 +1,16 @@
-// napose/correspondences.hpp: a non-owning view of n 2D-3D correspondences and the map from pixels
-// to normalized image coordinates (camera normalization).
+// napose/correspondences.hpp: non-owning views of n correspondences: object points with their image
+// points (pinhole camera; with the map from pixels to normalized image coordinates), or object points
+// with their bearing vectors (any central camera: fisheye, omnidirectional).
 //
 // Frames and units: object points p_i are in the world (object) frame, in any length unit; image
 // points are either normalized coordinates d_i = (x/z, y/z) of the camera frame (f = 1), or pixels
 // together with an intrinsic matrix K = [fx s cx; 0 fy cy; 0 0 1], in which case
 // d_i = (K^-1 [u_i v_i 1]^T)_{xy}. The view never copies: it reads row-major arrays in place
 // (n x 3 object points, n x 2 image points, n weights or none for all ones).
+//
+// Bearings: the direction b_i of the sight ray of point i in the camera frame, as an n x 3 array of
+// any non-zero length; b(i) normalizes it (after dividing by its largest component, so that no
+// length under- or overflows). A bearing may point anywhere, also behind the image plane (z <= 0).
 #pragma once
 
 #include <Eigen/Core>
@@ -47,6 +52,28 @@ struct Correspondences {
   // Normalized image coordinates d_i (f = 1).
   Eigen::Vector2d d(int i) const {
     return normalization(Eigen::Map<const Eigen::Vector2d>(image_points + 2 * i));
+  }
+  double w(int i) const { return weights ? weights[i] : 1.0; }
+};
+
+// Object points and the bearings of their sight rays. `frame` rotates the bearings as read into
+// the camera frame of the pose: b(i) = frame * r_i / |r_i| for the stored r_i (identity unless the
+// bearings are wanted in a rotated camera frame; solve() uses this for its own working frame).
+struct BearingCorrespondences {
+  const double* object_points = nullptr;  // n x 3, row-major
+  const double* bearings = nullptr;       // n x 3, row-major, any non-zero length
+  const double* weights = nullptr;        // n, or nullptr for w_i = 1
+  int n = 0;
+  Eigen::Matrix3d frame = Eigen::Matrix3d::Identity();
+
+  Eigen::Map<const Eigen::Vector3d> p(int i) const {
+    return Eigen::Map<const Eigen::Vector3d>(object_points + 3 * i);
+  }
+  // The unit bearing b_i. Precondition: r_i finite and not zero (validate.hpp).
+  Eigen::Vector3d b(int i) const {
+    const Eigen::Map<const Eigen::Vector3d> r(bearings + 3 * i);
+    const Eigen::Vector3d scaled = r / r.cwiseAbs().maxCoeff();
+    return frame * (scaled / scaled.norm());
   }
   double w(int i) const { return weights ? weights[i] : 1.0; }
 };

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "napose/affine.hpp"
+#include "napose/camera.hpp"
 #include "napose/correspondences.hpp"
 #include "napose/cost.hpp"
 #include "napose/lhm.hpp"

@@ -8,12 +8,15 @@
 // T = sum_k E_k (x) m1[k]^T (moments.hpp; p centred, which leaves Omega unchanged because
 // beta sum Q_i = I). Theorem 5: v = the eigenvector of Omega's smallest eigenvalue, signed so that
 // det(reshape(v)) > 0; R = the rotation closest to reshape(v) (Lemma 1); t from (13).
+// The same holds for bearings (Q_i = w_i (I - b_i b_i^T), J = sum w_i ||(I - b_i b_i^T) X_i||^2),
+// in the working frame of their moments: R and t are then the pose in that frame.
 // Preconditions: sum Q_i invertible (the image points span more than one sight ray); for a unique
 // v, n >= 6 non-coplanar points (rank(Omega) <= min(9, 2n - 3), MATH.md).
 #pragma once
 
 #include <array>
 #include <cmath>
+#include <cstddef>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
@@ -78,18 +81,43 @@ inline bool sum_q_inverse(const Moments& m, Eigen::Matrix3d* beta) {
   return true;
 }
 
+// beta for bearings, in the working frame (moments.hpp): sum Q_i = [A, g; g^T, c] with A (2x2) of
+// eigenvalues >= W / 3, g and c small when the field of view is narrow, all computed without
+// cancellation. By blocks with the Schur complement S = c - g^T A^-1 g:
+// beta = [A^-1 + h h^T / S, -h / S; -h^T / S, 1 / S], h = A^-1 g.
+// Returns false when S vanishes (all bearings on one line through the camera centre).
+inline bool sum_q_inverse(const BearingMoments& m, Eigen::Matrix3d* beta) {
+  const Eigen::Matrix<double, 6, 1>& q = m.m0;
+  Eigen::Matrix2d A;
+  A << q(0), q(3), q(3), q(1);
+  const Eigen::Vector2d g(q(4), q(5));
+  const double det = A.determinant();
+  if (!(det > 0.0)) return false;
+  Eigen::Matrix2d A_inv;
+  A_inv << A(1, 1), -A(0, 1), -A(1, 0), A(0, 0);
+  A_inv /= det;
+  const Eigen::Vector2d h = A_inv * g;
+  const double S = q(2) - g.dot(h);
+  if (!(S > 1e-24 * m.weight_sum) || !std::isfinite(S)) return false;
+  beta->topLeftCorner<2, 2>() = A_inv + h * h.transpose() / S;
+  beta->topRightCorner<2, 1>() = -h / S;
+  beta->bottomLeftCorner<1, 2>() = -h.transpose() / S;
+  (*beta)(2, 2) = 1.0 / S;
+  return true;
+}
+
 // The Gram matrix of Theorem 5 with t eliminated, for points in D coordinates (D = 3, or 2 for the
-// in-plane coordinates of a planar object): M (3 x D) maps them into the camera frame, vec(M) stacks
-// its rows, and min_t J(M, t) = vec(M)^T omega vec(M) with
+// in-plane coordinates of a planar object) and the K-term basis E of a camera model: M (3 x D) maps
+// them into the camera frame, vec(M) stacks its rows, and min_t J(M, t) = vec(M)^T omega vec(M) with
 //   omega = sum_k E_k (x) S2[k] - T^T beta T,  T = sum_k E_k (x) m1[k]^T,  t(M) = -beta T vec(M).
-template <int D>
-void reduced_gram(const std::array<Eigen::Matrix<double, D, D>, 4>& S2,
-                  const std::array<Eigen::Matrix<double, D, 1>, 4>& m1, const Eigen::Matrix3d& beta,
+template <int D, std::size_t K>
+void reduced_gram(const std::array<Eigen::Matrix3d, K>& E,
+                  const std::array<Eigen::Matrix<double, D, D>, K>& S2,
+                  const std::array<Eigen::Matrix<double, D, 1>, K>& m1, const Eigen::Matrix3d& beta,
                   Eigen::Matrix<double, 3 * D, 3 * D>* omega, Eigen::Matrix<double, 3, 3 * D>* T) {
-  const auto& E = q_basis();
   omega->setZero();
   T->setZero();
-  for (int k = 0; k < 4; ++k)
+  for (std::size_t k = 0; k < K; ++k)
     for (int r = 0; r < 3; ++r)
       for (int s = 0; s < 3; ++s) {
         if (E[k](r, s) == 0.0) continue;
@@ -101,9 +129,11 @@ void reduced_gram(const std::array<Eigen::Matrix<double, D, D>, 4>& S2,
 }
 
 // Returns false when sum Q_i is singular (all image points on one sight ray) or not finite.
-inline bool build_perspective_system(const Moments& m, PerspectiveSystem* sys) {
+// MomentsT: Moments or BearingMoments.
+template <class MomentsT>
+bool build_perspective_system(const MomentsT& m, PerspectiveSystem* sys) {
   if (!sum_q_inverse(m, &sys->beta)) return false;
-  reduced_gram<3>(m.S2, m.m1, sys->beta, &sys->omega, &sys->T);
+  reduced_gram<3>(MomentsT::basis(), m.S2, m.m1, sys->beta, &sys->omega, &sys->T);
   sys->centroid = m.centroid;
   return sys->omega.allFinite();
 }

@@ -6,7 +6,8 @@
 // in vec(M) (reduced_gram<2> of the in-plane moments); rank(Omega') <= min(6, 2n - 3), so n >= 4
 // coplanar points fix M up to scale. The eigenvector of its smallest eigenvalue is projected on the
 // nearest matrix with orthonormal columns (Lemma 1 transposed: U V^T of its SVD), completed by
-// r3 = m1 x m2, with the sign that puts the centroid in front of the camera.
+// r3 = m1 x m2, with the sign that puts the centroid in front of the camera (z > 0; for bearings, in
+// their working frame, whose z axis points towards the mean bearing).
 //
 // The affine case: A = D~ P~'^+ (2x2) = s P2 M. Completing its columns (a, b) to s times orthonormal
 // 3-vectors needs s^2 = ((|a|^2 + |b|^2) + sqrt((|a|^2 - |b|^2)^2 + 4 (a.b)^2)) / 2 and depth components
@@ -20,12 +21,14 @@
 
 #include <array>
 #include <cmath>
+#include <cstddef>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
+#include "napose/affine.hpp"
 #include "napose/moments.hpp"
 #include "napose/perspective.hpp"
 
@@ -36,8 +39,9 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 using Matrix32d = Eigen::Matrix<double, 3, 2>;
 
 // Columns e1, e2 span the plane of the centred points (largest spread first), e3 = e1 x e2.
-inline Eigen::Matrix3d plane_basis(const Moments& m) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(m.S2[0]);
+template <int K>
+Eigen::Matrix3d plane_basis(const QMoments<K>& m) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(m.scatter);
   Eigen::Matrix3d basis;
   basis.col(0) = eig.eigenvectors().col(2);
   basis.col(1) = eig.eigenvectors().col(1);
@@ -61,17 +65,20 @@ struct PlanarSystem {
   Eigen::Matrix3d basis;
 };
 
-inline PlanarSystem build_planar_system(const Moments& m, const PerspectiveSystem& sys) {
+// MomentsT: Moments or BearingMoments.
+template <class MomentsT>
+PlanarSystem build_planar_system(const MomentsT& m, const PerspectiveSystem& sys) {
+  constexpr std::size_t K = MomentsT::kTerms;
   PlanarSystem planar;
   planar.basis = plane_basis(m);
   const Eigen::Matrix<double, 3, 2> B2 = planar.basis.leftCols<2>();
-  std::array<Eigen::Matrix2d, 4> S2;
-  std::array<Eigen::Vector2d, 4> m1;
-  for (int k = 0; k < 4; ++k) {
+  std::array<Eigen::Matrix2d, K> S2;
+  std::array<Eigen::Vector2d, K> m1;
+  for (std::size_t k = 0; k < K; ++k) {
     S2[k] = B2.transpose() * m.S2[k] * B2;
     m1[k] = B2.transpose() * m.m1[k];
   }
-  reduced_gram<2>(S2, m1, sys.beta, &planar.omega, &planar.T);
+  reduced_gram<2>(MomentsT::basis(), S2, m1, sys.beta, &planar.omega, &planar.T);
   return planar;
 }
 
@@ -88,13 +95,13 @@ inline std::array<Eigen::Matrix3d, 2> planar_perspective_rotations(const PlanarS
   return R;
 }
 
-// Planar Theorem 4: the two weak-perspective poses. Returns false when A is (numerically) zero.
-inline bool planar_affine_poses(const Moments& m, const Eigen::Matrix3d& basis,
+// Planar Theorem 4 (affine.hpp's sums): the two weak-perspective poses. Returns false when A is
+// (numerically) zero or not finite.
+inline bool planar_affine_poses(const AffineMoments& m, const Eigen::Matrix3d& basis,
                                 std::array<Eigen::Matrix3d, 2>* R, std::array<Eigen::Vector3d, 2>* t) {
   const Eigen::Matrix<double, 3, 2> B2 = basis.leftCols<2>();
-  const Eigen::Matrix2d P = B2.transpose() * m.S2[0] * B2;
-  Eigen::Matrix2d DP;
-  DP << m.m1[1].transpose() * B2, m.m1[2].transpose() * B2;
+  const Eigen::Matrix2d P = B2.transpose() * m.P * B2;
+  const Eigen::Matrix2d DP = m.DP * B2;
   const Eigen::Matrix2d A = DP * P.inverse();
   const double a = A.col(0).squaredNorm(), b = A.col(1).squaredNorm(), ab = A.col(0).dot(A.col(1));
   const double s2 = 0.5 * ((a + b) + std::sqrt((a - b) * (a - b) + 4.0 * ab * ab));
@@ -102,7 +109,7 @@ inline bool planar_affine_poses(const Moments& m, const Eigen::Matrix3d& basis,
   const double s = std::sqrt(s2);
   const double z1 = std::sqrt(std::max(0.0, s2 - a)) / s;
   const double z2 = (ab > 0.0 ? -1.0 : 1.0) * std::sqrt(std::max(0.0, s2 - b)) / s;
-  const Eigen::Vector2d d_avg(m.m0[1] / m.m0[0], m.m0[2] / m.m0[0]);
+  const Eigen::Vector2d& d_avg = m.d_avg;
   for (int k = 0; k < 2; ++k) {
     const double sign = k == 0 ? 1.0 : -1.0;
     Matrix32d M;

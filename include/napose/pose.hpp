@@ -48,14 +48,17 @@ struct AlternativePose {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   double cost = 0.0;
   double reprojection_rms = 0.0;
-  bool in_front = false;  // every point of positive weight has depth > 0
+  bool in_front = false;  // every point of positive weight in front (depth > 0; bearings: b_i . X_i > 0)
 };
 constexpr int kMaxAlternatives = 1;
 
 // A planar pose is ambiguous when its alternative has every point in front and a cost less than
-// this many times the best's (reprojection errors within a factor sqrt(2)): with residuals of the
-// size the best pose leaves, the data cannot tell the two apart.
-constexpr double kAmbiguousCostRatio = 2.0;
+// this many times the best's (reprojection errors within a factor 2). With few points the cost
+// ratio of the two minima scatters widely under noise: on 4-point markers 20 units away with image
+// noise 1e-3 (tests/python/test_planar.py's scene), of the views where noise made the mirror the
+// better fit, 39 % had a ratio below 2 and 61 % below 4 (median 2.9), while views of a 50-point
+// board close up were never flagged.
+constexpr double kAmbiguousCostRatio = 4.0;
 
 // A pose cam_from_world: X_cam = R p_world + t.
 struct PoseResult {
@@ -65,8 +68,12 @@ struct PoseResult {
   Method method = Method::kAuto;
   int iterations = 0;         // Theorem 6 updates (or LHM steps, counted as objpose.m counts them)
   int total_iterations = 0;   // all Theorem 6 updates over every candidate refined by kAuto
-  double cost = 0.0;          // J of eq. (4) at (R, t), normalized coordinates, with the weights
-  double reprojection_rms = 0.0;  // sqrt(sum w_i |e_i|^2 / sum w_i), in pixels when K was given
+  // J at (R, t), with the weights: pinhole, J of eq. (4) in normalized coordinates; bearings,
+  // sum w_i ||(I - b_i b_i^T) X_i||^2 (object-space, units of the object points squared).
+  double cost = 0.0;
+  // sqrt(sum w_i |e_i|^2 / sum w_i): pinhole, e_i the reprojection error, in pixels when K was given
+  // (infinite when a point is behind the camera); bearings, e_i the angle between b_i and X_i, radians.
+  double reprojection_rms = 0.0;
   // Planar targets, iterating methods: the other local minimum, sorted by cost after this one.
   std::array<AlternativePose, kMaxAlternatives> alternatives;
   int num_alternatives = 0;

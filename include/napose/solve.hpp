@@ -15,6 +15,12 @@
 // Planar objects take the planar variants (planar.hpp) and, with the iterating methods, report the
 // other local minimum of their two-fold ambiguity in PoseResult::alternatives. LHM is not run on
 // planar objects (kPlanarUnsupported).
+//
+// Bearings (any central camera): the same methods minimize J = sum w_i ||(I - b_i b_i^T) X_i||^2
+// (cost.hpp), in the working frame of the bearing moments (moments.hpp), and the pose is rotated back
+// into the camera frame of the view at the end. A point is in front when b_i . X_i > 0. The affine
+// methods use Theorem 4 on the gnomonic image of the bearings (affine.hpp). LHM is not available for
+// bearings.
 #pragma once
 
 #include <algorithm>
@@ -40,14 +46,15 @@ namespace napose {
 
 enum class ObjectShape : std::uint8_t { kDegenerate, kPlanar, kGeneral };
 
-// From the weighted scatter S2[0] of the object points about their centroid, with singular values
+// From the weighted scatter of the object points about their centroid, with singular values
 // sigma_1 >= sigma_2 >= sigma_3: all points (nearly) identical or collinear -> kDegenerate,
 // sigma_3 < 1e-5 sigma_1 -> kPlanar.
-inline ObjectShape classify_object(const Moments& m) {
-  const Eigen::Vector3d lambda = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m.S2[0], Eigen::EigenvaluesOnly)
+template <int K>
+ObjectShape classify_object(const QMoments<K>& m) {
+  const Eigen::Vector3d lambda = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m.scatter, Eigen::EigenvaluesOnly)
                                      .eigenvalues()
                                      .cwiseMax(0.0);
-  const double spread = std::sqrt(lambda(2) / m.m0[0]);
+  const double spread = std::sqrt(lambda(2) / m.weight_sum);
   const double scale = 1.0 + m.centroid.norm();
   if (!(spread > 1e-12 * scale) || !(lambda(1) > 1e-12 * lambda(2))) return ObjectShape::kDegenerate;
   if (!(lambda(0) > 1e-10 * lambda(2))) return ObjectShape::kPlanar;
@@ -67,9 +74,29 @@ constexpr int min_points(Method method, ObjectShape shape) {
 
 namespace detail {
 
-// Fills the parts of the result that every method shares, from R and t.
-inline PoseResult finish(const Correspondences& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
-                         Method method, Status status, int iterations) {
+inline PoseResult failed_result(Method method, Status status) {
+  PoseResult r;
+  r.method = method;
+  r.status = status;
+  return r;
+}
+
+// kOk when the points of positive weight are enough for the method and the object is not
+// degenerate; its shape in *shape.
+template <int K>
+Status check_geometry(const QMoments<K>& m, Method method, ObjectShape* shape) {
+  if (m.num_effective < min_points(method, ObjectShape::kPlanar)) return Status::kTooFewPoints;
+  *shape = classify_object(m);
+  if (*shape == ObjectShape::kDegenerate) return Status::kDegenerate;
+  if (m.num_effective < min_points(method, *shape)) return Status::kTooFewPoints;
+  return Status::kOk;
+}
+
+// Fills the parts of the result that every method shares, from R and t. View: Correspondences or
+// BearingCorrespondences (so are the View parameters below).
+template <class View>
+PoseResult finish(const View& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, Method method,
+                  Status status, int iterations) {
   PoseResult r;
   r.R = R;
   r.t = t;
@@ -100,11 +127,12 @@ struct Candidate {
   }
 };
 
-inline Candidate make_candidate(const Correspondences& c, const PerspectiveSystem& sys, const RefineResult& r) {
+template <class View>
+Candidate make_candidate(const View& c, const PerspectiveSystem& sys, const RefineResult& r) {
   Candidate k;
   k.R = r.R;
   k.cost = r.cost;
-  k.in_front = evaluate_pose(c, r.R, sys.translation(r.R)).num_behind == 0;
+  k.in_front = count_behind(c, r.R, sys.translation(r.R)) == 0;
   k.iterations = r.iterations;
   k.converged = r.converged;
   return k;
@@ -114,14 +142,14 @@ inline bool same_rotation(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return rotation_vector(a * b.transpose()).norm() < 1e-6;
 }
 
-// Refines every start with Theorem 6, starting from the one of least cost, and keeps the best.
-// A start clearly worse than a candidate with every point in front is abandoned (refine.hpp), and a
-// start close to where an earlier one ended is skipped.
+// Refines every start with Theorem 6 (with `descent`, refine.hpp), starting from the one of least
+// cost, and keeps the best. A start clearly worse than a candidate with every point in front is
+// abandoned (refine.hpp), and a start close to where an earlier one ended is skipped.
 constexpr double kSameBasinRad = 0.1;
-template <std::size_t N>
-Candidate best_refined(const Correspondences& c, const PerspectiveSystem& sys,
+template <class View, std::size_t N>
+Candidate best_refined(const View& c, const PerspectiveSystem& sys,
                        const std::array<Eigen::Matrix3d, N>& starts, int num_starts, double tol,
-                       int max_iterations, int* total_iterations) {
+                       int max_iterations, bool descent, int* total_iterations) {
   std::array<int, N> order;
   std::array<double, N> start_cost;
   for (int k = 0; k < num_starts; ++k) {
@@ -141,7 +169,7 @@ Candidate best_refined(const Correspondences& c, const PerspectiveSystem& sys,
       known_basin = rotation_vector(start * minima[j].transpose()).norm() < kSameBasinRad;
     if (known_basin) continue;
     const double abandon_cost = best.in_front ? best.cost : std::numeric_limits<double>::infinity();
-    const RefineResult refined = refine_theorem6(sys, start, tol, max_iterations, abandon_cost);
+    const RefineResult refined = refine_theorem6(sys, start, tol, max_iterations, abandon_cost, descent);
     *total_iterations += refined.iterations;
     minima[num_minima++] = refined.R;
     if (refined.abandoned) continue;
@@ -152,8 +180,9 @@ Candidate best_refined(const Correspondences& c, const PerspectiveSystem& sys,
   return best;
 }
 
-inline PoseResult finish_candidate(const Correspondences& c, const PerspectiveSystem& sys,
-                                   const Candidate& best, Method method, int total_iterations) {
+template <class View>
+PoseResult finish_candidate(const View& c, const PerspectiveSystem& sys, const Candidate& best,
+                            Method method, int total_iterations) {
   PoseResult r = finish(c, best.R, sys.translation(best.R), method,
                         best.converged ? Status::kOk : Status::kNotConverged, best.iterations);
   r.total_iterations = total_iterations;
@@ -162,8 +191,10 @@ inline PoseResult finish_candidate(const Correspondences& c, const PerspectiveSy
 
 // kAuto on a non-planar object: the eigenvectors of Omega's smallest eigenvalues with both signs
 // (more of them when n = 4, 5 leave Omega a larger null space) and the Theorem 4 start.
-inline PoseResult solve_auto(const Correspondences& c, const Moments& m, const PerspectiveSystem& sys,
-                             double tol, int max_iterations) {
+// MomentsT: Moments or BearingMoments (so are the MomentsT parameters below).
+template <class View, class MomentsT>
+PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem& sys, double tol,
+                      int max_iterations) {
   std::array<Eigen::Matrix3d, 2 * 5 + 1> starts;
   int num_starts = 0;
   const int num_eigenvectors = m.num_effective >= 5 ? 3 : 5;
@@ -174,17 +205,19 @@ inline PoseResult solve_auto(const Correspondences& c, const Moments& m, const P
     starts[num_starts++] = nearest_rotation(-A);
   }
   AffinePose affine;
-  if (affine_pose(m, &affine)) starts[num_starts++] = affine.R;
+  if (affine_pose(affine_moments(m), &affine)) starts[num_starts++] = affine.R;
   int total_iterations = 0;
-  const Candidate best = best_refined(c, sys, starts, num_starts, tol, max_iterations, &total_iterations);
+  const Candidate best = best_refined(c, sys, starts, num_starts, tol, max_iterations, true, &total_iterations);
   return finish_candidate(c, sys, best, Method::kAuto, total_iterations);
 }
 
 // A planar object (planar.hpp). The closed forms alone return their pose. The iterating methods
-// refine their start(s) (kAuto: both signs of planar Theorem 5 and both planar Theorem 4 poses),
+// refine their starts (both planar Theorem 4 poses for kAffineIter, the planar Theorem 5 pose for
+// kPerspectiveIter, both signs of planar Theorem 5 and both planar Theorem 4 poses for kAuto),
 // then refine the mirror of the best pose, and report the other local minimum as the alternative.
-inline PoseResult solve_planar(const Correspondences& c, const Moments& m, const PerspectiveSystem& sys,
-                               Method method, double tol, int max_iterations) {
+template <class View, class MomentsT>
+PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSystem& sys, Method method,
+                        double tol, int max_iterations) {
   const PlanarSystem planar = build_planar_system(m, sys);
   const bool affine_start = method == Method::kAffine || method == Method::kAffineIter;
   std::array<Eigen::Matrix3d, 4> starts;
@@ -192,14 +225,14 @@ inline PoseResult solve_planar(const Correspondences& c, const Moments& m, const
   std::array<Eigen::Matrix3d, 2> R_affine;
   std::array<Eigen::Vector3d, 2> t_affine;
   if (affine_start || method == Method::kAuto) {
-    if (planar_affine_poses(m, planar.basis, &R_affine, &t_affine)) {
+    if (planar_affine_poses(affine_moments(m), planar.basis, &R_affine, &t_affine)) {
       // Both have the same affine cost (11); the one of least J (4) first.
       if (sys.cost(R_affine[1]) < sys.cost(R_affine[0])) {
         std::swap(R_affine[0], R_affine[1]);
         std::swap(t_affine[0], t_affine[1]);
       }
       starts[num_starts++] = R_affine[0];
-      if (method == Method::kAuto) starts[num_starts++] = R_affine[1];
+      if (method != Method::kAffine) starts[num_starts++] = R_affine[1];
     } else if (affine_start) {
       PoseResult r;
       r.method = method;
@@ -216,17 +249,29 @@ inline PoseResult solve_planar(const Correspondences& c, const Moments& m, const
   if (method == Method::kPerspective)
     return finish(c, starts[0], sys.translation(starts[0]), method, Status::kOk, 0);
 
+  // kAuto refines with `descent` (refine.hpp); the paper's iterations run as printed.
+  const bool descent = method == Method::kAuto;
   int total_iterations = 0;
-  const Candidate best = best_refined(c, sys, starts, num_starts, tol, max_iterations, &total_iterations);
+  const Candidate best =
+      best_refined(c, sys, starts, num_starts, tol, max_iterations, descent, &total_iterations);
   PoseResult r = finish_candidate(c, sys, best, method, total_iterations);
   if (!r.R.allFinite()) return r;
-  const RefineResult mirror = refine_theorem6(
-      sys, mirrored_rotation(best.R, sys.centred_translation(best.R), planar.basis), tol, max_iterations);
+  const RefineResult mirror =
+      refine_theorem6(sys, mirrored_rotation(best.R, sys.centred_translation(best.R), planar.basis), tol,
+                      max_iterations, std::numeric_limits<double>::infinity(), descent);
   r.total_iterations += mirror.iterations;
   if (mirror.converged && !same_rotation(mirror.R, best.R)) {
+    // The mirror may be the better of the two minima: then it is the result.
+    Candidate other = make_candidate(c, sys, mirror);
+    if (other.better_than(best)) {
+      other.iterations = best.iterations + mirror.iterations;
+      const int total = r.total_iterations;
+      r = finish_candidate(c, sys, other, method, total);
+      other = best;
+    }
     AlternativePose& alt = r.alternatives[r.num_alternatives++];
-    alt.R = mirror.R;
-    alt.t = sys.translation(mirror.R);
+    alt.R = other.R;
+    alt.t = sys.translation(other.R);
     const PoseFit fit = evaluate_pose(c, alt.R, alt.t);
     alt.cost = fit.cost;
     alt.reprojection_rms = fit.reprojection_rms;
@@ -236,53 +281,78 @@ inline PoseResult solve_planar(const Correspondences& c, const Moments& m, const
   return r;
 }
 
-}  // namespace detail
-
-// Preconditions: validate(c) holds (finite input, weights >= 0 and not all zero).
-// Returns a pose cam_from_world (X_cam = R p + t) with a status; never throws.
-inline PoseResult solve(const Correspondences& c, const SolveOptions& options = {}) {
+// Theorems 4 to 6 (every method but LHM) once the geometry has passed check_geometry().
+template <class View, class MomentsT>
+PoseResult solve_theorems(const View& c, const MomentsT& m, ObjectShape shape, const SolveOptions& options) {
   const Method method = options.method;
-  const auto failed = [method](Status status) {
-    PoseResult r;
-    r.method = method;
-    r.status = status;
-    return r;
-  };
-  const Moments m = accumulate_moments(c);
-  if (m.num_effective < min_points(method, ObjectShape::kPlanar)) return failed(Status::kTooFewPoints);
-  const ObjectShape shape = classify_object(m);
-  if (shape == ObjectShape::kDegenerate) return failed(Status::kDegenerate);
-  if (m.num_effective < min_points(method, shape)) return failed(Status::kTooFewPoints);
-
-  if (method == Method::kLhm) {
-    if (shape == ObjectShape::kPlanar) return failed(Status::kPlanarUnsupported);
-    const PoseResult r = lhm(c, options.tol > 0.0 ? options.tol : kDefaultLhmTol, options.max_iterations);
-    if (!r.success() && r.status != Status::kNotConverged) return failed(r.status);
-    return detail::finish(c, r.R, r.t, method, r.status, r.iterations);
-  }
-
   PerspectiveSystem sys;
-  if (!build_perspective_system(m, &sys)) return failed(Status::kDegenerate);
+  if (!build_perspective_system(m, &sys)) return failed_result(method, Status::kDegenerate);
   const double tol = options.tol > 0.0 ? options.tol : kDefaultTheorem6Tol;
-  if (shape == ObjectShape::kPlanar) return detail::solve_planar(c, m, sys, method, tol, options.max_iterations);
-  if (method == Method::kAuto) return detail::solve_auto(c, m, sys, tol, options.max_iterations);
+  if (shape == ObjectShape::kPlanar) return solve_planar(c, m, sys, method, tol, options.max_iterations);
+  if (method == Method::kAuto) return solve_auto(c, m, sys, tol, options.max_iterations);
 
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
   if (method == Method::kAffine || method == Method::kAffineIter) {
     AffinePose affine;
-    if (!affine_pose(m, &affine)) return failed(Status::kDegenerate);
+    if (!affine_pose(affine_moments(m), &affine)) return failed_result(method, Status::kDegenerate);
     R = affine.R;
     t = affine.t;
   } else {
     R = perspective_rotation(sys);
     t = sys.translation(R);
   }
-  if (method == Method::kAffine || method == Method::kPerspective)
-    return detail::finish(c, R, t, method, Status::kOk, 0);
+  if (method == Method::kAffine || method == Method::kPerspective) return finish(c, R, t, method, Status::kOk, 0);
   const RefineResult refined = refine_theorem6(sys, R, tol, options.max_iterations);
-  return detail::finish(c, refined.R, sys.translation(refined.R), method,
-                        refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
+  return finish(c, refined.R, sys.translation(refined.R), method,
+                refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
+}
+
+}  // namespace detail
+
+// Preconditions: validate(c) holds (finite input, weights >= 0 and not all zero).
+// Returns a pose cam_from_world (X_cam = R p + t) with a status; never throws.
+inline PoseResult solve(const Correspondences& c, const SolveOptions& options = {}) {
+  const Method method = options.method;
+  const Moments m = accumulate_moments(c);
+  ObjectShape shape = ObjectShape::kDegenerate;
+  const Status geometry = detail::check_geometry(m, method, &shape);
+  if (geometry != Status::kOk) return detail::failed_result(method, geometry);
+
+  if (method == Method::kLhm) {
+    if (shape == ObjectShape::kPlanar) return detail::failed_result(method, Status::kPlanarUnsupported);
+    const PoseResult r = lhm(c, options.tol > 0.0 ? options.tol : kDefaultLhmTol, options.max_iterations);
+    if (!r.success() && r.status != Status::kNotConverged) return detail::failed_result(method, r.status);
+    return detail::finish(c, r.R, r.t, method, r.status, r.iterations);
+  }
+  return detail::solve_theorems(c, m, shape, options);
+}
+
+// Bearings (BearingCorrespondences): the pose cam_from_world in the camera frame of the view
+// (X_cam = R p + t, b_i along X_i), minimizing J = sum w_i ||(I - b_i b_i^T) X_i||^2; cost and
+// reprojection_rms as in cost.hpp (object units squared; radians). Preconditions: validate(c) holds;
+// options.method is not Method::kLhm (LHM is not available for bearings: the result is then kDegenerate
+// without a pose). Never throws.
+inline PoseResult solve(const BearingCorrespondences& c, const SolveOptions& options = {}) {
+  const Method method = options.method;
+  if (method == Method::kLhm) return detail::failed_result(method, Status::kDegenerate);
+  const BearingMoments m = accumulate_moments(c);
+  ObjectShape shape = ObjectShape::kDegenerate;
+  const Status geometry = detail::check_geometry(m, method, &shape);
+  if (geometry != Status::kOk) return detail::failed_result(method, geometry);
+
+  PoseResult r = detail::solve_theorems(working_view(c, m), m, shape, options);
+  // kTooFewPoints and kDegenerate come without a pose (or a non-finite one).
+  if (r.status == Status::kTooFewPoints || r.status == Status::kDegenerate) return r;
+  // From the working frame (b_work = F b) back to the view's: X = F^T X_work.
+  const Eigen::Matrix3d Ft = m.frame.transpose();
+  r.R = Ft * r.R;
+  r.t = Ft * r.t;
+  for (int k = 0; k < r.num_alternatives; ++k) {
+    r.alternatives[k].R = Ft * r.alternatives[k].R;
+    r.alternatives[k].t = Ft * r.alternatives[k].t;
+  }
+  return r;
 }
 
 }  // namespace napose

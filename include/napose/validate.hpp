@@ -12,32 +12,57 @@
 namespace napose {
 
 struct InputError {
-  const char* argument;  // "object_points", "image_points", "weights" or "K"
+  const char* argument;  // "object_points", "image_points", "bearings", "weights" or "K"
   const char* problem;   // a short sentence, e.g. "contains NaN or Inf"
   int index;             // the offending row, or -1
 };
 
+namespace detail {
+
+// Finite non-negative weights that are not all zero (none given: all ones).
+inline std::optional<InputError> validate_weights(const double* weights, int n) {
+  if (!weights) return std::nullopt;
+  bool any_positive = false;
+  for (int i = 0; i < n; ++i) {
+    const double w = weights[i];
+    if (!std::isfinite(w)) return InputError{"weights", "contains NaN or Inf", i};
+    if (w < 0.0) return InputError{"weights", "must be >= 0", i};
+    any_positive = any_positive || w > 0.0;
+  }
+  if (!any_positive) return InputError{"weights", "are all zero", -1};
+  return std::nullopt;
+}
+
+inline bool finite3(const double* x) {
+  return std::isfinite(x[0]) && std::isfinite(x[1]) && std::isfinite(x[2]);
+}
+
+}  // namespace detail
+
 // Finite coordinates, finite non-negative weights that are not all zero.
 inline std::optional<InputError> validate(const Correspondences& c) {
   for (int i = 0; i < c.n; ++i) {
-    const double* p = c.object_points + 3 * i;
-    if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])))
+    if (!detail::finite3(c.object_points + 3 * i))
       return InputError{"object_points", "contains NaN or Inf", i};
     const double* d = c.image_points + 2 * i;
     if (!(std::isfinite(d[0]) && std::isfinite(d[1])))
       return InputError{"image_points", "contains NaN or Inf", i};
   }
-  if (c.weights) {
-    bool any_positive = false;
-    for (int i = 0; i < c.n; ++i) {
-      const double w = c.weights[i];
-      if (!std::isfinite(w)) return InputError{"weights", "contains NaN or Inf", i};
-      if (w < 0.0) return InputError{"weights", "must be >= 0", i};
-      any_positive = any_positive || w > 0.0;
-    }
-    if (!any_positive) return InputError{"weights", "are all zero", -1};
+  return detail::validate_weights(c.weights, c.n);
+}
+
+// Finite object points, finite bearings of non-zero length (of any length otherwise: they are
+// normalized), weights as above. c.frame is taken to be a rotation.
+inline std::optional<InputError> validate(const BearingCorrespondences& c) {
+  for (int i = 0; i < c.n; ++i) {
+    if (!detail::finite3(c.object_points + 3 * i))
+      return InputError{"object_points", "contains NaN or Inf", i};
+    const double* b = c.bearings + 3 * i;
+    if (!detail::finite3(b)) return InputError{"bearings", "contains NaN or Inf", i};
+    if (b[0] == 0.0 && b[1] == 0.0 && b[2] == 0.0)
+      return InputError{"bearings", "has a bearing of zero length", i};
   }
-  return std::nullopt;
+  return detail::validate_weights(c.weights, c.n);
 }
 
 // K = [fx s cx; 0 fy cy; 0 0 1] with finite entries and fx, fy > 0.

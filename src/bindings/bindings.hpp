@@ -26,6 +26,7 @@ using Intrinsics = nb::ndarray<const double, nb::shape<3, 3>, nb::c_contig, nb::
 
 void register_solve(nb::module_& m);
 void register_diagnostics(nb::module_& m);
+void register_camera(nb::module_& m);
 
 // "<argument>: <problem> (row i)" as a ValueError.
 [[noreturn]] inline void raise_input_error(const InputError& error) {

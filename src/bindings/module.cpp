@@ -5,4 +5,5 @@ NB_MODULE(_core, m) {
   m.doc() = "napose's C++ core (use the napose package rather than this module directly)";
   napose::bindings::register_solve(m);
   napose::bindings::register_diagnostics(m);
+  napose::bindings::register_camera(m);
 }

@@ -1,16 +1,22 @@
-// register_solve.cpp: napose._core.solve() and the PoseResult it returns.
+// register_solve.cpp: napose._core.solve(), napose._core.solve_bearings() and the PoseResult they
+// return.
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <Eigen/Core>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/string_view.h>
+#include <nanobind/stl/vector.h>
 
 #include "bindings.hpp"
+#include "napose/camera.hpp"
 #include "napose/pose.hpp"
 #include "napose/so3.hpp"
 #include "napose/solve.hpp"
@@ -38,6 +44,8 @@ struct PyPoseResult {
   int total_iterations;
   double cost;
   double reprojection_rms;
+  bool ambiguous = false;
+  std::vector<PyPoseResult> alternatives;
 
   explicit PyPoseResult(const PoseResult& r)
       : R(r.R),
@@ -48,7 +56,22 @@ struct PyPoseResult {
         iterations(r.iterations),
         total_iterations(r.total_iterations),
         cost(r.cost),
-        reprojection_rms(r.reprojection_rms) {}
+        reprojection_rms(r.reprojection_rms),
+        ambiguous(r.ambiguous) {
+    for (int k = 0; k < r.num_alternatives; ++k) alternatives.emplace_back(r.alternatives[k], r.method);
+  }
+
+  // An alternative local minimum: 'ok' when every point is in front of the camera.
+  PyPoseResult(const AlternativePose& a, Method method)
+      : R(a.R),
+        t(a.t),
+        rvec(rotation_vector(a.R)),
+        status(a.in_front ? Status::kOk : Status::kBehindCamera),
+        method(method),
+        iterations(0),
+        total_iterations(0),
+        cost(a.cost),
+        reprojection_rms(a.reprojection_rms) {}
 };
 
 using Matrix33View = nb::ndarray<nb::numpy, const double, nb::shape<3, 3>, nb::c_contig>;
@@ -60,27 +83,38 @@ std::string format_number(double x) {
   return buffer;
 }
 
-std::string methods_list() {
+// LHM reads image points (lhm.hpp): not available for bearings.
+constexpr bool available_for_bearings(Method method) { return method != Method::kLhm; }
+
+std::string methods_list(bool bearings) {
   std::string names;
   for (Method method : kMethods) {
+    if (bearings && !available_for_bearings(method)) continue;
     if (!names.empty()) names += ", ";
     names += to_string(method);
   }
   return names;
 }
 
-Method parse_method(std::string_view name) {
+Method parse_method(std::string_view name, bool bearings) {
   for (Method method : kMethods)
-    if (name == to_string(method)) return method;
+    if (name == to_string(method)) {
+      if (bearings && !available_for_bearings(method))
+        throw nb::value_error(("method: '" + std::string(name) +
+                               "' is not available for bearings (expected one of " +
+                               methods_list(true) + ")")
+                                  .c_str());
+      return method;
+    }
   throw nb::value_error(("method: unknown method '" + std::string(name) +
-                         "' (expected one of " + methods_list() + ")")
+                         "' (expected one of " + methods_list(bearings) + ")")
                             .c_str());
 }
 
 SolveOptions make_options(std::string_view method, std::optional<double> tol,
-                          int max_iterations) {
+                          int max_iterations, bool bearings = false) {
   SolveOptions options;
-  options.method = parse_method(method);
+  options.method = parse_method(method, bearings);
   if (tol) {
     if (!(std::isfinite(*tol) && *tol > 0.0))
       throw nb::value_error(("tol: must be a finite number > 0 (got " + format_number(*tol) +
@@ -106,6 +140,105 @@ PyPoseResult solve(const ObjectPoints& object_points, const ImagePoints& image_p
     if (const auto error = validate_intrinsics(intrinsics)) raise_input_error(*error);
     c.normalization = CameraNormalization::from_intrinsics(intrinsics);
   }
+
+  std::optional<InputError> error;
+  std::optional<PyPoseResult> result;
+  {
+    nb::gil_scoped_release release;
+    error = validate(c);
+    if (!error) result.emplace(napose::solve(c, options));
+  }
+  if (error) raise_input_error(*error);
+  return *result;
+}
+
+// Pixels of a camera with distortion. Each pixel is unprojected (camera.hpp); a radial-tangential
+// camera then solves on the undistorted normalized points (the cost J of (4) in that plane), a
+// fisheye on the bearings (the object-space cost, so sight rays beyond 90 degrees work). The
+// reprojection error is measured where the pixels are: through the camera model, in pixels.
+PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
+                          const Camera& camera, const std::optional<Weights>& weights,
+                          std::string_view method, std::optional<double> tol, int max_iterations) {
+  const bool bearings = camera.model == Camera::Model::kFisheye;
+  const SolveOptions options = make_options(method, tol, max_iterations, bearings);
+  Correspondences c = make_correspondences(object_points, image_points, weights);
+  std::optional<InputError> error = validate(c);
+  if (error) raise_input_error(*error);
+  std::vector<double> rays(bearings ? 3 * c.n : 2 * c.n);
+  std::optional<PyPoseResult> result;
+  int failed_row = -1;
+  UnprojectStatus failure = UnprojectStatus::kOk;
+  {
+    nb::gil_scoped_release release;
+    for (int i = 0; i < c.n && failed_row < 0; ++i) {
+      Eigen::Vector3d b;
+      failure = unproject(camera, Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i), &b);
+      if (failure != UnprojectStatus::kOk) {
+        failed_row = i;
+      } else if (bearings) {
+        Eigen::Map<Eigen::Vector3d>(rays.data() + 3 * i) = b;
+      } else {
+        Eigen::Map<Eigen::Vector2d>(rays.data() + 2 * i) = b.head<2>() / b.z();
+      }
+    }
+    if (failed_row < 0) {
+      PoseResult r;
+      if (bearings) {
+        BearingCorrespondences cb;
+        cb.object_points = c.object_points;
+        cb.bearings = rays.data();
+        cb.weights = c.weights;
+        cb.n = c.n;
+        r = napose::solve(cb, options);
+      } else {
+        Correspondences cn = c;
+        cn.image_points = rays.data();
+        cn.normalization = CameraNormalization::identity();
+        r = napose::solve(cn, options);
+      }
+      result.emplace(r);
+      double sum_w = 0.0, sum_sq = 0.0;
+      for (int i = 0; i < c.n; ++i) {
+        const double w = c.w(i);
+        if (w == 0.0) continue;
+        const Eigen::Vector3d X = r.R * c.p(i) + r.t;
+        const Eigen::Map<const Eigen::Vector2d> pixel(c.image_points + 2 * i);
+        sum_sq += in_valid_range(camera, X) ? w * (project(camera, X) - pixel).squaredNorm()
+                                            : std::numeric_limits<double>::infinity();
+        sum_w += w;
+      }
+      result->reprojection_rms = std::sqrt(sum_sq / sum_w);
+    }
+  }
+  if (failed_row >= 0)
+    throw nb::value_error(("image_points: cannot be unprojected by the camera (" +
+                           std::string(to_string(failure)) + ") (row " +
+                           std::to_string(failed_row) + ")")
+                              .c_str());
+  return *result;
+}
+
+// Object points with the bearings of their sight rays, read in place (no copy).
+PyPoseResult solve_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
+                            const std::optional<Weights>& weights, std::string_view method,
+                            std::optional<double> tol, int max_iterations) {
+  const SolveOptions options = make_options(method, tol, max_iterations, true);
+  const std::size_t n = object_points.shape(0);
+  if (bearings.shape(0) != n)
+    throw nb::value_error(("bearings: has " + std::to_string(bearings.shape(0)) +
+                           " rows but object_points has " + std::to_string(n))
+                              .c_str());
+  if (weights && weights->shape(0) != n)
+    throw nb::value_error(("weights: has " + std::to_string(weights->shape(0)) +
+                           " entries but object_points has " + std::to_string(n) + " rows")
+                              .c_str());
+  if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+    throw nb::value_error("object_points: too many rows");
+  BearingCorrespondences c;
+  c.object_points = object_points.data();
+  c.bearings = bearings.data();
+  c.weights = weights ? weights->data() : nullptr;
+  c.n = static_cast<int>(n);
 
   std::optional<InputError> error;
   std::optional<PyPoseResult> result;
@@ -171,16 +304,35 @@ void register_solve(nb::module_& m) {
           "Theorem 6 updates over every candidate refined (differs from iterations for 'auto').")
       .def_prop_ro(
           "cost", [](const PyPoseResult& r) { return r.cost; },
-          "J of eq. (4) at the pose, in normalized image coordinates, with the weights.")
+          "J at the pose, with the weights: solve(), J of eq. (4) in normalized image coordinates; "
+          "solve_bearings(), sum w_i |(I - b_i b_i^T) X_i|^2 in object units squared.")
       .def_prop_ro(
           "reprojection_rms", [](const PyPoseResult& r) { return r.reprojection_rms; },
-          "Weighted RMS reprojection error: pixels when K was given, normalized units otherwise.")
+          "Weighted RMS reprojection error: solve(), pixels when K was given, normalized units "
+          "otherwise; solve_bearings(), the angle between b_i and X_i in radians.")
+      .def_prop_ro(
+          "alternatives", [](const PyPoseResult& r) { return r.alternatives; },
+          "Other local minima of J, refined, sorted by cost: for a planar target with an iterating "
+          "method, its mirror pose (the two-fold ambiguity); empty otherwise.")
+      .def_prop_ro(
+          "ambiguous", [](const PyPoseResult& r) { return r.ambiguous; },
+          "True when an alternative has every point in front and a cost below 4 times this "
+          "pose's (reprojection errors within a factor 2): the data cannot tell the two apart.")
       .def("__repr__", &repr);
 
   m.def("solve", &solve, nb::arg("object_points"), nb::arg("image_points"),
         nb::arg("K") = nb::none(), nb::arg("weights") = nb::none(), nb::arg("method") = "auto",
         nb::arg("tol") = nb::none(), nb::arg("max_iterations") = 100,
         "Pose from float64 C-contiguous arrays, read in place; see napose.solve().");
+  m.def("solve_camera", &solve_camera, nb::arg("object_points"), nb::arg("image_points"),
+        nb::arg("camera"), nb::arg("weights") = nb::none(), nb::arg("method") = "auto",
+        nb::arg("tol") = nb::none(), nb::arg("max_iterations") = 100,
+        "Pose from pixels of a napose.Camera (with distortion); see napose.solve().");
+  m.def("solve_bearings", &solve_bearings, nb::arg("object_points"), nb::arg("bearings"),
+        nb::arg("weights") = nb::none(), nb::arg("method") = "auto", nb::arg("tol") = nb::none(),
+        nb::arg("max_iterations") = 100,
+        "Pose from object points and bearings, float64 C-contiguous arrays read in place; see "
+        "napose.solve_bearings().");
 }
 
 }  // namespace napose::bindings

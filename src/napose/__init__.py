@@ -4,7 +4,8 @@ Frames and units: a pose is cam_from_world, ``X_cam = R @ p + t`` for an object 
 in the world (object) frame. ``t`` is in the length unit of the object points; ``R`` and ``rvec``
 (axis * angle, radians, OpenCV's Rodrigues convention) rotate world into camera coordinates. Image
 points are pixels when an intrinsic matrix ``K`` is given, and normalized coordinates
-``(x / z, y / z)`` of the camera frame (focal length 1) when it is not.
+``(x / z, y / z)`` of the camera frame (focal length 1) when it is not. Bearings (``solve_bearings``,
+any central camera) are directions of the sight rays in the camera frame, of any non-zero length.
 """
 
 from importlib.metadata import version as _version
@@ -12,11 +13,11 @@ from importlib.metadata import version as _version
 import numpy as np
 
 from napose import _core
-from napose._core import METHODS, STATUSES, PoseResult
+from napose._core import METHODS, STATUSES, Camera, PoseResult
 
 __version__ = _version("napose")
 
-__all__ = ["METHODS", "STATUSES", "PoseResult", "__version__", "solve"]
+__all__ = ["METHODS", "STATUSES", "Camera", "PoseResult", "__version__", "solve", "solve_bearings"]
 
 _FLOAT64 = np.dtype(np.float64)
 _REAL_KINDS = "iuf"
@@ -68,7 +69,11 @@ def solve(
         object_points: (n, 3) points p_i in the world (object) frame, any length unit.
         image_points: (n, 2) their images: pixels when ``K`` is given, normalized coordinates
             (focal length 1, ``(x / z, y / z)`` in the camera frame) when ``K`` is None.
-        K: optional (3, 3) intrinsic matrix ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]``, fx, fy > 0.
+        K: optional (3, 3) intrinsic matrix ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]``, fx, fy > 0,
+            or a ``napose.Camera`` (with distortion: radial-tangential pixels are undistorted and
+            solved in the normalized plane, fisheye pixels as bearings; ``reprojection_rms`` is
+            then measured through the camera model, in pixels; a pixel the camera cannot
+            unproject raises ValueError naming its row).
         weights: optional (n,) non-negative weights, not all zero (default: all ones).
         method: one of ``napose.METHODS``: "auto", "affine", "perspective", "affine+iter",
             "perspective+iter", "lhm".
@@ -93,8 +98,62 @@ def solve(
     """
     object_points = _as_float64(object_points, "object_points", (None, 3))
     image_points = _as_float64(image_points, "image_points", (None, 2))
-    if K is not None:
-        K = _as_float64(K, "K", (3, 3))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
+    if isinstance(K, Camera):
+        if K.model != "pinhole":
+            return _core.solve_camera(object_points, image_points, K, weights, method, tol,
+                                      max_iterations)
+        K = K.K
+    if K is not None:
+        K = _as_float64(K, "K", (3, 3))
     return _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
+
+
+def solve_bearings(
+    object_points,
+    bearings,
+    *,
+    weights=None,
+    method: str = "auto",
+    tol: float | None = None,
+    max_iterations: int = 100,
+) -> PoseResult:
+    """Camera pose from n object points and the bearings of their sight rays (any central camera:
+    fisheye, omnidirectional).
+
+    Minimizes the object-space cost ``J = sum_i w_i |(I - b_i b_i^T) X_i|^2``, ``X_i = R p_i + t``,
+    the cost of Lu-Hager-Mjolsness and SQPnP, with the same methods as ``solve()`` (Theorems 5 and
+    6 hold unchanged for it). A point is in front of the camera when ``b_i . X_i > 0``; bearings may
+    point anywhere, also behind the image plane (z <= 0).
+
+    Args:
+        object_points: (n, 3) points p_i in the world (object) frame, any length unit.
+        bearings: (n, 3) directions b_i of their sight rays in the camera frame (the camera looks
+            along +z), of any non-zero length: napose normalizes them.
+        weights: optional (n,) non-negative weights, not all zero (default: all ones).
+        method: one of ``napose.METHODS`` but "lhm": "auto", "affine", "perspective",
+            "affine+iter", "perspective+iter". The affine methods apply Theorem 4 to the central
+            projection of the bearings onto the plane at unit distance along their principal
+            direction.
+        tol: stopping tolerance of the iteration (> 0); None for the default.
+        max_iterations: at most this many iterations (>= 1).
+
+    Returns:
+        A read-only ``PoseResult`` as for ``solve()``, except that ``cost`` is the object-space J
+        above (units of the object points squared) and ``reprojection_rms`` the weighted RMS of the
+        angle between b_i and X_i, in radians (over every point, also those behind).
+
+    Raises:
+        ValueError: invalid input (the message names the argument and the row): wrong shape, dtype
+            or row count, NaN / Inf, a bearing of zero length, negative or all-zero weights, an
+            unknown method or "lhm", tol <= 0, max_iterations < 1.
+
+    Arrays that are already C-contiguous float64 are read in place, without a copy; the solve
+    itself runs with the GIL released.
+    """
+    object_points = _as_float64(object_points, "object_points", (None, 3))
+    bearings = _as_float64(bearings, "bearings", (None, 3))
+    if weights is not None:
+        weights = _as_float64(weights, "weights", (None,))
+    return _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
