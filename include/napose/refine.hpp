@@ -19,8 +19,10 @@
 // converges fast; where J_k is large beside A's eigenvalues (few points, strong noise, wide fields of
 // view), alpha can vanish (huge steps) or the iteration oscillates about the minimum without
 // converging. With `descent`, a Theorem 6 step that raises J by more than the rounding error of J
-// (kRiseTol trace(Omega)), or that is no less than half the previous one while above 1e-6 (no
-// convergence), is replaced, from then on, by Newton's step on SO(3): -|H|^-1 g (|H|: H with its
+// (kRiseTol trace(Omega)), that is no less than half the previous one while above 1e-6 (no
+// convergence), or that is below 1e-6 and above tol without lowering J (an oscillation about the
+// minimum, which as printed would end the iteration short of it), is replaced, from then on, by
+// Newton's step on SO(3): -|H|^-1 g (|H|: H with its
 // eigenvalues made positive, so the step descends also away from a minimum), halved up to
 // kMaxHalvings times until J does not rise. Where Theorem 6 behaves, the result is the same; the
 // paper's methods run Theorem 6 as printed.
@@ -58,14 +60,6 @@ inline Eigen::Vector4d theorem6_update(const Matrix9d& omega, const Eigen::Matri
 }
 
 inline bool usable_update(const Eigen::Vector4d& q) { return q(3) > 0.0 && q.allFinite(); }
-
-// One Theorem 6 update from R. Returns |w| / alpha (infinity when alpha is not positive).
-inline double theorem6_step(const Matrix9d& omega, Eigen::Matrix3d* R) {
-  const Eigen::Vector4d q = theorem6_update(omega, *R);
-  if (!usable_update(q)) return std::numeric_limits<double>::infinity();
-  *R = rotation_from_alpha_w(q(3), q.head<3>()) * *R;
-  return q.head<3>().norm() / q(3);
-}
 
 constexpr int kMaxHalvings = 40;
 constexpr double kRiseTol = 1e-12;
@@ -143,6 +137,12 @@ inline RefineResult refine_theorem6(const PerspectiveSystem& sys, const Eigen::M
         w.setZero();
       }
       step = w.norm();
+    }
+    if (step < 1e-6 && step >= tol && !(r.cost < previous_cost) && descent && !newton) {
+      newton = true;  // a small Theorem 6 step that does not lower J may be an oscillation
+      r.R = R_previous;
+      r.cost = previous_cost;
+      continue;
     }
     if (step < tol || (step < 1e-6 && !(r.cost < previous_cost))) {
       r.converged = true;

@@ -48,6 +48,23 @@ def exp_so3(w: np.ndarray) -> np.ndarray:
     )
 
 
+def perturb(R, t, x):
+    """The chart the tests use on SE(3): R' = exp(hat(x[:3])) R, t' = t + x[3:]."""
+    return exp_so3(x[:3]) @ R, t + x[3:]
+
+
+def numerical_gradient(cost, R, t) -> np.ndarray:
+    """Central differences of cost(R, t) in the chart of perturb: rotation steps of 1e-5 rad,
+    translation steps of 1e-5 max(1, |t|)."""
+    h = np.array([1e-5] * 3 + [1e-5 * max(1.0, float(np.linalg.norm(t)))] * 3)
+    g = np.zeros(6)
+    for k in range(6):
+        e = np.zeros(6)
+        e[k] = h[k]
+        g[k] = (cost(*perturb(R, t, e)) - cost(*perturb(R, t, -e))) / (2.0 * h[k])
+    return g
+
+
 def random_rotation(rng: np.random.Generator, sigma: float = 1.0) -> np.ndarray:
     """R = exp(hat(w)) with a Gaussian axis-angle vector w ~ N(0, sigma^2 I), as in the paper."""
     return exp_so3(rng.normal(0.0, sigma, 3))

@@ -21,13 +21,8 @@ import scenes
 ITER_METHODS = ("perspective+iter", "affine+iter", "auto")
 
 
-def _perturb(R, t, x):
-    """The chart used by the tests: R' = exp(hat(x[:3])) R, t' = t + x[3:]."""
-    return scenes.exp_so3(x[:3]) @ R, t + x[3:]
-
-
 def residual_jacobian(R, t, p, d, w=None) -> np.ndarray:
-    """Exact d(residuals_J)/dx at x = 0 for the chart of _perturb: r_i = B_i X_i with
+    """Exact d(residuals_J)/dx at x = 0 for the chart of scenes.perturb: r_i = B_i X_i with
     B_i = sqrt(w_i) (P2 - d_i zeta^T) and dX_i = -hat(R p_i) dw + dt."""
     n = len(p)
     w = np.ones(n) if w is None else np.asarray(w, dtype=float)
@@ -38,20 +33,8 @@ def residual_jacobian(R, t, p, d, w=None) -> np.ndarray:
     return np.vstack(rows)
 
 
-def numerical_gradient(R, t, p, d, w=None) -> np.ndarray:
-    h = np.array([1e-5] * 3 + [1e-5 * max(1.0, float(np.linalg.norm(t)))] * 3)
-    g = np.zeros(6)
-    for k in range(6):
-        e = np.zeros(6)
-        e[k] = h[k]
-        Jp = scenes.cost_J(*_perturb(R, t, e), p, d, w)
-        Jm = scenes.cost_J(*_perturb(R, t, -e), p, d, w)
-        g[k] = (Jp - Jm) / (2.0 * h[k])
-    return g
-
-
 def newton_decrement_ratio(R, t, p, d, w=None) -> float:
-    g = numerical_gradient(R, t, p, d, w)
+    g = scenes.numerical_gradient(lambda R_, t_: scenes.cost_J(R_, t_, p, d, w), R, t)
     Jr = residual_jacobian(R, t, p, d, w)
     H = 2.0 * Jr.T @ Jr
     return float(0.5 * g @ np.linalg.solve(H, g) / scenes.cost_J(R, t, p, d, w))
@@ -69,7 +52,7 @@ def levenberg_marquardt(R, t, p, d, w=None, max_iterations=200):
         improved = False
         while lam < 1e12:
             step = -np.linalg.solve(H + lam * np.diag(np.diag(H)), g)
-            R1, t1 = _perturb(R, t, step)
+            R1, t1 = scenes.perturb(R, t, step)
             J1 = scenes.cost_J(R1, t1, p, d, w)
             if J1 < J:
                 R, t, improved = R1, t1, True
