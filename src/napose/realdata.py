@@ -39,6 +39,7 @@ __all__ = [
     "compare_colmap",
     "compare_view",
     "configure",
+    "opencv_camera",
     "pose_uncertainty",
     "project",
     "report_table",
@@ -69,22 +70,20 @@ def rotation_from_rvec(rvec) -> np.ndarray:
     )
 
 
+def opencv_camera(K, dist=None) -> napose.Camera:
+    """The napose.Camera of an intrinsic matrix and OpenCV's radial-tangential coefficients
+    ``dist = (k1, k2, p1, p2, k3)`` (None or zeros: a pinhole)."""
+    if dist is None or not np.any(dist):
+        return napose.Camera.from_K(K)
+    return napose.Camera.from_K(K, dist=dist, model="radtan")
+
+
 def project(object_points, R, t, K, dist=None) -> np.ndarray:
-    """Pixels (n, 2) of object points seen by the pose (R, t), with OpenCV's radial-tangential
-    distortion ``dist = (k1, k2, p1, p2, k3)`` (None or zeros: a pinhole)."""
-    X = np.asarray(object_points, dtype=np.float64) @ np.asarray(R).T + np.asarray(t)
-    x = X[:, 0] / X[:, 2]
-    y = X[:, 1] / X[:, 2]
-    if dist is not None and np.any(dist):
-        k1, k2, p1, p2, k3 = np.asarray(dist, dtype=np.float64)
-        r2 = x * x + y * y
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        x, y = (
-            x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
-            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
-        )
-    K = np.asarray(K, dtype=np.float64)
-    return np.column_stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]])
+    """Pixels (n, 2) of object points seen by the pose (R, t) through ``opencv_camera(K, dist)``:
+    NaN for a point the camera cannot see (behind it, or beyond the distortion's valid range)."""
+    X = np.asarray(object_points, dtype=np.float64) @ np.asarray(R).T + np.asarray(t).reshape(3)
+    pixels, _ = opencv_camera(K, dist).project(X, return_mask=True)
+    return pixels
 
 
 def _rms(residuals: np.ndarray) -> float:
@@ -186,13 +185,6 @@ def _estimate(solver, status, R, t, view_points, R_ref, t_ref, result=None) -> E
     )
 
 
-def _napose_camera(K: np.ndarray, dist: np.ndarray):
-    """What napose.solve takes as its camera: K for a pinhole, else a napose.Camera."""
-    if not np.any(dist):
-        return K
-    return napose.Camera.from_K(K, dist=dist, model="radtan")
-
-
 def compare_view(
     dataset: str,
     name: str,
@@ -227,7 +219,7 @@ def compare_view(
     estimates: dict[str, Estimate] = {}
     for solver in solvers:
         if solver == "napose":
-            result = napose.solve(object_points, image_points, _napose_camera(K, dist))
+            result = napose.solve(object_points, image_points, opencv_camera(K, dist))
             pose = (result.R, result.t) if result.success else (None, None)
             estimates[solver] = _estimate(
                 solver, result.status, *pose, view_points, R_ref, t_ref, result
@@ -472,12 +464,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rich.console import Console
+    from napose.console import wide_console
 
     root = data_dir() if args.data is None else args.data
     boards = compare_chessboard(root / "opencv_chessboard")
     scene = compare_colmap(root / "maupertuis_colmap")
-    console = Console()
+    console = wide_console(200)
     console.print(
         report_table(boards, "OpenCV chessboard: poses vs the published extrinsics")
     )

@@ -21,6 +21,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 from rich.text import Text
 
+from napose.console import wide_console
 from napose.reproduce import claims as claims_module
 from napose.reproduce.calibration import DEFAULT_CALIBRATION_TRIALS, Calibration, calibrate
 from napose.reproduce.methods import (
@@ -198,14 +199,9 @@ def _status(console: Console, text: str, quiet: bool):
     return contextlib.nullcontext() if quiet else console.status(text)
 
 
-def _console() -> Console:
-    console = Console()
-    return console if console.is_terminal else Console(width=170)
-
-
 def run(args: argparse.Namespace) -> int:
     protocol = _check(args)
-    console = _console()
+    console = wide_console(170)
     tables = list(TABLES) if args.table == "both" else [args.table]
     availability = {} if args.no_peers else peer_availability()
     peers = [name for name, missing in availability.items() if missing is None]
