@@ -104,15 +104,20 @@ def angle_between(a, b):
 # ----------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", [*RADTAN, *FISHEYE])
-def test_project_matches_opencv(rng, name):
-    camera = ALL[name]["camera"]
-    bearings, ok = camera.unproject(image_grid(ALL[name]["size"]), return_mask=True)
+def project_agreement(camera, size, rng):
+    """(max |project() - OpenCV's projection| in px, number of points) over points at random
+    depths on the sight rays of a grid spanning the image."""
+    bearings, ok = camera.unproject(image_grid(size), return_mask=True)
     points = bearings[ok] * rng.uniform(0.1, 50.0, size=(ok.sum(), 1))
     if camera.model == "fisheye":
         points = points[points[:, 2] > 1e-3]  # OpenCV's fisheye takes atan(r / z): z > 0 only
-    assert len(points) > 1000
-    error = np.abs(camera.project(points) - cv2_project(camera, points)).max()
+    return np.abs(camera.project(points) - cv2_project(camera, points)).max(), len(points)
+
+
+@pytest.mark.parametrize("name", [*RADTAN, *FISHEYE])
+def test_project_matches_opencv(rng, name):
+    error, count = project_agreement(ALL[name]["camera"], ALL[name]["size"], rng)
+    assert count > 1000
     assert error < TOL_PX
 
 
@@ -181,9 +186,9 @@ def test_unproject_round_trip_over_the_image(name):
         assert (bearings[ok, 2] < 0.0).sum() > 100  # beyond 90 degrees from the axis
 
 
-@pytest.mark.parametrize("name", list(RADTAN))
-def test_unproject_matches_opencv_undistort(name):
-    camera, size = ALL[name]["camera"], ALL[name]["size"]
+def undistort_agreement(camera, size):
+    """(max px difference between unproject() and cv2.undistortPoints, the fraction of the image
+    grid where OpenCV converged) over those pixels, compared as ideal pinhole pixels."""
     pixels = image_grid(size)
     K, dist = camera.K, camera.dist
     # OpenCV's fixed-point iteration, run until its pixel residual is below 1e-13 px (or 1e5
@@ -194,32 +199,44 @@ def test_unproject_matches_opencv_undistort(name):
     normalized_cv2 = np.linalg.solve(K, np.c_[ideal_cv2, np.ones(len(pixels))].T).T
     residual_cv2 = np.linalg.norm(cv2_project(camera, normalized_cv2) - pixels, axis=1)
     converged = residual_cv2 < 1e-9
-    assert converged.mean() > 0.99
-
     bearings = camera.unproject(pixels)
     ideal = (K @ (bearings / bearings[:, 2:]).T).T[:, :2]
-    assert np.abs(ideal[converged] - ideal_cv2[converged]).max() < TOL_PX
+    return np.abs(ideal[converged] - ideal_cv2[converged]).max(), converged.mean()
 
 
-@pytest.mark.parametrize("name", list(FISHEYE))
-def test_unproject_matches_opencv_fisheye_undistort(name):
-    camera, size = ALL[name]["camera"], ALL[name]["size"]
+@pytest.mark.parametrize("name", list(RADTAN))
+def test_unproject_matches_opencv_undistort(name):
+    error, converged = undistort_agreement(ALL[name]["camera"], ALL[name]["size"])
+    assert converged > 0.99
+    assert error < TOL_PX
+
+
+def fisheye_undistort_agreement(camera, size):
+    """(max angle between unproject()'s bearing and cv2.fisheye.undistortPoints' ray, in pixels at
+    the focal length, over the pixels where OpenCV converged; that fraction of the usable pixels;
+    how many are usable: in range, theta_d < pi / 2 and within 85 degrees of the axis)."""
     pixels = image_grid(size)
     bearings, ok = camera.unproject(pixels, return_mask=True)
     # cv2.fisheye.undistortPoints returns x / z (so z > 0 only) and clamps theta_d to pi / 2.
     theta_d = distorted_radius(camera, pixels)
     usable = ok & (theta_d < np.pi / 2) & (bearings[:, 2] > math.cos(math.radians(85.0)))
-    assert usable.sum() > 500
     criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 1000, 1e-15)
     normalized_cv2 = cv2.fisheye.undistortPoints(pixels[usable].reshape(-1, 1, 2), camera.K,
                                                  camera.dist, criteria=criteria).reshape(-1, 2)
     rays_cv2 = np.c_[normalized_cv2, np.ones(len(normalized_cv2))]
     residual_cv2 = np.linalg.norm(cv2_project(camera, rays_cv2) - pixels[usable], axis=1)
     converged = residual_cv2 < 1e-9
-    assert converged.mean() > 0.99
     # The angle between the bearings, in pixels at the focal length (the fisheye's scale).
     error_px = angle_between(bearings[usable], rays_cv2) * max(camera.fx, camera.fy)
-    assert error_px[converged].max() < TOL_PX
+    return error_px[converged].max(), converged.mean(), int(usable.sum())
+
+
+@pytest.mark.parametrize("name", list(FISHEYE))
+def test_unproject_matches_opencv_fisheye_undistort(name):
+    error, converged, usable = fisheye_undistort_agreement(ALL[name]["camera"], ALL[name]["size"])
+    assert usable > 500
+    assert converged > 0.99
+    assert error < TOL_PX
 
 
 def test_opencvs_default_undistortion_is_approximate():
