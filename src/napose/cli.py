@@ -69,6 +69,24 @@ def main(argv: list[str] | None = None) -> int:
     realdata.configure(realdata_parser)
     realdata_parser.set_defaults(run=realdata.run)
 
+    from napose import bench
+
+    bench_parser = commands.add_parser(
+        "bench", help="benchmarks against OpenCV and PoseLib", description=bench.__doc__
+    )
+    benches = bench_parser.add_subparsers(dest="bench", required=True, metavar="BENCH")
+
+    from napose.bench import planar
+
+    planar_parser = benches.add_parser(
+        "planar",
+        help="planar targets: napose vs cv2 IPPE, IPPE_SQUARE and SQPnP",
+        description=planar.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    planar.configure(planar_parser)
+    planar_parser.set_defaults(run=planar.run)
+
     reproduce_parser = commands.add_parser(
         "reproduce", help="run the paper's experiment", add_help=False
     )

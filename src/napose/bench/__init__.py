@@ -1,0 +1,1 @@
+"""``napose bench``: benchmarks of napose against its peers (OpenCV, PoseLib; ``napose[peers]``)."""
