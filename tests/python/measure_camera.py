@@ -41,7 +41,13 @@ def main() -> None:
         table.add_row(name, camera.model, str(len(camera.dist)), f"{size[0]}x{size[1]}",
                       f"{100 * ok.mean():.1f} %", *cells,
                       f"{round_trip:.1e}")
-    Console(width=150).print(table)
+    console = Console(width=150)
+    console.print(table)
+    for name in cameras.RADTAN:
+        spec = cameras.ALL[name]
+        residual = cameras.opencv_default_undistort_residual(spec["camera"], spec["size"])
+        console.print(f"{name}: cv2.undistortPoints with its default criteria (5 iterations) "
+                      f"leaves up to {residual:.2g} px of residual")
 
 
 if __name__ == "__main__":

@@ -239,14 +239,21 @@ def test_unproject_matches_opencv_fisheye_undistort(name):
     assert error < TOL_PX
 
 
+def opencv_default_undistort_residual(camera, size):
+    """The largest pixel residual of cv2.undistortPoints with its default criteria (5
+    fixed-point iterations) over a grid spanning the image: |project(its ray) - pixel|."""
+    pixels = image_grid(size)
+    normalized = cv2.undistortPoints(pixels.reshape(-1, 1, 2), camera.K, camera.dist)
+    rays = np.c_[normalized.reshape(-1, 2), np.ones(len(pixels))]
+    return np.linalg.norm(cv2_project(camera, rays) - pixels, axis=1).max()
+
+
 def test_opencvs_default_undistortion_is_approximate():
     # Why unproject() is Newton's method: OpenCV's default (5 fixed-point iterations) leaves
     # pixels of error at the corners of a strong barrel lens, ours meets its 1e-10 px tolerance.
     camera, size = BARREL["camera"], BARREL["size"]
+    assert opencv_default_undistort_residual(camera, size) > 1.0
     pixels = image_grid(size)
-    normalized = cv2.undistortPoints(pixels.reshape(-1, 1, 2), camera.K, camera.dist)
-    rays = np.c_[normalized.reshape(-1, 2), np.ones(len(pixels))]
-    assert np.linalg.norm(cv2_project(camera, rays) - pixels, axis=1).max() > 1.0
     residual = np.linalg.norm(camera.project(camera.unproject(pixels)) - pixels, axis=1)
     assert residual.max() < 1e-9
 
