@@ -71,7 +71,11 @@ def test_bench_planar_command(tmp_path, capsys):
         assert set(row["solvers"]) == set(planar.solvers_for(row["target"]))
         for stats in row["solvers"].values():
             assert stats["trials"] == 2 and stats["failures"] == 0
-            assert 0.0 <= stats["right_pct"] <= 100.0
+            if row["tilt_deg"] == 0.0:  # one pose, not two: nothing is right or wrong
+                assert row["flip_median_deg"] < planar.MIN_FLIP_DEG
+                assert stats["right_pct"] is None
+            else:
+                assert 0.0 <= stats["right_pct"] <= 100.0
     summary = document["summary"]
     assert summary["marker"]["napose"]["trials"] == 2 * 20
     assert summary["board"]["napose"]["time_ratio_to_napose"] == 1.0

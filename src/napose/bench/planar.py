@@ -17,8 +17,8 @@ mirror, the rotation reflected through the plane orthogonal to the sight ray of 
 centre (R' = [H r1, H r2, H r1 x H r2], H = I - 2 v v^T; "flip" is the angle between the two,
 about twice the tilt). A solver's pose is "right" when its rotation is nearer the true rotation
 than the true pose's mirror (error < about half the flip angle): it is in the true pose's basin.
-Near fronto-parallel views the two poses nearly coincide and "right" is a coin toss of no
-consequence; the rotation errors say what it costs.
+Fronto-parallel views (flip < 1 degree) have one pose, not two: "right" is not defined there
+("-"); the rotation errors say how good the pose is.
 
 For napose, ``ambiguous`` is its flag (the mirror's cost within ``kAmbiguousCostRatio`` = 4 of the
 best's), and "either" counts the trials where its best pose or its alternative is right; for IPPE
@@ -59,6 +59,8 @@ TWO_POSES = ("napose", "ippe", "ippe_square")
 IMAGE_SIZE = (640, 480)
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
 DEFAULT_TRIALS = 500
+# Below this flip angle (deg) the true pose and its mirror are one: no pose is right or wrong.
+MIN_FLIP_DEG = 1.0
 
 # IPPE_SQUARE's required layout: corner i of a square of side 1, in this order.
 MARKER = np.array([[-0.5, 0.5, 0.0], [0.5, 0.5, 0.0], [0.5, -0.5, 0.0], [-0.5, -0.5, 0.0]])
@@ -162,8 +164,9 @@ class Tally:
     """One solver over the trials of one configuration, a list entry per trial."""
 
     errors_deg: list[float] = field(default_factory=list)  # NaN where the solver failed
-    right: list[bool] = field(default_factory=list)  # a failure is not right
-    either: list[bool] = field(default_factory=list)
+    # None where the flip is below MIN_FLIP_DEG; a failure is not right.
+    right: list[bool | None] = field(default_factory=list)
+    either: list[bool | None] = field(default_factory=list)
     ambiguous: list[bool] = field(default_factory=list)
     seconds: list[float] = field(default_factory=list)
 
@@ -182,6 +185,7 @@ def run_config(config: Config, trials: int, seed: int) -> tuple[dict[str, Tally]
         p, pixels, R_true, _, sight = make_scene(config, rng)
         R_mirror = mirror_rotation(R_true, sight)
         flips.append(rotation_error_deg(R_mirror, R_true))
+        defined = flips[-1] >= MIN_FLIP_DEG
 
         def is_right(R):
             return R is not None and (rotation_error_deg(R, R_true)
@@ -191,8 +195,8 @@ def run_config(config: Config, trials: int, seed: int) -> tuple[dict[str, Tally]
             answer = solve(solver, p, pixels)
             tally.seconds.append(answer.seconds)
             right = is_right(answer.R)
-            tally.right.append(right)
-            tally.either.append(right or is_right(answer.alternative))
+            tally.right.append(right if defined else None)
+            tally.either.append((right or is_right(answer.alternative)) if defined else None)
             tally.ambiguous.append(answer.ambiguous)
             tally.errors_deg.append(
                 np.nan if answer.R is None else rotation_error_deg(answer.R, R_true))
@@ -213,24 +217,26 @@ def _median(values: np.ndarray) -> float | None:
 
 def summarize(solver: str, tally: Tally) -> dict:
     """The statistics of one solver over a set of trials (JSON-ready: None for no value). Rotation
-    errors are over the trials it solved; "rms_right_deg" over those where it was right."""
+    errors are over the trials it solved; "rms_right_deg" over those where it was right; the %
+    right, % either and the flags of the wrong picks over the trials where "right" is defined."""
     errors = np.array(tally.errors_deg)
-    right = np.array(tally.right, dtype=bool)
+    defined = np.array([r is not None for r in tally.right], dtype=bool)
+    right = np.array([bool(r) for r in tally.right], dtype=bool)
     stats = {
         "trials": int(errors.size),
         "failures": int(np.isnan(errors).sum()),
         "rms_deg": _rms(errors[~np.isnan(errors)]),
         "median_deg": _median(errors[~np.isnan(errors)]),
-        "right_pct": _pct(right),
+        "right_pct": _pct(right[defined]),
         "rms_right_deg": _rms(errors[right]),
         "median_us": 1e6 * float(np.median(tally.seconds)),
     }
     if solver in TWO_POSES:
-        stats["either_pct"] = _pct(np.array(tally.either))
+        stats["either_pct"] = _pct(np.array([bool(e) for e in tally.either])[defined])
     if solver == "napose":
         ambiguous = np.array(tally.ambiguous, dtype=bool)
         stats["ambiguous_pct"] = _pct(ambiguous)
-        stats["wrong_flagged_pct"] = _pct(ambiguous[~right])
+        stats["wrong_flagged_pct"] = _pct(ambiguous[defined & ~right])
         stats["right_flagged_pct"] = _pct(ambiguous[right])
     return stats
 
