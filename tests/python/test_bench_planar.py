@@ -81,3 +81,14 @@ def test_bench_planar_command(tmp_path, capsys):
     assert summary["board"]["napose"]["time_ratio_to_napose"] == 1.0
     assert "ippe_square" not in summary["board"]
     assert document["command"] == "napose bench planar --trials 2 --seed 0"
+
+
+def test_bench_planar_markdown(capsys):
+    assert main(["bench", "planar", "--trials", "1", "--markdown"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    header = next(line for line in lines if line.startswith("| tilt | dist | noise | flip |"))
+    columns = header.count("|") - 1
+    rows = [line for line in lines if line.startswith("| ") and not line.startswith("| t")]
+    assert len(rows) == len(planar.configurations()) + 7  # + the summary's rows
+    assert all(row.count("|") - 1 == columns for row in rows[:24])
+

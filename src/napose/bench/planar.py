@@ -276,26 +276,44 @@ def _cell(value: float | None, digits: int) -> str:
     return "-" if value is None else f"{value:.{digits}f}"
 
 
-def config_table(document: dict, target: str) -> Table:
+@dataclass
+class Grid:
+    """A table's cells, printed as a rich Table or as Markdown (docs/planar.md)."""
+
+    title: str
+    caption: str
+    headers: list[str]  # "\n" splits a header over two lines
+    rows: list[list[str]]
+    text_columns: int = 0  # the leading columns that are text (left-aligned)
+
+    def rich(self) -> Table:
+        table = Table(box=box.SIMPLE_HEAD, title=self.title, caption=self.caption)
+        for k, header in enumerate(self.headers):
+            table.add_column(header, justify="left" if k < self.text_columns else "right",
+                             no_wrap=True)
+        for row in self.rows:
+            table.add_row(*row)
+        return table
+
+    def markdown(self) -> str:
+        align = [":--" if k < self.text_columns else "--:" for k in range(len(self.headers))]
+        lines = [f"**{self.title}**", "",
+                 "| " + " | ".join(h.replace("\n", " ") for h in self.headers) + " |",
+                 "|" + "|".join(align) + "|"]
+        lines += ["| " + " | ".join(row) + " |" for row in self.rows]
+        return "\n".join([*lines, "", self.caption, ""])
+
+
+def config_grid(document: dict, target: str) -> Grid:
     """One row per configuration of a target: per solver the median and RMS rotation error (deg)
     and the % right; for napose also its % ambiguous; for the solvers of two poses, % either."""
     solvers = solvers_for(target)
-    n = len(OBJECT_POINTS[target])
-    table = Table(
-        box=box.SIMPLE_HEAD,
-        title=f"{target} ({n} points), {document['trials']} trials per row",
-        caption=("flip: median angle between the true pose and its mirror (deg); med, rms: "
-                 "rotation error vs truth (deg); ok: % right (nearer the truth than its mirror); "
-                 "amb: % flagged ambiguous; eith: % one of the two poses returned right"),
-    )
-    for header in ("tilt", "dist", "noise", "flip"):
-        table.add_column(header, justify="right", no_wrap=True)
+    headers = ["tilt", "dist", "noise", "flip"]
     for solver in solvers:
-        label = LABELS[solver]
-        headers = (["med", "rms", "ok"] + (["amb"] if solver == "napose" else [])
-                   + (["eith"] if solver in TWO_POSES else []))
-        for header in headers:
-            table.add_column(f"{label}\n{header}", justify="right", no_wrap=True)
+        names = (["med", "rms", "ok"] + (["amb"] if solver == "napose" else [])
+                 + (["eith"] if solver in TWO_POSES else []))
+        headers += [f"{LABELS[solver]}\n{name}" for name in names]
+    rows = []
     for row in document["results"]:
         if row["target"] != target:
             continue
@@ -309,34 +327,40 @@ def config_table(document: dict, target: str) -> Table:
                 cells.append(_cell(stats["ambiguous_pct"], 1))
             if solver in TWO_POSES:
                 cells.append(_cell(stats["either_pct"], 1))
-        table.add_row(*cells)
-    return table
+        rows.append(cells)
+    return Grid(
+        title=(f"{target} ({len(OBJECT_POINTS[target])} points), {document['trials']} trials "
+               "per row"),
+        caption=("flip: median angle between the true pose and its mirror (deg); med, rms: "
+                 "rotation error vs truth (deg); ok: % right (nearer the truth than its mirror); "
+                 "amb: % flagged ambiguous; eith: % one of the two poses returned right"),
+        headers=headers,
+        rows=rows,
+    )
 
 
-def summary_table(document: dict) -> Table:
-    """Per target and solver, over all its configurations: accuracy, % right, timings."""
-    table = Table(
-        box=box.SIMPLE_HEAD,
+def summary_grid(document: dict) -> Grid:
+    """Per target and solver, over its tilted configurations: accuracy, % right, timings."""
+    rows = []
+    for target, stats in document["summary"].items():
+        for solver, s in stats.items():
+            rows.append([
+                target, LABELS[solver], str(s["failures"]), _cell(s["median_deg"], 3),
+                _cell(s["rms_deg"], 2), _cell(s["rms_right_deg"], 3), _cell(s["right_pct"], 1),
+                _cell(s.get("either_pct"), 1), _cell(s.get("ambiguous_pct"), 1),
+                _cell(s.get("wrong_flagged_pct"), 1), _cell(s.get("right_flagged_pct"), 1),
+                _cell(s["median_us"], 1), _cell(s["time_ratio_to_napose"], 2)])
+    return Grid(
         title=(f"tilted views ({TILTS_DEG[1]:.0f} to {TILTS_DEG[-1]:.0f} deg), every distance "
                "and noise"),
         caption=("rms ok: RMS rotation error over the trials where the pose is right; amb: % "
                  "flagged, and of napose's wrong / right picks the % flagged; us: median time of "
                  "one call from Python; x napose: that time over napose's"),
+        headers=["target", "solver", "failed", "med", "rms", "rms ok", "ok %", "either %",
+                 "amb %", "amb of wrong %", "amb of right %", "us", "x napose"],
+        rows=rows,
+        text_columns=2,
     )
-    headers = ("target", "solver", "failed", "med", "rms", "rms ok", "ok %", "either %",
-               "amb %", "amb|wrong %", "amb|right %", "us", "x napose")
-    for header in headers:
-        table.add_column(header, justify="left" if header in ("target", "solver") else "right",
-                         no_wrap=True)
-    for target, stats in document["summary"].items():
-        for solver, s in stats.items():
-            table.add_row(
-                target, LABELS[solver], str(s["failures"]), _cell(s["median_deg"], 3),
-                _cell(s["rms_deg"], 2), _cell(s["rms_right_deg"], 3), _cell(s["right_pct"], 1),
-                _cell(s.get("either_pct"), 1), _cell(s.get("ambiguous_pct"), 1),
-                _cell(s.get("wrong_flagged_pct"), 1), _cell(s.get("right_flagged_pct"), 1),
-                _cell(s["median_us"], 1), _cell(s["time_ratio_to_napose"], 2))
-    return table
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -345,6 +369,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--json", type=Path, default=None, metavar="PATH",
                         help="also write everything as JSON to PATH")
+    parser.add_argument("--markdown", action="store_true",
+                        help="print the tables as Markdown (as in docs/planar.md)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -371,9 +397,12 @@ def run(args: argparse.Namespace) -> int:
     }
     document["seconds"] = time.perf_counter() - started
     console = wide_console(200)
-    for target in TARGETS:
-        console.print(config_table(document, target))
-    console.print(summary_table(document))
+    grids = [config_grid(document, target) for target in TARGETS] + [summary_grid(document)]
+    for grid in grids:
+        if args.markdown:
+            console.print(grid.markdown(), markup=False, highlight=False, soft_wrap=True)
+        else:
+            console.print(grid.rich())
     console.print(f"{document['command']}: {document['seconds']:.0f} s")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
