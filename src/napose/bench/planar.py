@@ -135,6 +135,7 @@ class Answer:
 
 
 def solve(solver: str, p: np.ndarray, pixels: np.ndarray) -> Answer:
+    """One solver (one of SOLVERS) on the pixels of object points p, with the bench's K."""
     cv2 = import_cv2()
     if solver == "napose":
         start = time.perf_counter()
