@@ -52,13 +52,19 @@ struct AlternativePose {
 };
 constexpr int kMaxAlternatives = 1;
 
-// A planar pose is ambiguous when its alternative has every point in front and a cost less than
-// this many times the best's (reprojection errors within a factor 2). With few points the cost
-// ratio of the two minima scatters widely under noise: on 4-point markers 20 units away with image
-// noise 1e-3 (tests/python/test_planar.py's scene), of the views where noise made the mirror the
-// better fit, 39 % had a ratio below 2 and 61 % below 4 (median 2.9), while views of a 50-point
-// board close up were never flagged.
-constexpr double kAmbiguousCostRatio = 4.0;
+// A planar pose is ambiguous when its alternative has every point in front and the data cannot
+// tell the two apart: the cost difference, against the noise variance estimated from the best fit,
+// sigma^2 = J_best / (2 n - 6) (n points of positive weight, 2 residuals each, 6 pose parameters), is
+// below kAmbiguityStatistic: (J_alt - J_best) / sigma^2 < 6, the likelihood-ratio statistic of the
+// two poses under Gaussian noise (6 is about chi2(1)'s 98.6 % quantile). Equivalently
+// J_alt < (1 + 6 / (2 n - 6)) J_best: a cost ratio of 4 on a 4-point marker, 1.09 on a 35-point
+// board. A fixed cost ratio does not scale with n: with ratio 4, far 35-point boards were flagged in
+// 98-100 % of views even at 75 degrees of tilt, where 99.8 % of the picks were right
+// (`napose bench planar`, docs/planar.md).
+constexpr double kAmbiguityStatistic = 6.0;
+inline double ambiguous_cost_ratio(int num_points) {
+  return 1.0 + kAmbiguityStatistic / (2.0 * num_points - 6.0);
+}
 
 // A pose cam_from_world: X_cam = R p_world + t.
 struct PoseResult {
@@ -77,7 +83,7 @@ struct PoseResult {
   // Planar targets, iterating methods: the other local minimum, sorted by cost after this one.
   std::array<AlternativePose, kMaxAlternatives> alternatives;
   int num_alternatives = 0;
-  bool ambiguous = false;  // see kAmbiguousCostRatio
+  bool ambiguous = false;  // see kAmbiguityStatistic
 
   bool success() const { return status == Status::kOk; }
 };

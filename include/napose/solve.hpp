@@ -276,7 +276,7 @@ PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSyste
     alt.cost = fit.cost;
     alt.reprojection_rms = fit.reprojection_rms;
     alt.in_front = fit.num_behind == 0;
-    r.ambiguous = alt.in_front && alt.cost < kAmbiguousCostRatio * r.cost;
+    r.ambiguous = alt.in_front && alt.cost < ambiguous_cost_ratio(m.num_effective) * r.cost;
   }
   return r;
 }

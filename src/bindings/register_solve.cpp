@@ -316,8 +316,10 @@ void register_solve(nb::module_& m) {
           "method, its mirror pose (the two-fold ambiguity); empty otherwise.")
       .def_prop_ro(
           "ambiguous", [](const PyPoseResult& r) { return r.ambiguous; },
-          "True when an alternative has every point in front and a cost below 4 times this "
-          "pose's (reprojection errors within a factor 2): the data cannot tell the two apart.")
+          "True when an alternative has every point in front and the data cannot tell the two "
+          "apart: (J_alt - J) / sigma^2 < 6 with sigma^2 = J / (2 n - 6) estimated from this fit "
+          "(n points of positive weight), i.e. J_alt < (1 + 6 / (2 n - 6)) J: a cost ratio of 4 "
+          "for a 4-point marker, 1.09 for 35 points.")
       .def("__repr__", &repr);
 
   m.def("solve", &solve, nb::arg("object_points"), nb::arg("image_points"),

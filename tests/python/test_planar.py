@@ -82,7 +82,8 @@ def test_alternative_is_the_other_refined_local_minimum(rng, method):
             if alt.success:
                 assert alt.cost >= res.cost * (1 - 1e-9)
             assert alt.alternatives == []
-            assert res.ambiguous == (alt.success and alt.cost < 4.0 * res.cost)
+            ratio = 1.0 + 6.0 / (2 * len(p) - 6)  # the likelihood-ratio rule of pose.hpp
+            assert res.ambiguous == (alt.success and alt.cost < ratio * res.cost)
             # A stationary point of J, like the result itself.
             assert newton_decrement_ratio(alt.R, alt.t, p, d) < 1e-10
     assert found >= 20, found
@@ -108,6 +109,32 @@ def test_ambiguity_is_flagged_where_views_are_ambiguous(rng):
     assert flips_flagged >= 0.6 * flips, (flips_flagged, flips)
     assert flagged_hard >= 0.05 * trials, flagged_hard
     assert flagged_easy <= 0.01 * trials, flagged_easy
+
+
+def test_ambiguity_flag_scales_with_the_number_of_points(rng):
+    """A far board of 35 points seen obliquely, 1 px of noise at f = 800: the data mostly tell the
+    two minima apart. The flag stays down on most views where the pick is right and is up on most
+    flips, where a fixed cost ratio of 4 (the 4-point rule) flagged every view."""
+    trials = 300
+    right = flagged_right = ratio4_right = flips = flagged_flips = 0
+    for _ in range(trials):
+        p, d, R, t = _planar_scene(rng, 35, distance=20.0, tilt=1.5, noise=1.25e-3)
+        res = napose.solve(p, d)
+        if not res.alternatives:
+            continue
+        alt = res.alternatives[0]
+        if scenes.rotation_angle(res.R, R) > scenes.rotation_angle(alt.R, R):
+            flips += 1
+            flagged_flips += res.ambiguous
+            continue
+        right += 1
+        flagged_right += res.ambiguous
+        ratio4_right += alt.success and alt.cost < 4.0 * res.cost
+    assert right >= 0.8 * trials, right
+    assert flagged_right <= 0.2 * right, (flagged_right, right)
+    assert ratio4_right >= 0.8 * right, (ratio4_right, right)
+    assert flips >= 5, flips
+    assert flagged_flips >= 0.6 * flips, (flagged_flips, flips)
 
 
 def test_as_accurate_as_opencv_ippe(rng):

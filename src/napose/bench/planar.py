@@ -20,8 +20,8 @@ than the true pose's mirror (error < about half the flip angle): it is in the tr
 Fronto-parallel views (flip < 1 degree) have one pose, not two: "right" is not defined there
 ("-"); the rotation errors say how good the pose is.
 
-For napose, ``ambiguous`` is its flag (the mirror's cost within ``kAmbiguousCostRatio`` = 4 of the
-best's), and "either" counts the trials where its best pose or its alternative is right; for IPPE
+For napose, ``ambiguous`` is its flag (the mirror's cost within ``1 + 6 / (2 n - 6)`` times the
+best's, the likelihood-ratio rule of ``kAmbiguityStatistic`` in include/napose/pose.hpp), and "either" counts the trials where its best pose or its alternative is right; for IPPE
 and IPPE_SQUARE, "either" counts the same of the two poses they return (``cv2.solvePnPGeneric``,
 the first of which is ``cv2.solvePnP``'s answer). Timings are the median wall time of one call
 from Python (napose.solve, cv2.solvePnPGeneric, cv2.solvePnP), including each binding's overhead.
