@@ -3,6 +3,7 @@ cmake_minimum_required(VERSION 3.26...4.4)
 project(napose VERSION 0.1.0 LANGUAGES CXX)
 
 option(NAPOSE_BUILD_TESTS "Build the C++ doctest tests in tests/cpp (run them with ctest)" OFF)
+option(NAPOSE_BUILD_BENCHMARKS "Build the C++ benchmarks in bench/cpp (not tests)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -74,4 +75,8 @@ if(NAPOSE_BUILD_TESTS)
     message(FATAL_ERROR "NAPOSE_BUILD_TESTS=ON but tests/cpp/CMakeLists.txt does not exist")
   endif()
   add_subdirectory(tests/cpp)
+endif()
+
+if(NAPOSE_BUILD_BENCHMARKS)
+  add_subdirectory(bench/cpp)
 endif()

@@ -6,11 +6,13 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 
 #include "napose/correspondences.hpp"
+#include "napose/pose.hpp"
 #include "napose/validate.hpp"
 
 namespace napose::bindings {
@@ -27,6 +29,11 @@ using Intrinsics = nb::ndarray<const double, nb::shape<3, 3>, nb::c_contig, nb::
 void register_solve(nb::module_& m);
 void register_diagnostics(nb::module_& m);
 void register_camera(nb::module_& m);
+void register_batch(nb::module_& m);
+
+// The Method named `name` (one of napose.METHODS; not "lhm" for bearings), or a ValueError naming
+// the argument (register_solve.cpp).
+Method parse_method(std::string_view name, bool bearings = false);
 
 // "<argument>: <problem> (row i)" as a ValueError.
 [[noreturn]] inline void raise_input_error(const InputError& error) {

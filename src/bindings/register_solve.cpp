@@ -96,6 +96,8 @@ std::string methods_list(bool bearings) {
   return names;
 }
 
+}  // namespace
+
 Method parse_method(std::string_view name, bool bearings) {
   for (Method method : kMethods)
     if (name == to_string(method)) {
@@ -110,6 +112,8 @@ Method parse_method(std::string_view name, bool bearings) {
                          "' (expected one of " + methods_list(bearings) + ")")
                             .c_str());
 }
+
+namespace {
 
 SolveOptions make_options(std::string_view method, std::optional<double> tol,
                           int max_iterations, bool bearings = false) {

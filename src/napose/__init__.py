@@ -14,10 +14,21 @@ import numpy as np
 
 from napose import _core
 from napose._core import METHODS, STATUSES, Camera, PoseResult
+from napose.batch import BatchResult, solve_batch
 
 __version__ = _version("napose")
 
-__all__ = ["METHODS", "STATUSES", "Camera", "PoseResult", "__version__", "solve", "solve_bearings"]
+__all__ = [
+    "METHODS",
+    "STATUSES",
+    "BatchResult",
+    "Camera",
+    "PoseResult",
+    "__version__",
+    "solve",
+    "solve_batch",
+    "solve_bearings",
+]
 
 _FLOAT64 = np.dtype(np.float64)
 _REAL_KINDS = "iuf"

@@ -1,4 +1,5 @@
-"""The ``napose`` command line: ``napose demo``, ``napose realdata`` and ``napose reproduce``."""
+"""The ``napose`` command line: ``napose demo``, ``napose realdata``, ``napose bench`` and
+``napose reproduce``."""
 
 from __future__ import annotations
 
@@ -68,6 +69,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     realdata.configure(realdata_parser)
     realdata_parser.set_defaults(run=realdata.run)
+
+    bench_parser = commands.add_parser("bench", help="benchmarks (not tests): napose bench SUITE")
+    bench_suites = bench_parser.add_subparsers(dest="suite", required=True, metavar="SUITE")
+
+    from napose.bench import speed
+
+    speed_parser = bench_suites.add_parser(
+        "speed", help="time and accuracy against OpenCV and PoseLib", description=speed.__doc__
+    )
+    speed.configure(speed_parser)
+    speed_parser.set_defaults(run=speed.run)
 
     reproduce_parser = commands.add_parser(
         "reproduce", help="run the paper's experiment", add_help=False

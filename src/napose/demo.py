@@ -42,11 +42,14 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
     )
 
 
-def random_scene(rng: np.random.Generator, n: int, noise_px: float):
-    """(object_points, pixels, R, t) of one scene; X_cam = R p + t."""
+def random_scene(rng: np.random.Generator, n: int, noise_px: float, planar: bool = False):
+    """(object_points, pixels, R, t) of one scene; X_cam = R p + t. planar: the points in the
+    object's plane z = 0 (the square [-1, 1]^2)."""
     R = random_rotation(rng)
     t = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), 6.0])
     p = rng.uniform(-1.0, 1.0, size=(n, 3))
+    if planar:
+        p[:, 2] = 0.0
     x_cam = p @ R.T + t
     homogeneous = x_cam @ _K.T
     pixels = homogeneous[:, :2] / homogeneous[:, 2:]

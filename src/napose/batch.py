@@ -1,0 +1,133 @@
+"""``napose.solve_batch``: many independent poses in one call, solved in C++ on a pool of threads."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from napose import _core
+from napose._core import STATUSES, Camera
+
+_STATUS_NAMES = np.array(STATUSES)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """The poses of a batch of B problems, as arrays (entry b is problem b).
+
+    Attributes:
+        R: (B, 3, 3) rotations world -> camera (cam_from_world, ``X_cam = R @ p + t``).
+        t: (B, 3) translations, in the unit of the object points.
+        success: (B,) bool, True where the status is "ok".
+        status: (B,) str, one of ``napose.STATUSES`` each.
+        iterations: (B,) int32, Theorem 6 updates (or LHM steps) spent on the returned pose.
+        cost: (B,) J of eq. (4) at the pose, normalized image coordinates.
+    """
+
+    R: np.ndarray
+    t: np.ndarray
+    success: np.ndarray
+    status: np.ndarray
+    iterations: np.ndarray
+    cost: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.success)
+
+
+def _stack(points, name: str, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """(B, n, width) array or list of (n_b, width) arrays -> rows (N, width) and offsets (B + 1,)."""
+    if isinstance(points, np.ndarray):
+        if points.ndim != 3 or points.shape[2] != width:
+            raise ValueError(f"{name}: expected shape (B, n, {width}) or a list of (n, {width}) arrays, "
+                             f"got {points.shape}")
+        if points.dtype.kind not in "iuf":
+            raise ValueError(f"{name}: must hold real numbers, got dtype {points.dtype}")
+        B, n = points.shape[:2]
+        rows = np.ascontiguousarray(points, dtype=np.float64).reshape(B * n, width)
+        return rows, np.arange(B + 1, dtype=np.int64) * n
+    if not isinstance(points, (list, tuple)):
+        raise ValueError(f"{name}: expected a (B, n, {width}) array or a list of (n, {width}) arrays")
+    arrays = []
+    for b, value in enumerate(points):
+        try:
+            array = np.asarray(value)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{name}[{b}]: cannot be read as an array of numbers ({error})") from None
+        if array.ndim != 2 or array.shape[1] != width:
+            raise ValueError(f"{name}[{b}]: expected shape (n, {width}), got {array.shape}")
+        if array.dtype.kind not in "iuf":
+            raise ValueError(f"{name}[{b}]: must hold real numbers, got dtype {array.dtype}")
+        arrays.append(array)
+    offsets = np.zeros(len(arrays) + 1, dtype=np.int64)
+    np.cumsum([len(a) for a in arrays], out=offsets[1:])
+    rows = np.concatenate(arrays, dtype=np.float64) if arrays else np.zeros((0, width))
+    return np.ascontiguousarray(rows), offsets
+
+
+def _intrinsics(camera_or_K) -> np.ndarray | None:
+    """None, or the intrinsic matrices as a C-contiguous (1 or B, 3, 3) float64 array."""
+    if camera_or_K is None:
+        return None
+    if isinstance(camera_or_K, Camera):
+        camera_or_K = [camera_or_K]
+    if isinstance(camera_or_K, (list, tuple)) and camera_or_K and isinstance(camera_or_K[0], Camera):
+        if any(not isinstance(c, Camera) or c.model != "pinhole" for c in camera_or_K):
+            raise ValueError("camera_or_K: solve_batch takes pinhole cameras only (no distortion)")
+        camera_or_K = [c.K for c in camera_or_K]
+    try:
+        K = np.asarray(camera_or_K)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"camera_or_K: cannot be read as an array of numbers ({error})") from None
+    if K.dtype.kind not in "iuf":
+        raise ValueError(f"camera_or_K: must hold real numbers, got dtype {K.dtype}")
+    if K.shape == (3, 3):
+        K = K[np.newaxis]
+    if K.ndim != 3 or K.shape[1:] != (3, 3):
+        raise ValueError(f"camera_or_K: expected shape (3, 3) or (B, 3, 3), got {K.shape}")
+    return np.ascontiguousarray(K, dtype=np.float64)
+
+
+def solve_batch(object_points, image_points, camera_or_K=None, *, method: str = "auto",
+                threads: int | None = None) -> BatchResult:
+    """Camera poses of B independent problems, each as ``napose.solve(object_points[b],
+    image_points[b], K[b], method=method)`` would find it (bit for bit), solved in C++ on
+    ``threads`` threads with the GIL released.
+
+    Args:
+        object_points: (B, n, 3) array, or a list of B (n_b, 3) arrays (the n_b may differ).
+        image_points: (B, n, 2) array, or a list of B (n_b, 2) arrays: pixels when a camera is
+            given, normalized coordinates otherwise.
+        camera_or_K: None, one (3, 3) intrinsic matrix or pinhole ``napose.Camera`` for every
+            problem, or B of them ((B, 3, 3) array or a list).
+        method: one of ``napose.METHODS``.
+        threads: worker threads (>= 1); None for the machine's hardware concurrency.
+
+    Returns:
+        A ``BatchResult`` of arrays R (B, 3, 3), t (B, 3), success (B,), status (B,),
+        iterations (B,), cost (B,). Too few points or degenerate geometry in a problem is its
+        status, as in ``solve()``.
+
+    Raises:
+        ValueError: invalid input, naming the argument and, for a problem's data, its index and
+            row (``object_points[3]: contains NaN or Inf (row 2)``): wrong shapes, a different
+            number of problems or of rows in the two point sets, NaN / Inf, a bad K, an unknown
+            method, threads < 1.
+    """
+    rows_3d, offsets = _stack(object_points, "object_points", 3)
+    rows_2d, offsets_2d = _stack(image_points, "image_points", 2)
+    if len(offsets) != len(offsets_2d):
+        raise ValueError(f"image_points: has {len(offsets_2d) - 1} problems but object_points has "
+                         f"{len(offsets) - 1}")
+    mismatch = np.flatnonzero(offsets != offsets_2d)
+    if mismatch.size:
+        b = int(mismatch[0]) - 1
+        raise ValueError(f"image_points[{b}]: has {offsets_2d[b + 1] - offsets_2d[b]} rows but "
+                         f"object_points[{b}] has {offsets[b + 1] - offsets[b]}")
+    if threads is not None and not (isinstance(threads, (int, np.integer)) and threads >= 1):
+        raise ValueError(f"threads: must be an integer >= 1 or None (got {threads!r})")
+    R, t, success, status, iterations, cost = _core.solve_batch(
+        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), method, 0 if threads is None else int(threads))
+    return BatchResult(R=R, t=t, success=success, status=_STATUS_NAMES[status],
+                       iterations=iterations, cost=cost)

@@ -1,0 +1,1 @@
+"""``napose bench``: benchmarks (not tests), one module per suite."""
