@@ -4,14 +4,15 @@
 // of a camera with f = 800 px, 1 px of image noise; a non-planar and a planar object), the median
 // over repeated batches of: the moments pass (accumulate_moments, the Omega accumulation per point),
 // Omega from the moments, the 9x9 eigen-decomposition of Omega, one Theorem 6 update, and whole
-// solves with auto, perspective+iter, affine+iter and lhm. Prints a table and, with --json FILE,
+// solves with auto, perspective+iter, affine+iter and lhm, in CPU time of the thread (POSIX
+// CLOCK_THREAD_CPUTIME_ID: on a shared machine, time descheduled is not counted). Prints a table and, with --json FILE,
 // writes the figures. A benchmark, not a test: nothing here passes or fails.
 //
 // Usage: bench_kernels [--json FILE] [--quick] [--only TEXT]
 //   --quick: fewer and shorter batches; --only: time only the rows whose label
 //   "<kernel> <general|planar> n=<n>" contains TEXT (for a profiler, e.g. --only "solve auto general n=10").
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -25,7 +26,14 @@
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+// The CPU time of this thread: on a shared machine, time spent descheduled is not counted.
+struct Clock {
+  static double now_ns() {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return 1e9 * static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec);
+  }
+};
 using napose_test::Rng;
 using napose_test::Scene;
 
@@ -35,16 +43,16 @@ void keep(const T& value) {
   asm volatile("" : : "r"(&value) : "memory");
 }
 
-// Median nanoseconds per call of f(): warm-up, then `batches` batches of calls, each batch long
+// Median CPU nanoseconds per call of f(): warm-up, then `batches` batches of calls, each batch long
 // enough to last about `batch_ns`.
 template <class F>
 double median_ns(F&& f, int batches, double batch_ns) {
   for (int i = 0; i < 3; ++i) f();
   long calls = 1;
   for (;;) {
-    const auto start = Clock::now();
+    const double start = Clock::now_ns();
     for (long i = 0; i < calls; ++i) f();
-    const double ns = std::chrono::duration<double, std::nano>(Clock::now() - start).count();
+    const double ns = Clock::now_ns() - start;
     if (ns > 0.2 * batch_ns) {
       calls = std::max(1L, static_cast<long>(calls * batch_ns / ns));
       break;
@@ -53,9 +61,9 @@ double median_ns(F&& f, int batches, double batch_ns) {
   }
   std::vector<double> per_call(static_cast<size_t>(batches));
   for (double& x : per_call) {
-    const auto start = Clock::now();
+    const double start = Clock::now_ns();
     for (long i = 0; i < calls; ++i) f();
-    x = std::chrono::duration<double, std::nano>(Clock::now() - start).count() / calls;
+    x = (Clock::now_ns() - start) / calls;
   }
   std::nth_element(per_call.begin(), per_call.begin() + batches / 2, per_call.end());
   return per_call[batches / 2];

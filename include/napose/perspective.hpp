@@ -124,7 +124,8 @@ void reduced_gram(const std::array<Eigen::Matrix3d, K>& E,
         omega->template block<D, D>(D * r, D * s) += E[k](r, s) * S2[k];
         T->template block<1, D>(r, D * s) += E[k](r, s) * m1[k].transpose();
       }
-  *omega -= T->transpose() * beta * *T;
+  const Eigen::Matrix<double, 3 * D, 3> Tt_beta = T->transpose() * beta;
+  *omega -= Tt_beta.lazyProduct(*T);  // coefficient-wise: no blocked product set-up for this size
   *omega = 0.5 * (*omega + omega->transpose()).eval();
 }
 

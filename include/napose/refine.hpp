@@ -52,7 +52,10 @@ inline Eigen::Vector4d theorem6_update(const Matrix9d& omega, const Eigen::Matri
   Eigen::Matrix<double, 9, 4> L;
   for (int j = 0; j < 3; ++j) L.col(j) = vec_rows(hat(Eigen::Vector3d::Unit(j)) * R);
   L.col(3) = vec_rows(R);
-  const Eigen::Matrix4d omega_k = L.transpose() * omega * L;
+  // lazyProduct: coefficient-wise products of these small fixed sizes (Eigen would otherwise take its
+  // blocked matrix-matrix path, whose set-up costs more than the products).
+  const Eigen::Matrix<double, 9, 4> omega_L = omega.lazyProduct(L);
+  const Eigen::Matrix4d omega_k = L.transpose().lazyProduct(omega_L);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(omega_k);
   Eigen::Vector4d q = eig.eigenvectors().col(0);
   if (q(3) < 0.0) q = -q;
@@ -73,7 +76,8 @@ inline Eigen::Vector3d newton_step(const Matrix9d& omega, const Eigen::Matrix3d&
   const Eigen::Vector3d g = L.transpose() * y;
   const Eigen::Matrix3d M = unvec_rows(y) * R.transpose();
   const Eigen::Matrix3d H =
-      L.transpose() * omega * L + 0.5 * (M + M.transpose()) - v.dot(y) * Eigen::Matrix3d::Identity();
+      L.transpose().lazyProduct(Eigen::Matrix<double, 9, 3>(omega.lazyProduct(L))) + 0.5 * (M + M.transpose()) -
+      v.dot(y) * Eigen::Matrix3d::Identity();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(H);
   const Eigen::Vector3d lambda = eig.eigenvalues().cwiseAbs();
   const double floor = 1e-12 * lambda.maxCoeff();

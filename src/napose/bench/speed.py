@@ -5,10 +5,11 @@ solved by every method: the object 6 units in front of a 640x480 camera with f =
 uniform in [-1, 1]^3 (planar: in the object's plane z = 0), a uniformly random rotation and 1 px
 of Gaussian pixel noise (napose.demo's scenes). Each method is called as a user would call it,
 through Python; the rounds of the methods are interleaved, so that the load of a shared machine
-falls on all alike, and the median time per call of the rounds is reported with the median
-rotation error. Ratios napose / peer are taken between medians of the same run. PoseLib's
+falls on all alike, and the median CPU time per call of the rounds (of this thread: time spent
+descheduled on a shared machine is not counted) is reported with the median rotation error. Ratios napose / peer are taken between medians of the same run. PoseLib's
 refine_absolute_pose starts from OpenCV's EPnP pose (computed outside the timing). Finally
-napose.solve_batch's throughput at n = 10 on 1 and 2 threads. A benchmark, not a test.
+napose.solve_batch's throughput at n = 10 on 1 and 2 threads (wall-clock time: it is what
+threads buy). A benchmark, not a test.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ OPENCV_FLAGS = {
     "opencv-iterative": "SOLVEPNP_ITERATIVE",
     "opencv-ippe": "SOLVEPNP_IPPE",
 }
+_ALL_SOLVERS = NAPOSE_METHODS + tuple(OPENCV_FLAGS) + ("poselib-refine",)
 _NOISE_PX = 1.0
 _BATCH_N = 10
 
@@ -51,6 +53,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", default="bench_speed.json", help="output JSON (default bench_speed.json)")
     parser.add_argument("--png", default="bench_speed.png",
                         help="output log-log plot of time against n (default bench_speed.png; '' for none)")
+    parser.add_argument("--markdown", default="", help="also write the tables as Markdown to this file")
 
 
 @dataclass(frozen=True)
@@ -151,10 +154,10 @@ def _measure(problems: list[Problem], starts: list[object], solvers: dict[str, S
     for _ in range(rounds):
         for name, solver in solvers.items():
             call = solver.call
-            start_ns = time.perf_counter_ns()
+            start_ns = time.thread_time_ns()
             for problem, start in pairs:
                 call(problem, start)
-            times[name].append((time.perf_counter_ns() - start_ns) / len(pairs) / 1e3)
+            times[name].append((time.thread_time_ns() - start_ns) / len(pairs) / 1e3)
     return {
         name: {
             "median_us": float(np.median(times[name])),
@@ -178,7 +181,7 @@ def _batch_throughput(rng: np.random.Generator, size: int, repeats: int = 5) -> 
             start = time.perf_counter()
             napose.solve_batch(P, D, _K, threads=threads)
             seconds.append(time.perf_counter() - start)
-        rows.append({"call": "solve_batch", "threads": threads or os.cpu_count(),
+        rows.append({"call": "solve_batch", "threads": threads or f"None ({os.cpu_count()})",
                      "poses_per_second": size / float(np.median(seconds))})
     start = time.perf_counter()
     for b in range(size):
@@ -207,39 +210,50 @@ def _ratios(results: list[dict]) -> list[dict]:
     return ratios
 
 
-def _print_tables(results: list[dict], ratios: list[dict], batch: list[dict]) -> None:
-    from rich import box
-    from rich.console import Console
-    from rich.table import Table
-
-    console = Console(width=220)
+def _tables(results: list[dict], ratios: list[dict], batch: list[dict]) -> list[tuple[str, list[str], list[list[str]]]]:
+    """The run as (title, column names, rows of cells): per shape, the times (with auto's ratio to
+    OpenCV SQPnP) and the rotation errors; then the batch throughput."""
+    tables = []
     for shape in ("general", "planar"):
         rows = [r for r in results if r["object"] == shape]
         if not rows:
             continue
         names = list(rows[0]["methods"])
-        for quantity, title, digits in (("median_us", "median us per call", 1),
-                                        ("rotation_error_deg_median", "median rotation error, deg", 4)):
-            table = Table(box=box.SIMPLE_HEAD, title=f"{shape} objects: {title}")
-            table.add_column("n", justify="right")
-            for name in names:
-                table.add_column(name, justify="right", no_wrap=True)
-            if quantity == "median_us":
-                table.add_column("auto / sqpnp", justify="right", no_wrap=True)
-            for row in rows:
-                cells = [f"{row['methods'][m][quantity]:.{digits}f}" for m in names]
-                if quantity == "median_us":
-                    ratio = next((r["time_ratio"] for r in ratios if r["object"] == shape and r["n"] == row["n"]
-                                  and r["napose"] == "auto" and r["peer"] == "opencv-sqpnp"), float("nan"))
-                    cells.append(f"{ratio:.3f}")
-                table.add_row(str(row["n"]), *cells)
-            console.print(table)
-    table = Table(box=box.SIMPLE_HEAD, title=f"napose.solve_batch, auto, n = {_BATCH_N}")
-    for column in ("call", "threads", "poses / s"):
-        table.add_column(column, justify="right")
-    for row in batch:
-        table.add_row(row["call"], str(row["threads"]), f"{row['poses_per_second']:,.0f}")
-    console.print(table)
+        sqpnp = {r["n"]: r for r in ratios
+                 if r["object"] == shape and r["napose"] == "auto" and r["peer"] == "opencv-sqpnp"}
+        tables.append((f"{shape} objects: median us per call", ["n", *names, "auto / sqpnp"],
+                       [[str(row["n"]), *(f"{row['methods'][m]['median_us']:.1f}" for m in names),
+                         f"{sqpnp[row['n']]['time_ratio']:.3f}" if row["n"] in sqpnp else "-"] for row in rows]))
+        tables.append((f"{shape} objects: median rotation error, deg", ["n", *names, "auto / sqpnp"],
+                       [[str(row["n"]), *(f"{row['methods'][m]['rotation_error_deg_median']:.4f}" for m in names),
+                         f"{sqpnp[row['n']]['error_ratio']:.3f}" if row["n"] in sqpnp else "-"] for row in rows]))
+    tables.append((f"napose.solve_batch, auto, n = {_BATCH_N}", ["call", "threads", "poses / s"],
+                   [[row["call"], str(row["threads"]), f"{row['poses_per_second']:,.0f}"] for row in batch]))
+    return tables
+
+
+def _print_tables(tables: list[tuple[str, list[str], list[list[str]]]]) -> None:
+    from rich import box
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(width=220)
+    for title, columns, rows in tables:
+        table = Table(box=box.SIMPLE_HEAD, title=title)
+        for column in columns:
+            table.add_column(column, justify="right", no_wrap=True)
+        for row in rows:
+            table.add_row(*row)
+        console.print(table)
+
+
+def _markdown(tables: list[tuple[str, list[str], list[list[str]]]]) -> str:
+    lines = []
+    for title, columns, rows in tables:
+        lines += [f"**{title}**", "", "| " + " | ".join(columns) + " |", "|---:" * len(columns) + "|"]
+        lines += ["| " + " | ".join(row) + " |" for row in rows]
+        lines.append("")
+    return "\n".join(lines)
 
 
 def _plot(results: list[dict], path: str) -> None:
@@ -256,14 +270,15 @@ def _plot(results: list[dict], path: str) -> None:
         for name in rows[0]["methods"]:
             ns = [r["n"] for r in rows]
             ax.plot(ns, [r["methods"][name]["median_us"] for r in rows], marker="o",
+                    color=f"C{_ALL_SOLVERS.index(name)}",  # the same colour in both panels
                     linestyle="-" if name in NAPOSE_METHODS else "--", label=name)
+        ax.legend(fontsize="small")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("n (points)")
         ax.set_title(f"{shape} objects")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_ylabel("median time per call through Python (us)")
-    axes[1].legend(fontsize="small")
+    axes[0].set_ylabel("median CPU time per call through Python (us)")
     fig.suptitle("napose bench speed: f = 800 px, 1 px noise (2-core shared VM)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -287,11 +302,12 @@ def run(args: argparse.Namespace) -> int:
             print(f"napose bench speed: {results[-1]['object']} n = {n} done", flush=True)
     ratios = _ratios(results)
     batch = _batch_throughput(rng, args.batch_size)
-    _print_tables(results, ratios, batch)
+    tables = _tables(results, ratios, batch)
+    _print_tables(tables)
     report = {
         "command": "napose bench speed " + " ".join(
             f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}"
-            for k, v in vars(args).items() if k not in ("command", "run", "suite")),
+            for k, v in vars(args).items() if k not in ("command", "run", "suite") and v != ""),
         "machine": {"platform": platform.platform(), "processor": platform.processor(),
                     "cpu_count": os.cpu_count()},
         "versions": versions(),
@@ -304,6 +320,10 @@ def run(args: argparse.Namespace) -> int:
     with open(args.json, "w") as f:
         json.dump(report, f, indent=1)
     print(f"napose bench speed: wrote {args.json}")
+    if args.markdown:
+        with open(args.markdown, "w") as f:
+            f.write(_markdown(tables))
+        print(f"napose bench speed: wrote {args.markdown}")
     if args.png:
         _plot(results, args.png)
         print(f"napose bench speed: wrote {args.png}")
