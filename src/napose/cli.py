@@ -1,4 +1,5 @@
-"""The ``napose`` command line: ``napose demo``, ``napose realdata`` and ``napose reproduce``."""
+"""The ``napose`` command line: ``napose demo``, ``napose realdata``, ``napose bench`` and
+``napose reproduce``."""
 
 from __future__ import annotations
 
@@ -86,6 +87,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     planar.configure(planar_parser)
     planar_parser.set_defaults(run=planar.run)
+
+    from napose.bench import speed
+
+    speed_parser = benches.add_parser(
+        "speed", help="time and accuracy against OpenCV and PoseLib", description=speed.__doc__
+    )
+    speed.configure(speed_parser)
+    speed_parser.set_defaults(run=speed.run)
 
     reproduce_parser = commands.add_parser(
         "reproduce", help="run the paper's experiment", add_help=False

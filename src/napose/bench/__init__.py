@@ -1,1 +1,1 @@
-"""``napose bench``: benchmarks of napose against its peers (OpenCV, PoseLib; ``napose[peers]``)."""
+"""``napose bench``: benchmarks of napose against its peers (OpenCV, PoseLib; ``napose[peers]``), one module per suite (not tests)."""
