@@ -468,7 +468,8 @@ TEST_CASE("solve: planar targets report the mirror pose as an alternative that c
       CHECK(alt.cost == doctest::Approx(cost_j(s, alt.R, alt.t)).epsilon(1e-9));
       CHECK(stationarity_ratio(s, alt.R, alt.t) < 1e-6);
       if (alt.in_front && r.success()) CHECK(alt.cost >= r.cost);
-      CHECK(r.ambiguous == (alt.in_front && alt.cost < napose::kAmbiguousCostRatio * r.cost));
+      const double ratio = 1.0 + 6.0 / (2.0 * s.n() - 6.0);  // the likelihood-ratio rule of pose.hpp
+      CHECK(r.ambiguous == (alt.in_front && alt.cost < ratio * r.cost));
     }
     CHECK(with_alternative >= 10);
   }
