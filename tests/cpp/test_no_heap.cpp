@@ -12,19 +12,18 @@
 
 #include "napose/lhm.hpp"
 #include "napose/solve.hpp"
+#include "heap_counter.hpp"
 #include "scene.hpp"
 
-namespace {
-std::atomic<long> g_new_calls{0};
-}  // namespace
+std::atomic<long> napose_test::g_new_calls{0};
 
 void* operator new(std::size_t size) {
-  ++g_new_calls;
+  ++napose_test::g_new_calls;
   if (void* p = std::malloc(size ? size : 1)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t size) {
-  ++g_new_calls;
+  ++napose_test::g_new_calls;
   if (void* p = std::malloc(size ? size : 1)) return p;
   throw std::bad_alloc();
 }

@@ -1,0 +1,389 @@
+// napose/estimate.hpp: robust pose estimation from correspondences with outliers: LO-MSAC
+// (Torr and Zisserman's MSAC score, Chum, Matas and Kittler's local optimization) with the P3P
+// minimal solver (p3p.hpp) for the hypotheses and napose's own non-minimal solver (solve(),
+// kAuto: Theorem 5 or its planar form, then Theorem 6) for the local optimization and the final
+// refinement.
+//
+// Score (MSAC): sum over the points of positive weight of min(e_i^2, T^2), T the threshold; the
+// hypothesis of least score wins. A point is an inlier when e_i < T and it lies in front of the
+// camera. Points behind the camera count as outliers (e_i = infinity). The error e_i is
+//   - Correspondences (a pinhole K in c.normalization): the reprojection error in pixels, exactly,
+//     |K2 (P2 X_i / z_i - d_i)|, X_i = R p_i + t; T = options.max_error_px;
+//   - BearingCorrespondences with pixel Jacobians J_i (2x3, d pixel / d X at X = b_i, for a camera
+//     with distortion): the first-order reprojection error in pixels, |J_i X_i| / |X_i| (the
+//     projection is constant along a ray, so J_i b_i = 0 and J_i (X_i / |X_i| - b_i) = J_i X_i /
+//     |X_i|); T = options.max_error_px. Within a 4 px threshold the first-order error is within a
+//     few per cent of the exact one;
+//   - BearingCorrespondences without Jacobians: the chord |X_i / |X_i| - b_i| = 2 sin(angle_i / 2)
+//     between the unit vectors, in radians to first order; T = options.max_error_rad.
+//
+// Loop: draw 3 distinct points of positive weight (a seeded xoshiro256** generator: deterministic),
+// skip the sample at once when P3P calls it degenerate, score each P3P solution (the sum stops as
+// soon as it exceeds the best score), and on every new best run the local optimization: solve() on
+// the best hypothesis's inliers (weights w_i times 0/1), rescored, repeated while the score falls
+// (at most kMaxLocalSteps times). The loop stops after
+//   k = log(1 - confidence) / log(1 - eps^3) trials, eps = inliers / points of positive weight,
+// bounded by [min_trials, max_trials]. The final refinement (options.refine) re-solves on the
+// inliers of the best pose until the inlier set no longer changes (refine_on_inliers()).
+//
+// Success: at least options.min_inliers inliers (default 6: the fewest that solve() takes on a
+// non-planar object; P3P's 3 points always fit their own hypothesis exactly, so a consensus of 3 or
+// 4 means nothing) and a pose that solve() accepted. Otherwise the status is kTooFewPoints (too few
+// inliers) or the solve's status. With many outliers spread uniformly over the image, a random
+// hypothesis gathers about n pi T^2 / (image area) chance inliers; raise min_inliers when that
+// approaches it.
+//
+// Preconditions: validate(c) and validate(options) hold; inlier_mask has room for c.n entries.
+// Memory: a RobustWorkspace holds every per-point buffer; it is sized once per call (no allocation
+// at all when it is already large enough) and nothing is allocated in the trial loop. No exceptions.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "napose/correspondences.hpp"
+#include "napose/cost.hpp"
+#include "napose/p3p.hpp"
+#include "napose/pose.hpp"
+#include "napose/solve.hpp"
+#include "napose/status.hpp"
+#include "napose/validate.hpp"
+
+namespace napose {
+
+struct RobustOptions {
+  double max_error_px = 4.0;     // inlier threshold in pixels (pinhole K, or bearings with Jacobians)
+  double max_error_rad = 5e-3;   // inlier threshold in radians (bearings without Jacobians)
+  double confidence = 0.9999;    // probability of drawing at least one all-inlier sample, in (0, 1)
+  int min_trials = 20;           // samples drawn at least ...
+  int max_trials = 10000;        // ... and at most (>= min_trials)
+  int min_inliers = 6;           // fewer inliers: no success (see the top of this file)
+  std::uint64_t seed = 0;        // of the sampler: the same seed gives the same answer
+  bool refine = true;            // final refinement on the inliers (refine_on_inliers())
+};
+
+// Local optimization: solve() on the inliers, at most this many times per new best hypothesis.
+constexpr int kMaxLocalSteps = 4;
+// Final refinement: re-solve while the inlier set changes, at most this many times.
+constexpr int kMaxRefineSteps = 4;
+
+// The threshold in use is named by `angular` (max_error_rad) or not (max_error_px); the other is not
+// checked. Errors name the option.
+inline std::optional<InputError> validate(const RobustOptions& o, bool angular) {
+  const double threshold = angular ? o.max_error_rad : o.max_error_px;
+  if (!(std::isfinite(threshold) && threshold > 0.0))
+    return InputError{angular ? "max_error_rad" : "max_error_px", "must be a finite number > 0", -1};
+  if (!(o.confidence > 0.0 && o.confidence < 1.0))
+    return InputError{"confidence", "must lie in the open interval (0, 1)", -1};
+  if (o.min_trials < 1) return InputError{"min_trials", "must be >= 1", -1};
+  if (o.max_trials < o.min_trials) return InputError{"max_trials", "must be >= min_trials", -1};
+  if (o.min_inliers < 3) return InputError{"min_inliers", "must be >= 3", -1};
+  return std::nullopt;
+}
+
+struct RobustResult {
+  // The pose cam_from_world; status kOk only on success (see the top of this file). cost and
+  // reprojection_rms are over the inliers (pixels for the pixel errors, radians for bearings).
+  PoseResult pose;
+  int num_inliers = 0;
+  int num_trials = 0;          // samples drawn, degenerate ones included
+  int num_local_optimizations = 0;
+  double score = std::numeric_limits<double>::infinity();  // MSAC score of the returned pose
+
+  bool success() const { return pose.success(); }
+};
+
+// Per-point buffers of estimate(), reused across calls.
+struct RobustWorkspace {
+  std::vector<double> points2;    // n x 2: normalized image points (pinhole)
+  std::vector<double> bearings;   // n x 3: unit bearings (bearings)
+  std::vector<double> weights;    // n: w_i times the current inlier mask
+  std::vector<int> candidates;    // the points of positive weight, sampled from
+
+  void resize(int n, bool pinhole) {
+    (pinhole ? points2 : bearings).resize(static_cast<std::size_t>(n) * (pinhole ? 2 : 3));
+    weights.resize(static_cast<std::size_t>(n));
+    candidates.resize(static_cast<std::size_t>(n));
+  }
+};
+
+namespace estimate_detail {
+
+// xoshiro256** (Blackman and Vigna), seeded through splitmix64.
+class Sampler {
+ public:
+  explicit Sampler(std::uint64_t seed) {
+    for (std::uint64_t& word : s_) {
+      seed += 0x9E3779B97F4A7C15ull;
+      std::uint64_t z = seed;
+      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+      z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+      word = z ^ (z >> 31);
+    }
+  }
+  std::uint64_t next() {
+    const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
+    const std::uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = rotl(s_[3], 45);
+    return result;
+  }
+  // Uniform in [0, m), m < 2^32 (multiply-shift on the top 32 bits; bias below 2^-32 m).
+  int below(int m) { return static_cast<int>(((next() >> 32) * static_cast<std::uint64_t>(m)) >> 32); }
+
+ private:
+  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  std::array<std::uint64_t, 4> s_;
+};
+
+// Pinhole: normalized image points, exact pixel errors through K2.
+struct PinholeProblem {
+  Correspondences view;  // image points normalized (ws.points2), weights ws.weights, K2 kept
+  const double* user_weights;
+  Eigen::Matrix2d K2;
+
+  Eigen::Vector3d p(int i) const { return view.p(i); }
+  Eigen::Vector3d bearing(int i) const {
+    return Eigen::Vector3d(view.image_points[2 * i], view.image_points[2 * i + 1], 1.0).normalized();
+  }
+  double squared_error(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, int i) const {
+    const Eigen::Vector3d X = R * view.p(i) + t;
+    if (!(X.z() > 0.0)) return std::numeric_limits<double>::infinity();
+    const Eigen::Vector2d e(X.x() / X.z() - view.image_points[2 * i], X.y() / X.z() - view.image_points[2 * i + 1]);
+    return (K2 * e).squaredNorm();
+  }
+};
+
+// Bearings: unit bearings, errors in pixels through J_i or as chords.
+struct BearingProblem {
+  BearingCorrespondences view;  // bearings ws.bearings (unit), weights ws.weights
+  const double* user_weights;
+  const double* jacobians;  // n x 6 (2x3 row-major) or nullptr
+
+  Eigen::Vector3d p(int i) const { return view.p(i); }
+  Eigen::Vector3d bearing(int i) const { return Eigen::Map<const Eigen::Vector3d>(view.bearings + 3 * i); }
+  double squared_error(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, int i) const {
+    const Eigen::Vector3d X = R * view.p(i) + t;
+    const double along = bearing(i).dot(X);
+    if (!(along > 0.0)) return std::numeric_limits<double>::infinity();
+    const double X2 = X.squaredNorm();
+    if (!jacobians) return 2.0 - 2.0 * along / std::sqrt(X2);
+    const Eigen::Map<const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians + 6 * i);
+    return (J * X).squaredNorm() / X2;
+  }
+};
+
+template <class Problem>
+double user_weight(const Problem& problem, int i) {
+  return problem.user_weights ? problem.user_weights[i] : 1.0;
+}
+
+// The MSAC score of (R, t), stopping once it reaches `bound` (then the returned value is >= bound).
+template <class Problem>
+double score(const Problem& problem, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, double T2,
+             double bound) {
+  double sum = 0.0;
+  const int n = problem.view.n;
+  for (int i = 0; i < n && sum < bound; ++i) {
+    if (problem.user_weights && problem.user_weights[i] == 0.0) continue;
+    sum += std::fmin(problem.squared_error(R, t, i), T2);
+  }
+  return sum;
+}
+
+// Writes the inlier mask of (R, t) and the weights w_i mask_i into the problem's view; returns the
+// inlier count.
+template <class Problem>
+int mark_inliers(const Problem& problem, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, double T2,
+                 std::uint8_t* mask, double* weights) {
+  int count = 0;
+  for (int i = 0; i < problem.view.n; ++i) {
+    const double w = user_weight(problem, i);
+    const bool inlier = w > 0.0 && problem.squared_error(R, t, i) < T2;
+    mask[i] = inlier;
+    weights[i] = inlier ? w : 0.0;
+    count += inlier;
+  }
+  return count;
+}
+
+struct Best {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  double score = std::numeric_limits<double>::infinity();
+  int num_inliers = 0;
+  bool from_solve = false;  // the pose came from solve() (else from P3P)
+  PoseResult solved;        // solve()'s result when from_solve
+};
+
+// solve() on the current inliers (the weights in the view), rescored; the best is updated and the
+// mask rewritten when the score falls. Returns whether it fell.
+template <class Problem>
+bool improve_by_solve(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
+  const PoseResult r = napose::solve(problem.view, SolveOptions{});
+  if (!(r.R.allFinite() && r.t.allFinite()) || r.status == Status::kTooFewPoints ||
+      r.status == Status::kDegenerate)
+    return false;
+  const double s = score(problem, r.R, r.t, T2, best->score);
+  if (!(s < best->score)) return false;
+  best->R = r.R;
+  best->t = r.t;
+  best->score = s;
+  best->from_solve = true;
+  best->solved = r;
+  best->num_inliers = mark_inliers(problem, r.R, r.t, T2, mask, weights);
+  return true;
+}
+
+// The final refinement: solve() on the inliers of the best pose, repeated while the number of
+// inliers changes. It is one function so that another refinement (maximum likelihood) can take its place.
+template <class Problem>
+void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
+  for (int step = 0; step < kMaxRefineSteps; ++step) {
+    const PoseResult r = napose::solve(problem.view, SolveOptions{});
+    if (!(r.R.allFinite() && r.t.allFinite()) || r.status == Status::kTooFewPoints ||
+        r.status == Status::kDegenerate)
+      return;
+    const int before = best->num_inliers;
+    best->R = r.R;
+    best->t = r.t;
+    best->solved = r;
+    best->from_solve = true;
+    best->score = score(problem, r.R, r.t, T2, std::numeric_limits<double>::infinity());
+    best->num_inliers = mark_inliers(problem, r.R, r.t, T2, mask, weights);
+    if (best->num_inliers == before) return;
+  }
+}
+
+inline int needed_trials(double inlier_ratio, double confidence, int max_trials) {
+  const double p = inlier_ratio * inlier_ratio * inlier_ratio;
+  if (!(p > 0.0)) return max_trials;
+  if (p >= 1.0) return 0;
+  const double k = std::log(1.0 - confidence) / std::log1p(-p);
+  return k < static_cast<double>(max_trials) ? static_cast<int>(std::ceil(k)) : max_trials;
+}
+
+template <class Problem>
+RobustResult run(const Problem& problem, const RobustOptions& options, double threshold,
+                 RobustWorkspace* ws, std::uint8_t* inlier_mask) {
+  RobustResult result;
+  const int n = problem.view.n;
+  double* weights = ws->weights.data();
+  int* candidates = ws->candidates.data();
+  int m = 0;
+  for (int i = 0; i < n; ++i) {
+    inlier_mask[i] = 0;
+    weights[i] = 0.0;
+    if (user_weight(problem, i) > 0.0) candidates[m++] = i;
+  }
+  result.pose.status = Status::kTooFewPoints;
+  if (m < 3) return result;
+
+  const double T2 = threshold * threshold;
+  Sampler sampler(options.seed);
+  Best best;
+  int needed = options.max_trials;
+  int trials = 0;
+  while (trials < options.max_trials && (trials < options.min_trials || trials < needed)) {
+    ++trials;
+    const int a = sampler.below(m);
+    int b = sampler.below(m - 1);
+    b += b >= a;
+    int c = sampler.below(m - 2);
+    const int lo = a < b ? a : b, hi = a < b ? b : a;
+    c += c >= lo;
+    c += c >= hi;
+    const std::array<int, 3> sample = {candidates[a], candidates[b], candidates[c]};
+    const std::array<Eigen::Vector3d, 3> x = {problem.p(sample[0]), problem.p(sample[1]), problem.p(sample[2])};
+    const std::array<Eigen::Vector3d, 3> y = {problem.bearing(sample[0]), problem.bearing(sample[1]),
+                                              problem.bearing(sample[2])};
+    const P3PSolutions solutions = p3p(x, y);
+    if (solutions.status != Status::kOk) continue;  // degenerate sample
+    for (int k = 0; k < solutions.num_solutions; ++k) {
+      const double s = score(problem, solutions.R[k], solutions.t[k], T2, best.score);
+      if (!(s < best.score)) continue;
+      best.R = solutions.R[k];
+      best.t = solutions.t[k];
+      best.score = s;
+      best.from_solve = false;
+      best.num_inliers = mark_inliers(problem, best.R, best.t, T2, inlier_mask, weights);
+      for (int step = 0; step < kMaxLocalSteps; ++step) {
+        ++result.num_local_optimizations;
+        if (!improve_by_solve(problem, T2, inlier_mask, weights, &best)) break;
+      }
+      needed = needed_trials(static_cast<double>(best.num_inliers) / m, options.confidence, options.max_trials);
+    }
+  }
+  result.num_trials = trials;
+  if (!std::isfinite(best.score) || best.num_inliers < 3) {
+    result.pose.status = Status::kDegenerate;
+    return result;
+  }
+  if (options.refine) refine_on_inliers(problem, T2, inlier_mask, weights, &best);
+
+  // The pose with its cost and reprojection error over the inliers (the weights in the view).
+  const Status solve_status = best.from_solve ? best.solved.status : Status::kOk;
+  if (best.from_solve) {
+    result.pose = best.solved;
+    const PoseFit fit = evaluate_pose(problem.view, best.R, best.t);
+    result.pose.cost = fit.cost;
+    result.pose.reprojection_rms = fit.reprojection_rms;
+  } else {
+    result.pose = detail::finish(problem.view, best.R, best.t, Method::kAuto, Status::kOk, 0);
+  }
+  result.pose.status = best.num_inliers < options.min_inliers ? Status::kTooFewPoints
+                       : solve_status == Status::kOk        ? result.pose.status
+                                                            : solve_status;
+  result.num_inliers = best.num_inliers;
+  result.score = best.score;
+  return result;
+}
+
+}  // namespace estimate_detail
+
+// Pinhole correspondences: c.normalization maps pixels to normalized coordinates (K), the
+// threshold is options.max_error_px (in the units of c.image_points: pixels with a K).
+inline RobustResult estimate(const Correspondences& c, const RobustOptions& options, RobustWorkspace* ws,
+                             std::uint8_t* inlier_mask) {
+  ws->resize(c.n, true);
+  for (int i = 0; i < c.n; ++i) Eigen::Map<Eigen::Vector2d>(ws->points2.data() + 2 * i) = c.d(i);
+  estimate_detail::PinholeProblem problem;
+  problem.view = c;
+  problem.view.image_points = ws->points2.data();
+  problem.view.weights = ws->weights.data();
+  problem.view.normalization.A.setIdentity();
+  problem.view.normalization.b.setZero();
+  problem.user_weights = c.weights;
+  problem.K2 = c.normalization.K2;
+  return estimate_detail::run(problem, options, options.max_error_px, ws, inlier_mask);
+}
+
+// Bearings: with pixel_jacobians (n x 6, the 2x3 d pixel / d X of the camera at each unit bearing,
+// row-major), the threshold is options.max_error_px; without (nullptr), options.max_error_rad.
+// c.frame is applied (the pose is in the frame of c.b(i)).
+inline RobustResult estimate(const BearingCorrespondences& c, const double* pixel_jacobians,
+                             const RobustOptions& options, RobustWorkspace* ws, std::uint8_t* inlier_mask) {
+  ws->resize(c.n, false);
+  for (int i = 0; i < c.n; ++i) Eigen::Map<Eigen::Vector3d>(ws->bearings.data() + 3 * i) = c.b(i);
+  estimate_detail::BearingProblem problem;
+  problem.view = c;
+  problem.view.bearings = ws->bearings.data();
+  problem.view.weights = ws->weights.data();
+  problem.view.frame.setIdentity();
+  problem.user_weights = c.weights;
+  problem.jacobians = pixel_jacobians;
+  return estimate_detail::run(problem, options, pixel_jacobians ? options.max_error_px : options.max_error_rad,
+                              ws, inlier_mask);
+}
+
+}  // namespace napose

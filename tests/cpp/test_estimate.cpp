@@ -1,0 +1,221 @@
+// LO-MSAC (estimate.hpp): the pose through 50 % outliers (general and planar objects, pixels and
+// bearings), the inlier mask, determinism, failure on pure outliers and degenerate objects, option
+// checks, and no heap allocation once the workspace is sized.
+#include <doctest/doctest.h>
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "heap_counter.hpp"
+#include "napose/estimate.hpp"
+#include "scene.hpp"
+
+using namespace napose_test;
+
+namespace {
+
+// A scene in pixels (f = 800, 640 x 480) with 1 px noise, a fraction of whose points are replaced
+// by uniform random pixels; is_outlier marks them.
+struct PixelScene {
+  Scene scene;
+  std::vector<std::uint8_t> is_outlier;
+};
+
+PixelScene pixel_scene(Rng& rng, int n, double outlier_ratio, bool planar) {
+  PixelScene s;
+  for (;;) {
+    s.scene = random_front_scene(rng, n, 8.0, 0.1);
+    if (!planar) break;
+    for (int i = 0; i < n; ++i) s.scene.object[3 * i + 2] = 0.0;
+    if (s.scene.min_depth() > 2.0) break;
+  }
+  s.scene.project_perspective();
+  Eigen::Matrix3d K;
+  K << 800.0, 0.0, 320.0, 0.0, 800.0, 240.0, 0.0, 0.0, 1.0;
+  s.scene.normalization = napose::CameraNormalization::from_intrinsics(K);
+  s.is_outlier.assign(static_cast<std::size_t>(n), 0);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector2d pixel = 800.0 * s.scene.d(i) + Eigen::Vector2d(320.0, 240.0);
+    pixel += Eigen::Vector2d(gauss(rng), gauss(rng));
+    if (uniform(rng, 0.0, 1.0) < outlier_ratio) {
+      pixel = Eigen::Vector2d(uniform(rng, 0.0, 640.0), uniform(rng, 0.0, 480.0));
+      s.is_outlier[i] = 1;
+    }
+    s.scene.set_d(i, pixel);
+  }
+  return s;
+}
+
+double degrees(double radians) { return radians * 180.0 / 3.14159265358979323846; }
+
+}  // namespace
+
+TEST_CASE("estimate: the pose through 50 % outliers, with the right inliers") {
+  Rng rng(5);
+  for (bool planar : {false, true}) {
+    for (int trial = 0; trial < 10; ++trial) {
+      const PixelScene s = pixel_scene(rng, 200, 0.5, planar);
+      napose::RobustWorkspace ws;
+      std::vector<std::uint8_t> mask(200);
+      const napose::RobustResult r = napose::estimate(s.scene.view(), {}, &ws, mask.data());
+      CAPTURE(planar);
+      CAPTURE(trial);
+      REQUIRE(r.success());
+      CHECK(degrees(rotation_error(r.pose.R, s.scene.R)) < 0.5);
+      CHECK(relative_error(r.pose.t, s.scene.t) < 0.02);
+      int true_inliers = 0, found = 0, wrong = 0;
+      for (int i = 0; i < 200; ++i) {
+        true_inliers += !s.is_outlier[i];
+        found += !s.is_outlier[i] && mask[i];
+        wrong += s.is_outlier[i] && mask[i];
+      }
+      // 1 px noise: |e| < 4 px for all but ~3e-4 of the inliers; an outlier lands within 4 px of
+      // its true pixel by chance with probability ~2e-4.
+      CHECK(found >= true_inliers - 2);
+      CHECK(wrong <= 2);
+      int counted = 0;
+      for (std::uint8_t m : mask) counted += m;
+      CHECK(counted == r.num_inliers);
+      CHECK(r.num_trials >= 20);
+      CHECK(r.num_trials < 10000);
+      CHECK(r.pose.reprojection_rms < 2.0);
+    }
+  }
+}
+
+TEST_CASE("estimate: bearings with an angular threshold") {
+  Rng rng(9);
+  const PixelScene s = pixel_scene(rng, 300, 0.5, false);
+  std::vector<double> bearings(3 * 300);
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector2d d = s.scene.view().d(i);
+    Eigen::Map<Eigen::Vector3d>(bearings.data() + 3 * i) = Eigen::Vector3d(d.x(), d.y(), 1.0) * 7.0;
+  }
+  napose::BearingCorrespondences c;
+  c.object_points = s.scene.object.data();
+  c.bearings = bearings.data();
+  c.n = 300;
+  napose::RobustOptions options;
+  options.max_error_rad = 4.0 / 800.0;
+  napose::RobustWorkspace ws;
+  std::vector<std::uint8_t> mask(300);
+  const napose::RobustResult r = napose::estimate(c, nullptr, options, &ws, mask.data());
+  REQUIRE(r.success());
+  CHECK(degrees(rotation_error(r.pose.R, s.scene.R)) < 0.5);
+  int wrong = 0;
+  for (int i = 0; i < 300; ++i) wrong += s.is_outlier[i] != 1 - mask[i];
+  CHECK(wrong <= 4);
+}
+
+TEST_CASE("estimate: the same seed gives the same answer") {
+  Rng rng(13);
+  const PixelScene s = pixel_scene(rng, 150, 0.6, false);
+  napose::RobustOptions options;
+  options.seed = 42;
+  napose::RobustWorkspace ws;
+  std::vector<std::uint8_t> mask_a(150), mask_b(150), mask_c(150);
+  const napose::RobustResult a = napose::estimate(s.scene.view(), options, &ws, mask_a.data());
+  const napose::RobustResult b = napose::estimate(s.scene.view(), options, &ws, mask_b.data());
+  CHECK(a.pose.R == b.pose.R);
+  CHECK(a.pose.t == b.pose.t);
+  CHECK(a.num_trials == b.num_trials);
+  CHECK(mask_a == mask_b);
+  options.seed = 43;
+  const napose::RobustResult c = napose::estimate(s.scene.view(), options, &ws, mask_c.data());
+  CHECK(c.success());
+  // Another seed draws other samples; the pose agrees to within the noise.
+  CHECK(degrees(rotation_error(a.pose.R, c.pose.R)) < 0.05);
+}
+
+TEST_CASE("estimate: pure outliers and degenerate objects give no success") {
+  Rng rng(17);
+  SUBCASE("every point an outlier") {
+    const PixelScene s = pixel_scene(rng, 100, 1.0, false);
+    napose::RobustWorkspace ws;
+    std::vector<std::uint8_t> mask(100);
+    const napose::RobustResult r = napose::estimate(s.scene.view(), {}, &ws, mask.data());
+    CHECK_FALSE(r.success());
+    CHECK(r.pose.status == napose::Status::kTooFewPoints);
+    CHECK(r.num_inliers < 6);
+    CHECK(r.num_trials == 10000);
+  }
+  SUBCASE("collinear object points") {
+    PixelScene s = pixel_scene(rng, 50, 0.0, false);
+    for (int i = 0; i < 50; ++i) {
+      s.scene.object[3 * i + 1] = 0.0;
+      s.scene.object[3 * i + 2] = 0.0;
+    }
+    napose::RobustWorkspace ws;
+    std::vector<std::uint8_t> mask(50);
+    const napose::RobustResult r = napose::estimate(s.scene.view(), {}, &ws, mask.data());
+    CHECK_FALSE(r.success());
+    CHECK(r.pose.status == napose::Status::kDegenerate);
+  }
+  SUBCASE("fewer than 3 points of positive weight") {
+    PixelScene s = pixel_scene(rng, 10, 0.0, false);
+    s.scene.weights.assign(10, 0.0);
+    s.scene.weights[3] = s.scene.weights[7] = 1.0;
+    napose::RobustWorkspace ws;
+    std::vector<std::uint8_t> mask(10);
+    const napose::RobustResult r = napose::estimate(s.scene.view(), {}, &ws, mask.data());
+    CHECK(r.pose.status == napose::Status::kTooFewPoints);
+    CHECK(r.num_trials == 0);
+  }
+}
+
+TEST_CASE("estimate: points of zero weight are never inliers") {
+  Rng rng(19);
+  PixelScene s = pixel_scene(rng, 100, 0.3, false);
+  s.scene.weights.assign(100, 1.0);
+  for (int i = 0; i < 100; i += 4) s.scene.weights[i] = 0.0;
+  napose::RobustWorkspace ws;
+  std::vector<std::uint8_t> mask(100);
+  const napose::RobustResult r = napose::estimate(s.scene.view(), {}, &ws, mask.data());
+  REQUIRE(r.success());
+  for (int i = 0; i < 100; i += 4) CHECK(mask[i] == 0);
+}
+
+TEST_CASE("estimate: options are checked") {
+  napose::RobustOptions o;
+  CHECK_FALSE(napose::validate(o, false));
+  CHECK_FALSE(napose::validate(o, true));
+  o.confidence = 1.0;
+  CHECK(std::string(napose::validate(o, false)->argument) == "confidence");
+  o = {};
+  o.max_error_px = -1.0;
+  CHECK(std::string(napose::validate(o, false)->argument) == "max_error_px");
+  CHECK_FALSE(napose::validate(o, true));  // the angular threshold is the one in use
+  o = {};
+  o.max_error_rad = 0.0;
+  CHECK(std::string(napose::validate(o, true)->argument) == "max_error_rad");
+  o = {};
+  o.max_trials = 5;
+  CHECK(std::string(napose::validate(o, false)->argument) == "max_trials");
+  o = {};
+  o.min_trials = 0;
+  CHECK(std::string(napose::validate(o, false)->argument) == "min_trials");
+  o = {};
+  o.min_inliers = 2;
+  CHECK(std::string(napose::validate(o, false)->argument) == "min_inliers");
+}
+
+TEST_CASE("estimate allocates nothing once its workspace is sized") {
+  Rng rng(23);
+  const PixelScene s = pixel_scene(rng, 400, 0.75, false);
+  napose::RobustWorkspace ws;
+  std::vector<std::uint8_t> mask(400);
+  napose::RobustOptions options;
+  napose::estimate(s.scene.view(), options, &ws, mask.data());  // sizes the workspace
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    options.seed = seed;
+    const long before = g_new_calls.load();
+    Eigen::internal::set_is_malloc_allowed(false);
+    const napose::RobustResult r = napose::estimate(s.scene.view(), options, &ws, mask.data());
+    Eigen::internal::set_is_malloc_allowed(true);
+    CHECK(g_new_calls.load() - before == 0);
+    CHECK(r.success());
+    CHECK(r.num_trials > 100);  // many trials ran without allocating
+  }
+}
