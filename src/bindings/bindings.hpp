@@ -27,6 +27,7 @@ using Intrinsics = nb::ndarray<const double, nb::shape<3, 3>, nb::c_contig, nb::
 void register_solve(nb::module_& m);
 void register_diagnostics(nb::module_& m);
 void register_camera(nb::module_& m);
+void register_estimate(nb::module_& m);
 
 // "<argument>: <problem> (row i)" as a ValueError.
 [[noreturn]] inline void raise_input_error(const InputError& error) {
@@ -55,6 +56,29 @@ inline Correspondences make_correspondences(const ObjectPoints& object_points,
   Correspondences c;
   c.object_points = object_points.data();
   c.image_points = image_points.data();
+  c.weights = weights ? weights->data() : nullptr;
+  c.n = static_cast<int>(n);
+  return c;
+}
+
+// The same for object points with the bearings of their sight rays (an (n, 3) array like them).
+inline BearingCorrespondences make_bearing_correspondences(const ObjectPoints& object_points,
+                                                           const ObjectPoints& bearings,
+                                                           const std::optional<Weights>& weights) {
+  const std::size_t n = object_points.shape(0);
+  if (bearings.shape(0) != n)
+    throw nb::value_error(("bearings: has " + std::to_string(bearings.shape(0)) +
+                           " rows but object_points has " + std::to_string(n))
+                              .c_str());
+  if (weights && weights->shape(0) != n)
+    throw nb::value_error(("weights: has " + std::to_string(weights->shape(0)) +
+                           " entries but object_points has " + std::to_string(n) + " rows")
+                              .c_str());
+  if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+    throw nb::value_error("object_points: too many rows");
+  BearingCorrespondences c;
+  c.object_points = object_points.data();
+  c.bearings = bearings.data();
   c.weights = weights ? weights->data() : nullptr;
   c.n = static_cast<int>(n);
   return c;

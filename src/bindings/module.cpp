@@ -6,4 +6,5 @@ NB_MODULE(_core, m) {
   napose::bindings::register_solve(m);
   napose::bindings::register_diagnostics(m);
   napose::bindings::register_camera(m);
+  napose::bindings::register_estimate(m);
 }

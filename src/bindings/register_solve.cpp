@@ -16,6 +16,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "bindings.hpp"
+#include "pose_result.hpp"
 #include "napose/camera.hpp"
 #include "napose/pose.hpp"
 #include "napose/so3.hpp"
@@ -31,48 +32,6 @@ constexpr Method kMethods[] = {Method::kAuto,       Method::kAffine,          Me
 constexpr Status kStatuses[] = {Status::kOk,           Status::kDegenerate,
                                 Status::kPlanarUnsupported, Status::kTooFewPoints,
                                 Status::kNotConverged, Status::kBehindCamera};
-
-// What Python sees of a napose::PoseResult: R stored row-major so that R, t and rvec are handed
-// out as read-only C-contiguous views of this object.
-struct PyPoseResult {
-  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R;
-  Eigen::Vector3d t;
-  Eigen::Vector3d rvec;
-  Status status;
-  Method method;
-  int iterations;
-  int total_iterations;
-  double cost;
-  double reprojection_rms;
-  bool ambiguous = false;
-  std::vector<PyPoseResult> alternatives;
-
-  explicit PyPoseResult(const PoseResult& r)
-      : R(r.R),
-        t(r.t),
-        rvec(rotation_vector(r.R)),
-        status(r.status),
-        method(r.method),
-        iterations(r.iterations),
-        total_iterations(r.total_iterations),
-        cost(r.cost),
-        reprojection_rms(r.reprojection_rms),
-        ambiguous(r.ambiguous) {
-    for (int k = 0; k < r.num_alternatives; ++k) alternatives.emplace_back(r.alternatives[k], r.method);
-  }
-
-  // An alternative local minimum: 'ok' when every point is in front of the camera.
-  PyPoseResult(const AlternativePose& a, Method method)
-      : R(a.R),
-        t(a.t),
-        rvec(rotation_vector(a.R)),
-        status(a.in_front ? Status::kOk : Status::kBehindCamera),
-        method(method),
-        iterations(0),
-        total_iterations(0),
-        cost(a.cost),
-        reprojection_rms(a.reprojection_rms) {}
-};
 
 using Matrix33View = nb::ndarray<nb::numpy, const double, nb::shape<3, 3>, nb::c_contig>;
 using Vector3View = nb::ndarray<nb::numpy, const double, nb::shape<3>, nb::c_contig>;
@@ -197,17 +156,7 @@ PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& 
         r = napose::solve(cn, options);
       }
       result.emplace(r);
-      double sum_w = 0.0, sum_sq = 0.0;
-      for (int i = 0; i < c.n; ++i) {
-        const double w = c.w(i);
-        if (w == 0.0) continue;
-        const Eigen::Vector3d X = r.R * c.p(i) + r.t;
-        const Eigen::Map<const Eigen::Vector2d> pixel(c.image_points + 2 * i);
-        sum_sq += in_valid_range(camera, X) ? w * (project(camera, X) - pixel).squaredNorm()
-                                            : std::numeric_limits<double>::infinity();
-        sum_w += w;
-      }
-      result->reprojection_rms = std::sqrt(sum_sq / sum_w);
+      result->reprojection_rms = camera_reprojection_rms(camera, c, r.R, r.t);
     }
   }
   if (failed_row >= 0)
@@ -223,22 +172,7 @@ PyPoseResult solve_bearings(const ObjectPoints& object_points, const ObjectPoint
                             const std::optional<Weights>& weights, std::string_view method,
                             std::optional<double> tol, int max_iterations) {
   const SolveOptions options = make_options(method, tol, max_iterations, true);
-  const std::size_t n = object_points.shape(0);
-  if (bearings.shape(0) != n)
-    throw nb::value_error(("bearings: has " + std::to_string(bearings.shape(0)) +
-                           " rows but object_points has " + std::to_string(n))
-                              .c_str());
-  if (weights && weights->shape(0) != n)
-    throw nb::value_error(("weights: has " + std::to_string(weights->shape(0)) +
-                           " entries but object_points has " + std::to_string(n) + " rows")
-                              .c_str());
-  if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
-    throw nb::value_error("object_points: too many rows");
-  BearingCorrespondences c;
-  c.object_points = object_points.data();
-  c.bearings = bearings.data();
-  c.weights = weights ? weights->data() : nullptr;
-  c.n = static_cast<int>(n);
+  const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
 
   std::optional<InputError> error;
   std::optional<PyPoseResult> result;

@@ -13,11 +13,22 @@ from importlib.metadata import version as _version
 import numpy as np
 
 from napose import _core
-from napose._core import METHODS, STATUSES, Camera, PoseResult
+from napose._core import METHODS, STATUSES, Camera, PoseResult, RobustResult
 
 __version__ = _version("napose")
 
-__all__ = ["METHODS", "STATUSES", "Camera", "PoseResult", "__version__", "solve", "solve_bearings"]
+__all__ = [
+    "METHODS",
+    "STATUSES",
+    "Camera",
+    "PoseResult",
+    "RobustResult",
+    "__version__",
+    "estimate",
+    "estimate_bearings",
+    "solve",
+    "solve_bearings",
+]
 
 _FLOAT64 = np.dtype(np.float64)
 _REAL_KINDS = "iuf"
@@ -157,3 +168,122 @@ def solve_bearings(
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
     return _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
+
+
+def _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine) -> tuple:
+    """The options shared by estimate() and estimate_bearings(), with their types checked (their
+    values are checked in C++, with errors that name them)."""
+    for name, value in (("min_trials", min_trials), ("max_trials", max_trials),
+                        ("min_inliers", min_inliers), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ValueError(f"{name}: must be an integer, got {value!r}")
+    if not 0 <= seed < 2**64:
+        raise ValueError(f"seed: must lie in [0, 2**64), got {seed}")
+    if not isinstance(refine, (bool, np.bool_)):
+        raise ValueError(f"refine: must be True or False, got {refine!r}")
+    return (float(confidence), int(min_trials), int(max_trials), int(min_inliers), int(seed),
+            bool(refine))
+
+
+def estimate(
+    object_points,
+    image_points,
+    camera_or_K,
+    *,
+    max_error_px: float = 4.0,
+    confidence: float = 0.9999,
+    min_trials: int = 20,
+    max_trials: int = 10000,
+    min_inliers: int = 6,
+    seed: int = 0,
+    weights=None,
+    refine: bool = True,
+) -> RobustResult:
+    """Camera pose from 2D-3D correspondences with outliers (wrong matches): LO-MSAC.
+
+    Hypotheses come from 3 points at a time (P3P, Lambda Twist), are scored with MSAC's truncated
+    quadratic ``sum min(e_i^2, max_error_px^2)`` of the reprojection errors e_i in pixels, and each
+    new best is locally optimized by ``solve()`` on its inliers; the loop stops adaptively once the
+    inlier ratio eps gives ``1 - (1 - eps^3)^k >= confidence`` (within [min_trials, max_trials]).
+    The final pose is ``solve()`` on the inliers (``refine``), repeated while the inliers change.
+    The same seed gives the same answer.
+
+    The error e_i: with a pinhole K (or a pinhole ``napose.Camera``), the exact reprojection error
+    in pixels; with distortion, the first-order reprojection error through the camera's Jacobian
+    at the unprojected pixel (within a few per cent of the exact one inside a few pixels). A point
+    is an inlier when e_i < max_error_px and it lies in front of the camera.
+
+    Args:
+        object_points: (n, 3) points in the world (object) frame, n >= 3.
+        image_points: (n, 2) their pixels.
+        camera_or_K: a (3, 3) intrinsic matrix or a ``napose.Camera``.
+        max_error_px: the inlier threshold in pixels (> 0).
+        confidence: in (0, 1): the probability of drawing at least one all-inlier sample.
+        min_trials, max_trials: bounds on the number of samples (1 <= min_trials <= max_trials).
+        min_inliers: fewer inliers than this (>= 3) is no success (default 6; see below).
+        seed: the sampler's seed, an integer in [0, 2**64).
+        weights: optional (n,) non-negative weights: points of weight 0 are never sampled nor
+            inliers; the others weigh in the solves on the inliers.
+        refine: the final refinement on the inliers (else the best locally optimized pose).
+
+    Returns:
+        A ``RobustResult``: the ``PoseResult`` fields (cost and reprojection_rms over the inliers,
+        pixels) plus ``inlier_mask`` (n,) bool, ``num_inliers`` and ``num_trials``.
+        ``success`` needs at least min_inliers inliers and a pose that solve() accepted; otherwise
+        the status says why ('too_few_points' when too few inliers were found). Pure outliers give
+        ``success=False``: a random hypothesis gathers about n pi max_error_px^2 / (image area)
+        chance inliers besides its own 3, so raise min_inliers when that nears it.
+
+    Raises:
+        ValueError: invalid input or options (the message names the argument): wrong shapes,
+            NaN / Inf, fewer than 3 points, negative or all-zero weights, a bad K, max_error_px
+            <= 0, confidence outside (0, 1), min_trials < 1, max_trials < min_trials,
+            min_inliers < 3, a pixel the camera cannot unproject.
+
+    Arrays that are already C-contiguous float64 are read in place; the work runs with the GIL
+    released.
+    """
+    object_points = _as_float64(object_points, "object_points", (None, 3))
+    image_points = _as_float64(image_points, "image_points", (None, 2))
+    if weights is not None:
+        weights = _as_float64(weights, "weights", (None,))
+    options = _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine)
+    if isinstance(camera_or_K, Camera):
+        if camera_or_K.model != "pinhole":
+            return _core.estimate_camera(object_points, image_points, camera_or_K, weights,
+                                         float(max_error_px), *options)
+        camera_or_K = camera_or_K.K
+    if camera_or_K is None:
+        raise ValueError("camera_or_K: a (3, 3) intrinsic matrix or a napose.Camera is required")
+    K = _as_float64(camera_or_K, "K", (3, 3))
+    return _core.estimate(object_points, image_points, K, weights, float(max_error_px), *options)
+
+
+def estimate_bearings(
+    object_points,
+    bearings,
+    *,
+    max_error_rad: float = 5e-3,
+    confidence: float = 0.9999,
+    min_trials: int = 20,
+    max_trials: int = 10000,
+    min_inliers: int = 6,
+    seed: int = 0,
+    weights=None,
+    refine: bool = True,
+) -> RobustResult:
+    """``estimate()`` on object points and the bearings of their sight rays (any central camera).
+
+    The error of a point is the chord ``|X_i / |X_i| - b_i|`` between the unit vectors, which is
+    the angle between them to first order (2 sin(angle / 2)); a point is an inlier when it is below
+    ``max_error_rad`` (radians, > 0) and ``b_i . X_i > 0``. For a camera of focal length f pixels,
+    ``max_error_rad = max_error_px / f`` matches a pixel threshold at the image centre. Bearings
+    may have any non-zero length. The other arguments, the result (reprojection_rms in radians)
+    and the errors are those of ``estimate()``.
+    """
+    object_points = _as_float64(object_points, "object_points", (None, 3))
+    bearings = _as_float64(bearings, "bearings", (None, 3))
+    if weights is not None:
+        weights = _as_float64(weights, "weights", (None,))
+    options = _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine)
+    return _core.estimate_bearings(object_points, bearings, weights, float(max_error_rad), *options)

@@ -1,4 +1,5 @@
-"""The ``napose`` command line: ``napose demo``, ``napose realdata`` and ``napose reproduce``."""
+"""The ``napose`` command line: ``napose demo``, ``napose realdata``, ``napose bench`` and
+``napose reproduce``."""
 
 from __future__ import annotations
 
@@ -68,6 +69,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     realdata.configure(realdata_parser)
     realdata_parser.set_defaults(run=realdata.run)
+
+    from napose import bench
+
+    bench_parser = commands.add_parser(
+        "bench", help="benchmarks of napose against its peers", description=bench.__doc__
+    )
+    suites = bench_parser.add_subparsers(dest="suite", required=True, metavar="SUITE")
+    for name in bench.SUITES:
+        suite = importlib.import_module(f"napose.bench.{name}")
+        suite_parser = suites.add_parser(
+            name, help=(suite.__doc__ or name).splitlines()[0], description=suite.__doc__
+        )
+        suite.configure(suite_parser)
+        suite_parser.set_defaults(run=suite.run)
 
     reproduce_parser = commands.add_parser(
         "reproduce", help="run the paper's experiment", add_help=False

@@ -1,0 +1,195 @@
+// register_estimate.cpp: napose._core.estimate(), estimate_camera(), estimate_bearings() (robust
+// estimation with outliers, napose/estimate.hpp) and the RobustResult they return.
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+
+#include "bindings.hpp"
+#include "napose/camera.hpp"
+#include "napose/estimate.hpp"
+#include "pose_result.hpp"
+
+namespace napose::bindings {
+
+namespace {
+
+using Mask = nb::ndarray<nb::numpy, const bool, nb::ndim<1>, nb::c_contig>;
+
+// A PoseResult with the inlier mask and the counts of the robust loop.
+struct PyRobustResult : PyPoseResult {
+  Mask inlier_mask;
+  int num_inliers;
+  int num_trials;
+
+  PyRobustResult(const RobustResult& r, Mask mask)
+      : PyPoseResult(r.pose), inlier_mask(std::move(mask)), num_inliers(r.num_inliers), num_trials(r.num_trials) {}
+};
+
+// A numpy bool array of n entries that C++ fills in place (with the GIL released) and Python owns.
+struct MaskBuffer {
+  std::uint8_t* data;
+  Mask array;
+
+  explicit MaskBuffer(std::size_t n) : data(new std::uint8_t[n > 0 ? n : 1]()) {
+    nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<std::uint8_t*>(p); });
+    array = Mask(reinterpret_cast<const bool*>(data), {n}, owner);
+  }
+};
+
+RobustOptions make_options(double max_error, bool angular, double confidence, int min_trials,
+                           int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
+  RobustOptions o;
+  (angular ? o.max_error_rad : o.max_error_px) = max_error;
+  o.confidence = confidence;
+  o.min_trials = min_trials;
+  o.max_trials = max_trials;
+  o.min_inliers = min_inliers;
+  o.seed = seed;
+  o.refine = refine;
+  if (const auto error = validate(o, angular)) raise_input_error(*error);
+  return o;
+}
+
+void require_three(int n) {
+  if (n < 3)
+    throw nb::value_error(("object_points: at least 3 points are needed, got " + std::to_string(n)).c_str());
+}
+
+PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& image_points, const Intrinsics& K,
+                        const std::optional<Weights>& weights, double max_error_px, double confidence,
+                        int min_trials, int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
+  const RobustOptions options =
+      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
+  Correspondences c = make_correspondences(object_points, image_points, weights);
+  require_three(c.n);
+  const Eigen::Matrix3d intrinsics = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K.data());
+  if (const auto error = validate_intrinsics(intrinsics)) raise_input_error(*error);
+  c.normalization = CameraNormalization::from_intrinsics(intrinsics);
+  MaskBuffer mask(static_cast<std::size_t>(c.n));
+  std::optional<InputError> error;
+  RobustResult r;
+  {
+    nb::gil_scoped_release release;
+    error = validate(c);
+    RobustWorkspace ws;
+    if (!error) r = napose::estimate(c, options, &ws, mask.data);
+  }
+  if (error) raise_input_error(*error);
+  return PyRobustResult(r, mask.array);
+}
+
+// Pixels of a camera with distortion: each pixel is unprojected to its bearing b_i, and the error
+// is the first-order pixel error through the camera's Jacobian at b_i (estimate.hpp);
+// reprojection_rms is then measured through the camera model, in pixels, over the inliers.
+PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
+                               const Camera& camera, const std::optional<Weights>& weights,
+                               double max_error_px, double confidence, int min_trials, int max_trials,
+                               int min_inliers, std::uint64_t seed, bool refine) {
+  const RobustOptions options =
+      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
+  Correspondences c = make_correspondences(object_points, image_points, weights);
+  require_three(c.n);
+  if (const auto error = validate(c)) raise_input_error(*error);
+  MaskBuffer mask(static_cast<std::size_t>(c.n));
+  std::vector<double> bearings(3 * static_cast<std::size_t>(c.n));
+  std::vector<double> jacobians(6 * static_cast<std::size_t>(c.n));
+  int failed_row = -1;
+  UnprojectStatus failure = UnprojectStatus::kOk;
+  RobustResult r;
+  {
+    nb::gil_scoped_release release;
+    for (int i = 0; i < c.n && failed_row < 0; ++i) {
+      Eigen::Vector3d b;
+      failure = unproject(camera, Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i), &b);
+      if (failure != UnprojectStatus::kOk) {
+        failed_row = i;
+        break;
+      }
+      Eigen::Map<Eigen::Vector3d>(bearings.data() + 3 * i) = b;
+      Eigen::Matrix<double, 2, 3> J;
+      project_with_jacobian(camera, b, &J);
+      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(jacobians.data() + 6 * i) = J;
+    }
+    if (failed_row < 0) {
+      BearingCorrespondences cb;
+      cb.object_points = c.object_points;
+      cb.bearings = bearings.data();
+      cb.weights = c.weights;
+      cb.n = c.n;
+      RobustWorkspace ws;
+      r = napose::estimate(cb, jacobians.data(), options, &ws, mask.data);
+      if (r.num_inliers > 0) {
+        Correspondences inliers = c;
+        inliers.weights = ws.weights.data();
+        r.pose.reprojection_rms = camera_reprojection_rms(camera, inliers, r.pose.R, r.pose.t);
+      }
+    }
+  }
+  if (failed_row >= 0)
+    throw nb::value_error(("image_points: cannot be unprojected by the camera (" + std::string(to_string(failure)) +
+                           ") (row " + std::to_string(failed_row) + ")")
+                              .c_str());
+  return PyRobustResult(r, mask.array);
+}
+
+PyRobustResult estimate_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
+                                 const std::optional<Weights>& weights, double max_error_rad, double confidence,
+                                 int min_trials, int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
+  const RobustOptions options =
+      make_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed, refine);
+  const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
+  require_three(c.n);
+  MaskBuffer mask(static_cast<std::size_t>(c.n));
+  std::optional<InputError> error;
+  RobustResult r;
+  {
+    nb::gil_scoped_release release;
+    error = validate(c);
+    RobustWorkspace ws;
+    if (!error) r = napose::estimate(c, nullptr, options, &ws, mask.data);
+  }
+  if (error) raise_input_error(*error);
+  return PyRobustResult(r, mask.array);
+}
+
+}  // namespace
+
+void register_estimate(nb::module_& m) {
+  nb::class_<PyRobustResult, PyPoseResult>(
+      m, "RobustResult",
+      "A PoseResult from robust estimation (napose.estimate), with its inliers. Read-only.")
+      .def_prop_ro(
+          "inlier_mask", [](const PyRobustResult& r) { return r.inlier_mask; }, nb::rv_policy::automatic,
+          "(n,) bool, read-only: True for the inliers of the returned pose.")
+      .def_ro("num_inliers", &PyRobustResult::num_inliers, "The number of inliers.")
+      .def_ro("num_trials", &PyRobustResult::num_trials,
+              "The minimal samples drawn (degenerate ones included).")
+      .def("__repr__", [](const PyRobustResult& r) {
+        return "RobustResult(success=" + std::string(r.status == Status::kOk ? "True" : "False") + ", status='" +
+               to_string(r.status) + "', num_inliers=" + std::to_string(r.num_inliers) + " of " +
+               std::to_string(r.inlier_mask.shape(0)) + ", num_trials=" + std::to_string(r.num_trials) +
+               ", reprojection_rms=" + std::to_string(r.reprojection_rms) + ")";
+      });
+
+  m.def("estimate", &estimate, nb::arg("object_points"), nb::arg("image_points"), nb::arg("K"),
+        nb::arg("weights").none(), nb::arg("max_error_px"), nb::arg("confidence"), nb::arg("min_trials"),
+        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("refine"),
+        "Robust pose from pixels of a pinhole K; see napose.estimate().");
+  m.def("estimate_camera", &estimate_camera, nb::arg("object_points"), nb::arg("image_points"),
+        nb::arg("camera"), nb::arg("weights").none(), nb::arg("max_error_px"), nb::arg("confidence"),
+        nb::arg("min_trials"), nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"),
+        nb::arg("refine"), "Robust pose from pixels of a napose.Camera; see napose.estimate().");
+  m.def("estimate_bearings", &estimate_bearings, nb::arg("object_points"), nb::arg("bearings"),
+        nb::arg("weights").none(), nb::arg("max_error_rad"), nb::arg("confidence"), nb::arg("min_trials"),
+        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("refine"),
+        "Robust pose from object points and bearings; see napose.estimate_bearings().");
+}
+
+}  // namespace napose::bindings

@@ -1,0 +1,271 @@
+"""napose.estimate / estimate_bearings: robust estimation with outliers (LO-MSAC, P3P inside).
+
+Synthetic scenes: 1 px noise, outliers uniform over the image. Real scene: putative matches of
+each COLMAP image's SIFT descriptors against those of the 3D points seen in the other images
+(OpenCV's brute-force matcher with Lowe's ratio test), compared with the bundle-adjusted poses.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+import napose
+from napose.datasets import colmap, kapture
+from scenes import random_rotation, rotation_angle
+
+SCENE = Path(__file__).resolve().parents[2] / "data" / "maupertuis_colmap"
+K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
+SIZE = (640.0, 480.0)
+
+
+def pixel_scene(rng, n=200, outlier_ratio=0.5, planar=False, noise=1.0):
+    """(object_points, pixels, R, t, is_outlier): points in a 2 x 2 x 2 box (z = 0 when planar)
+    seen from 6 units, 1 px noise, a fraction replaced by uniform pixels."""
+    R = random_rotation(rng, 0.3)
+    t = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 6.0])
+    p = rng.uniform(-1.0, 1.0, size=(n, 3))
+    if planar:
+        p[:, 2] = 0.0
+    X = p @ R.T + t
+    pixels = (X @ K.T)[:, :2] / X[:, 2:] + rng.normal(0.0, noise, size=(n, 2))
+    is_outlier = rng.random(n) < outlier_ratio
+    pixels[is_outlier] = rng.uniform((0.0, 0.0), SIZE, size=(int(is_outlier.sum()), 2))
+    return p, pixels, R, t, is_outlier
+
+
+@pytest.mark.parametrize("planar", [False, True], ids=["general", "planar"])
+def test_pose_and_inlier_mask_through_half_outliers(rng, planar):
+    for _ in range(5):
+        p, pixels, R, t, is_outlier = pixel_scene(rng, planar=planar)
+        r = napose.estimate(p, pixels, K)
+        assert isinstance(r, napose.RobustResult) and isinstance(r, napose.PoseResult)
+        assert r.success and r.status == "ok"
+        assert rotation_angle(r.R, R) < np.radians(0.5)
+        assert np.linalg.norm(r.t - t) < 0.02 * np.linalg.norm(t)
+        mask = r.inlier_mask
+        assert mask.shape == (len(p),) and mask.dtype == np.bool_
+        assert not mask.flags.writeable
+        assert r.num_inliers == int(mask.sum())
+        # The mask is exactly the points within 4 px of the returned pose (in front of it).
+        X = p @ r.R.T + r.t
+        error = np.linalg.norm((X @ K.T)[:, :2] / X[:, 2:] - pixels, axis=1)
+        np.testing.assert_array_equal(mask, (error < 4.0) & (X[:, 2] > 0))
+        # ... and recovers the true inliers (1 px noise: |e| > 4 px for ~3e-4 of them).
+        assert np.sum(mask & ~is_outlier) >= np.sum(~is_outlier) - 2
+        assert np.sum(mask & is_outlier) <= 2
+        assert 20 <= r.num_trials < 10000
+        assert r.reprojection_rms < 2.0
+
+
+def test_same_seed_same_answer(rng):
+    p, pixels, _, _, _ = pixel_scene(rng, n=150, outlier_ratio=0.6)
+    a = napose.estimate(p, pixels, K, seed=7)
+    b = napose.estimate(p, pixels, K, seed=7)
+    np.testing.assert_array_equal(a.R, b.R)
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.inlier_mask, b.inlier_mask)
+    assert a.num_trials == b.num_trials
+    c = napose.estimate(p, pixels, K, seed=8)
+    assert c.success and rotation_angle(a.R, c.R) < np.radians(0.05)
+
+
+def test_all_outliers_is_no_success(rng):
+    p = rng.uniform(-1.0, 1.0, size=(100, 3))
+    pixels = rng.uniform((0.0, 0.0), SIZE, size=(100, 2))
+    r = napose.estimate(p, pixels, K)
+    assert not r.success
+    assert r.status == "too_few_points"
+    assert r.num_inliers < 6
+    assert r.num_trials == 10000
+
+
+def test_fewer_than_three_points_is_a_value_error():
+    p = np.array([[0.0, 0.0, 5.0], [1.0, 0.0, 5.0]])
+    with pytest.raises(ValueError, match="object_points: at least 3 points"):
+        napose.estimate(p, np.zeros((2, 2)), K)
+    with pytest.raises(ValueError, match="object_points: at least 3 points"):
+        napose.estimate_bearings(p, p)
+
+
+def test_threshold_is_in_pixels(rng):
+    """A point 3 px off its true projection is an inlier at 4 px and an outlier at 2 px, whatever
+    the focal length."""
+    for f in (400.0, 2000.0):
+        Kf = np.array([[f, 0.0, 320.0], [0.0, f, 240.0], [0.0, 0.0, 1.0]])
+        p = rng.uniform(-1.0, 1.0, size=(60, 3))
+        t = np.array([0.0, 0.0, 6.0])
+        X = p + t
+        pixels = (X @ Kf.T)[:, :2] / X[:, 2:]
+        pixels[0] += 3.0 * np.array([0.6, 0.8])
+        loose = napose.estimate(p, pixels, Kf, max_error_px=4.0)
+        tight = napose.estimate(p, pixels, Kf, max_error_px=2.0)
+        assert loose.success and tight.success
+        assert loose.inlier_mask[0] and not tight.inlier_mask[0]
+        assert loose.inlier_mask[1:].all() and tight.inlier_mask[1:].all()
+
+
+def test_bearings_threshold_is_in_radians(rng):
+    p, pixels, R, _, is_outlier = pixel_scene(rng, n=200, outlier_ratio=0.5)
+    bearings = np.column_stack([(pixels - K[:2, 2]) / 800.0, np.ones(len(pixels))]) * 3.0
+    r = napose.estimate_bearings(p, bearings, max_error_rad=4.0 / 800.0)
+    assert r.success and rotation_angle(r.R, R) < np.radians(0.5)
+    assert np.sum(r.inlier_mask != ~is_outlier) <= 4
+    # The error is the chord between unit vectors: a bearing 3 mrad off is in at 4, out at 2 mrad.
+    X = p @ r.R.T + r.t
+    u = X / np.linalg.norm(X, axis=1, keepdims=True)
+    axis = np.cross(u[0], [0.0, 0.0, 1.0])
+    axis /= np.linalg.norm(axis)
+    off = cv2.Rodrigues(3e-3 * axis)[0] @ u[0]
+    bearings = u.copy()
+    bearings[0] = off
+    assert napose.estimate_bearings(p, bearings, max_error_rad=4e-3).inlier_mask[0]
+    assert not napose.estimate_bearings(p, bearings, max_error_rad=2e-3).inlier_mask[0]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"max_error_px": 0.0}, "max_error_px"),
+        ({"max_error_px": -1.0}, "max_error_px"),
+        ({"max_error_px": float("nan")}, "max_error_px"),
+        ({"confidence": 1.0}, "confidence"),
+        ({"confidence": 0.0}, "confidence"),
+        ({"min_trials": 0}, "min_trials"),
+        ({"min_trials": 50, "max_trials": 10}, "max_trials"),
+        ({"min_inliers": 2}, "min_inliers"),
+        ({"seed": -1}, "seed"),
+        ({"seed": 1.5}, "seed"),
+        ({"refine": "yes"}, "refine"),
+    ],
+)
+def test_options_are_checked(rng, kwargs, name):
+    p, pixels, _, _, _ = pixel_scene(rng, n=20, outlier_ratio=0.0)
+    with pytest.raises(ValueError, match=f"^{name}:"):
+        napose.estimate(p, pixels, K, **kwargs)
+
+
+def test_bearings_options_are_checked(rng):
+    p = rng.uniform(-1.0, 1.0, size=(10, 3)) + [0.0, 0.0, 5.0]
+    with pytest.raises(ValueError, match="^max_error_rad:"):
+        napose.estimate_bearings(p, p, max_error_rad=0.0)
+    with pytest.raises(TypeError):
+        napose.estimate_bearings(p, p, max_error_px=4.0)
+
+
+def test_bad_input_is_a_value_error(rng):
+    p, pixels, _, _, _ = pixel_scene(rng, n=20, outlier_ratio=0.0)
+    bad = pixels.copy()
+    bad[3, 0] = np.nan
+    with pytest.raises(ValueError, match=r"image_points: contains NaN or Inf \(row 3\)"):
+        napose.estimate(p, bad, K)
+    with pytest.raises(ValueError, match="^K:"):
+        napose.estimate(p, pixels, np.eye(3) * [1.0, -1.0, 1.0])
+    with pytest.raises(ValueError, match="^camera_or_K:"):
+        napose.estimate(p, pixels, None)
+    with pytest.raises(ValueError, match="^weights: are all zero"):
+        napose.estimate(p, pixels, K, weights=np.zeros(20))
+
+
+def test_refine_false_returns_the_locally_optimized_pose(rng):
+    p, pixels, R, _, _ = pixel_scene(rng, n=200, outlier_ratio=0.5)
+    r = napose.estimate(p, pixels, K, refine=False)
+    assert r.success and rotation_angle(r.R, R) < np.radians(0.5)
+
+
+@pytest.mark.parametrize("model", ["radtan", "fisheye"])
+def test_camera_with_distortion(rng, model):
+    if model == "radtan":
+        camera = napose.Camera(800.0, 800.0, 320.0, 240.0, dist=[-0.3, 0.1, 1e-3, -1e-3, 0.0],
+                               model="radtan")
+    else:
+        camera = napose.Camera(300.0, 300.0, 640.0, 512.0, dist=[0.03, -0.008, 0.0012, -0.0001],
+                               model="fisheye")
+    R = random_rotation(rng, 0.3)
+    t = np.array([0.0, 0.0, 3.0])
+    # Points all around the optical axis, within 60 degrees of it.
+    X = rng.uniform(-1.0, 1.0, size=(300, 3)) * [3.0, 2.0, 0.5] + [0.0, 0.0, 3.0]
+    p = (X - t) @ R
+    pixels = camera.project(X) + rng.normal(0.0, 1.0, size=(300, 2))
+    is_outlier = rng.random(300) < 0.5
+    low, high = pixels.min(axis=0), pixels.max(axis=0)
+    pixels[is_outlier] = rng.uniform(low, high, size=(int(is_outlier.sum()), 2))
+    r = napose.estimate(p, pixels, camera, max_error_px=4.0)
+    assert r.success and rotation_angle(r.R, R) < np.radians(0.5)
+    assert np.sum(r.inlier_mask != ~is_outlier) <= 6
+    # reprojection_rms is through the camera model, in pixels, over the inliers.
+    Xr = p[r.inlier_mask] @ r.R.T + r.t
+    rms = np.sqrt(np.mean(np.sum((camera.project(Xr) - pixels[r.inlier_mask]) ** 2, axis=1)))
+    assert r.reprojection_rms == pytest.approx(rms, rel=1e-9)
+    assert r.reprojection_rms < 2.0
+
+
+# ----------------------------------------------------------------------------------------------
+# The real COLMAP scene
+# ----------------------------------------------------------------------------------------------
+
+
+def putative_matches(model, image, features):
+    """(pixels, object points, is_correct) of the image's SIFT keypoints matched to 3D points:
+    each keypoint's nearest descriptor among the observations of the 3D points in the other
+    images, kept by the ratio test (0.8); is_correct says whether COLMAP's track agrees."""
+    database, ids = [], []
+    for other in model.images.values():
+        if other.image_id == image.image_id:
+            continue
+        seen = other.point3D_ids != -1
+        database.append(features[other.image_id].descriptors[seen])
+        ids.append(other.point3D_ids[seen])
+    database = np.concatenate(database).astype(np.float32)
+    ids = np.concatenate(ids)
+    query = features[image.image_id].descriptors.astype(np.float32)
+    pairs = [
+        (m[0].queryIdx, ids[m[0].trainIdx])
+        for m in cv2.BFMatcher(cv2.NORM_L2).knnMatch(query, database, k=2)
+        if len(m) == 2 and m[0].distance < 0.8 * m[1].distance
+    ]
+    keypoint, point3D = (np.array(column) for column in zip(*pairs, strict=True))
+    pixels = np.ascontiguousarray(features[image.image_id].xys[keypoint])
+    object_points = np.ascontiguousarray(model.points3D.xyz[model.points3D.rows(point3D)])
+    return pixels, object_points, image.point3D_ids[keypoint] == point3D
+
+
+@pytest.fixture(scope="module")
+def colmap_scene():
+    model = colmap.read_model(SCENE / "sparse")
+    folder = SCENE / "features_sift"
+    features = {im.image_id: kapture.read_features(folder, im.name) for im in model.images.values()}
+    return model, {im.image_id: putative_matches(model, im, features) for im in model.images.values()}
+
+
+# Measured (napose.estimate, seed 0, 4 px; the matches hold 3 to 7 % wrong ones): rotation
+# differences to the bundle-adjusted poses of 0.003 to 0.009 deg over the four images, translation
+# differences of 1.2e-4 to 5.8e-4 |t|, every confirmed match an inlier, the same with 1x and 3x as
+# many random matches added (about 50 and 76 % outliers). The bounds leave a factor 5 or more.
+COLMAP_ROTATION_BOUND_DEG = 0.05
+COLMAP_TRANSLATION_BOUND = 3e-3  # relative to |t|
+
+
+@pytest.mark.parametrize("extra_outliers", [0.0, 1.0, 3.0],
+                         ids=["matches", "matches+1x-random", "matches+3x-random"])
+def test_colmap_poses_from_putative_matches(colmap_scene, extra_outliers):
+    model, matches = colmap_scene
+    rng = np.random.default_rng(1)
+    for image in model.images.values():
+        pixels, object_points, is_correct = matches[image.image_id]
+        assert 0.3 < is_correct.mean() < 1.0  # real outliers among the matches
+        camera = model.camera(image)
+        if extra_outliers:
+            m = int(extra_outliers * len(pixels))
+            pixels = np.vstack([pixels, rng.uniform((0, 0), (camera.width, camera.height), (m, 2))])
+            object_points = np.vstack([object_points, object_points[rng.integers(0, len(object_points), m)]])
+        r = napose.estimate(object_points, pixels, camera.intrinsic_matrix(), max_error_px=4.0)
+        assert r.success
+        assert np.degrees(rotation_angle(r.R, image.R)) < COLMAP_ROTATION_BOUND_DEG
+        assert np.linalg.norm(r.t - image.t) < COLMAP_TRANSLATION_BOUND * np.linalg.norm(image.t)
+        # Nearly every match that COLMAP's tracks confirm is an inlier.
+        confirmed = r.inlier_mask[: len(is_correct)] & is_correct
+        assert confirmed.sum() >= 0.99 * is_correct.sum()
