@@ -1,8 +1,8 @@
 // napose/estimate.hpp: robust pose estimation from correspondences with outliers: LO-MSAC
 // (Torr and Zisserman's MSAC score, Chum, Matas and Kittler's local optimization) with the P3P
-// minimal solver (p3p.hpp) for the hypotheses and napose's own non-minimal solver (solve(),
-// kAuto: Theorem 5 or its planar form, then Theorem 6) for the local optimization and the final
-// refinement.
+// minimal solver (p3p.hpp) for the hypotheses and napose's own non-minimal solver on the inliers:
+// Theorem 6 started from the hypothesis for the local optimization, solve() (kAuto: Theorem 5 or
+// its planar form, then Theorem 6, from every start) for the final refinement.
 //
 // Score (MSAC): sum over the points of positive weight of min(e_i^2, T^2), T the threshold; the
 // hypothesis of least score wins. A point is an inlier when e_i < T and it lies in front of the
@@ -19,12 +19,13 @@
 //
 // Loop: draw 3 distinct points of positive weight (a seeded xoshiro256** generator: deterministic),
 // skip the sample at once when P3P calls it degenerate, score each P3P solution (the sum stops as
-// soon as it exceeds the best score), and on every new best run the local optimization: solve() on
-// the best hypothesis's inliers (weights w_i times 0/1), rescored, repeated while the score falls
-// (at most kMaxLocalSteps times). The loop stops after
+// soon as it exceeds the best score), and on every new best run the local optimization: Theorem 6
+// on the best hypothesis's inliers (weights w_i times 0/1) from its pose, rescored, repeated while
+// the score falls (at most kMaxLocalSteps times; one Theorem 6 run costs one pass over the points
+// for the moments, and its start is already near the minimum). The loop stops after
 //   k = log(1 - confidence) / log(1 - eps^3) trials, eps = inliers / points of positive weight,
-// bounded by [min_trials, max_trials]. The final refinement (options.refine) re-solves on the
-// inliers of the best pose until the inlier set no longer changes (refine_on_inliers()).
+// bounded by [min_trials, max_trials]. The final refinement (options.refine) is solve() on the
+// inliers of the best pose, then Theorem 6 again while the inliers change (refine_on_inliers()).
 //
 // Success: at least options.min_inliers inliers (default 6: the fewest that solve() takes on a
 // non-planar object; P3P's 3 points always fit their own hypothesis exactly, so a consensus of 3 or
@@ -68,9 +69,9 @@ struct RobustOptions {
   bool refine = true;            // final refinement on the inliers (refine_on_inliers())
 };
 
-// Local optimization: solve() on the inliers, at most this many times per new best hypothesis.
+// Local optimization: Theorem 6 on the inliers, at most this many times per new best hypothesis.
 constexpr int kMaxLocalSteps = 4;
-// Final refinement: re-solve while the inlier set changes, at most this many times.
+// Final refinement: Theorem 6 again while the number of inliers changes, at most this many times.
 constexpr int kMaxRefineSteps = 4;
 
 // The threshold in use is named by `angular` (max_error_rad) or not (max_error_px); the other is not
@@ -222,46 +223,83 @@ struct Best {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   double score = std::numeric_limits<double>::infinity();
   int num_inliers = 0;
-  bool from_solve = false;  // the pose came from solve() (else from P3P)
-  PoseResult solved;        // solve()'s result when from_solve
+  Status status = Status::kOk;  // of the final solve() (kOk for P3P and the local optimization)
+  int iterations = 0;           // the final solve()'s Theorem 6 updates
+  int total_iterations = 0;
 };
 
-// solve() on the current inliers (the weights in the view), rescored; the best is updated and the
-// mask rewritten when the score falls. Returns whether it fell.
-template <class Problem>
-bool improve_by_solve(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
-  const PoseResult r = napose::solve(problem.view, SolveOptions{});
-  if (!(r.R.allFinite() && r.t.allFinite()) || r.status == Status::kTooFewPoints ||
-      r.status == Status::kDegenerate)
+// Theorem 6 on the current inliers (the weights in the view), started from the hypothesis (R0):
+// the local optimization's step. Returns false when the inliers do not determine a pose (too few,
+// degenerate) or the iteration gave no finite pose.
+inline bool theorem6_from(const Correspondences& view, const Eigen::Matrix3d& R0, Eigen::Matrix3d* R,
+                          Eigen::Vector3d* t) {
+  const Moments m = accumulate_moments(view);
+  ObjectShape shape;
+  PerspectiveSystem sys;
+  if (detail::check_geometry(m, Method::kAuto, &shape) != Status::kOk || !build_perspective_system(m, &sys))
     return false;
-  const double s = score(problem, r.R, r.t, T2, best->score);
+  *R = refine_theorem6(sys, R0, kDefaultTheorem6Tol, SolveOptions{}.max_iterations,
+                       std::numeric_limits<double>::infinity(), true)
+           .R;
+  *t = sys.translation(*R);
+  return R->allFinite() && t->allFinite();
+}
+
+// Bearings: in the working frame F of the bearing moments (b_work = F b), as solve() works, from
+// R0_work = F R0, and back: R = F^T R_work, t = F^T t_work. Precondition: view.frame is the identity.
+inline bool theorem6_from(const BearingCorrespondences& view, const Eigen::Matrix3d& R0, Eigen::Matrix3d* R,
+                          Eigen::Vector3d* t) {
+  const BearingMoments m = accumulate_moments(view);
+  ObjectShape shape;
+  PerspectiveSystem sys;
+  if (detail::check_geometry(m, Method::kAuto, &shape) != Status::kOk || !build_perspective_system(m, &sys))
+    return false;
+  const Eigen::Matrix3d R_work = refine_theorem6(sys, m.frame * R0, kDefaultTheorem6Tol,
+                                                 SolveOptions{}.max_iterations,
+                                                 std::numeric_limits<double>::infinity(), true)
+                                     .R;
+  *R = m.frame.transpose() * R_work;
+  *t = m.frame.transpose() * sys.translation(R_work);
+  return R->allFinite() && t->allFinite();
+}
+
+// One step of the local optimization: Theorem 6 on the best hypothesis's inliers from its pose,
+// rescored; the best is updated and the mask rewritten when the score falls. Returns whether it
+// fell.
+template <class Problem>
+bool improve_locally(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  if (!theorem6_from(problem.view, best->R, &R, &t)) return false;
+  const double s = score(problem, R, t, T2, best->score);
   if (!(s < best->score)) return false;
-  best->R = r.R;
-  best->t = r.t;
+  best->R = R;
+  best->t = t;
   best->score = s;
-  best->from_solve = true;
-  best->solved = r;
-  best->num_inliers = mark_inliers(problem, r.R, r.t, T2, mask, weights);
+  best->num_inliers = mark_inliers(problem, R, t, T2, mask, weights);
   return true;
 }
 
-// The final refinement: solve() on the inliers of the best pose, repeated while the number of
-// inliers changes. It is one function so that another refinement (maximum likelihood) can take its place.
+// The final refinement: solve() (kAuto: every start, so no local minimum near the hypothesis is
+// taken for the best) on the inliers of the best pose, then, while the number of inliers changes,
+// Theorem 6 on the new inliers from the pose reached. It is one function so that another
+// refinement (maximum likelihood) can take its place.
 template <class Problem>
 void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
+  const PoseResult r = napose::solve(problem.view, SolveOptions{});
+  if (!(r.R.allFinite() && r.t.allFinite()) || r.status == Status::kTooFewPoints ||
+      r.status == Status::kDegenerate)
+    return;
+  best->R = r.R;
+  best->t = r.t;
+  best->status = r.status;
+  best->iterations = r.iterations;
+  best->total_iterations = r.total_iterations;
   for (int step = 0; step < kMaxRefineSteps; ++step) {
-    const PoseResult r = napose::solve(problem.view, SolveOptions{});
-    if (!(r.R.allFinite() && r.t.allFinite()) || r.status == Status::kTooFewPoints ||
-        r.status == Status::kDegenerate)
-      return;
     const int before = best->num_inliers;
-    best->R = r.R;
-    best->t = r.t;
-    best->solved = r;
-    best->from_solve = true;
-    best->score = score(problem, r.R, r.t, T2, std::numeric_limits<double>::infinity());
-    best->num_inliers = mark_inliers(problem, r.R, r.t, T2, mask, weights);
-    if (best->num_inliers == before) return;
+    best->score = score(problem, best->R, best->t, T2, std::numeric_limits<double>::infinity());
+    best->num_inliers = mark_inliers(problem, best->R, best->t, T2, mask, weights);
+    if (best->num_inliers == before || !theorem6_from(problem.view, best->R, &best->R, &best->t)) return;
   }
 }
 
@@ -315,11 +353,10 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
       best.R = solutions.R[k];
       best.t = solutions.t[k];
       best.score = s;
-      best.from_solve = false;
       best.num_inliers = mark_inliers(problem, best.R, best.t, T2, inlier_mask, weights);
       for (int step = 0; step < kMaxLocalSteps; ++step) {
         ++result.num_local_optimizations;
-        if (!improve_by_solve(problem, T2, inlier_mask, weights, &best)) break;
+        if (!improve_locally(problem, T2, inlier_mask, weights, &best)) break;
       }
       needed = needed_trials(static_cast<double>(best.num_inliers) / m, options.confidence, options.max_trials);
     }
@@ -332,18 +369,9 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
   if (options.refine) refine_on_inliers(problem, T2, inlier_mask, weights, &best);
 
   // The pose with its cost and reprojection error over the inliers (the weights in the view).
-  const Status solve_status = best.from_solve ? best.solved.status : Status::kOk;
-  if (best.from_solve) {
-    result.pose = best.solved;
-    const PoseFit fit = evaluate_pose(problem.view, best.R, best.t);
-    result.pose.cost = fit.cost;
-    result.pose.reprojection_rms = fit.reprojection_rms;
-  } else {
-    result.pose = detail::finish(problem.view, best.R, best.t, Method::kAuto, Status::kOk, 0);
-  }
-  result.pose.status = best.num_inliers < options.min_inliers ? Status::kTooFewPoints
-                       : solve_status == Status::kOk        ? result.pose.status
-                                                            : solve_status;
+  result.pose = detail::finish(problem.view, best.R, best.t, Method::kAuto, best.status, best.iterations);
+  result.pose.total_iterations = best.total_iterations;
+  if (best.num_inliers < options.min_inliers) result.pose.status = Status::kTooFewPoints;
   result.num_inliers = best.num_inliers;
   result.score = best.score;
   return result;

@@ -238,7 +238,7 @@ def run(args: argparse.Namespace) -> int:
         print("napose bench robust: ratios must lie in [0, 1), sizes be >= 6, scenes >= 1",
               file=sys.stderr)
         return 2
-    console = Console()
+    console = Console(width=max(Console().width, 110))
     cells = []
     for planar in (False, True):
         for n in args.sizes:
