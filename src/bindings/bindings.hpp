@@ -36,14 +36,10 @@ void register_estimate(nb::module_& m);
   throw nb::value_error(message.c_str());
 }
 
-// A view of the arrays (no copy). Checks that the row counts agree and fit in an int; the values
-// are checked by napose::validate().
-inline Correspondences make_correspondences(const ObjectPoints& object_points,
-                                            const ImagePoints& image_points,
-                                            const std::optional<Weights>& weights) {
-  const std::size_t n = object_points.shape(0);
-  if (image_points.shape(0) != n)
-    throw nb::value_error(("image_points: has " + std::to_string(image_points.shape(0)) +
+// Checks that the row counts of the arrays agree with object_points' n and fit in an int.
+inline int checked_rows(std::size_t n, std::size_t rows, const char* name, const std::optional<Weights>& weights) {
+  if (rows != n)
+    throw nb::value_error((std::string(name) + ": has " + std::to_string(rows) +
                            " rows but object_points has " + std::to_string(n))
                               .c_str());
   if (weights && weights->shape(0) != n)
@@ -52,12 +48,19 @@ inline Correspondences make_correspondences(const ObjectPoints& object_points,
                               .c_str());
   if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
     throw nb::value_error("object_points: too many rows");
+  return static_cast<int>(n);
+}
 
+// A view of the arrays (no copy). Checks the row counts (checked_rows()); the values are checked
+// by napose::validate().
+inline Correspondences make_correspondences(const ObjectPoints& object_points,
+                                            const ImagePoints& image_points,
+                                            const std::optional<Weights>& weights) {
   Correspondences c;
+  c.n = checked_rows(object_points.shape(0), image_points.shape(0), "image_points", weights);
   c.object_points = object_points.data();
   c.image_points = image_points.data();
   c.weights = weights ? weights->data() : nullptr;
-  c.n = static_cast<int>(n);
   return c;
 }
 
@@ -65,22 +68,11 @@ inline Correspondences make_correspondences(const ObjectPoints& object_points,
 inline BearingCorrespondences make_bearing_correspondences(const ObjectPoints& object_points,
                                                            const ObjectPoints& bearings,
                                                            const std::optional<Weights>& weights) {
-  const std::size_t n = object_points.shape(0);
-  if (bearings.shape(0) != n)
-    throw nb::value_error(("bearings: has " + std::to_string(bearings.shape(0)) +
-                           " rows but object_points has " + std::to_string(n))
-                              .c_str());
-  if (weights && weights->shape(0) != n)
-    throw nb::value_error(("weights: has " + std::to_string(weights->shape(0)) +
-                           " entries but object_points has " + std::to_string(n) + " rows")
-                              .c_str());
-  if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
-    throw nb::value_error("object_points: too many rows");
   BearingCorrespondences c;
+  c.n = checked_rows(object_points.shape(0), bearings.shape(0), "bearings", weights);
   c.object_points = object_points.data();
   c.bearings = bearings.data();
   c.weights = weights ? weights->data() : nullptr;
-  c.n = static_cast<int>(n);
   return c;
 }
 

@@ -62,16 +62,11 @@ void require_three(int n) {
     throw nb::value_error(("object_points: at least 3 points are needed, got " + std::to_string(n)).c_str());
 }
 
-PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& image_points, const Intrinsics& K,
-                        const std::optional<Weights>& weights, double max_error_px, double confidence,
-                        int min_trials, int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
-  const RobustOptions options =
-      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
-  Correspondences c = make_correspondences(object_points, image_points, weights);
+// At least 3 points, validate(c), then run(c, workspace, mask) with the GIL released, the mask
+// filled in place.
+template <class View, class Run>
+PyRobustResult validated_estimate(const View& c, const Run& run) {
   require_three(c.n);
-  const Eigen::Matrix3d intrinsics = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K.data());
-  if (const auto error = validate_intrinsics(intrinsics)) raise_input_error(*error);
-  c.normalization = CameraNormalization::from_intrinsics(intrinsics);
   MaskBuffer mask(static_cast<std::size_t>(c.n));
   std::optional<InputError> error;
   RobustResult r;
@@ -79,10 +74,24 @@ PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& im
     nb::gil_scoped_release release;
     error = validate(c);
     RobustWorkspace ws;
-    if (!error) r = napose::estimate(c, options, &ws, mask.data);
+    if (!error) r = run(c, &ws, mask.data);
   }
   if (error) raise_input_error(*error);
   return PyRobustResult(r, mask.array);
+}
+
+PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& image_points, const Intrinsics& K,
+                        const std::optional<Weights>& weights, double max_error_px, double confidence,
+                        int min_trials, int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
+  const RobustOptions options =
+      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
+  Correspondences c = make_correspondences(object_points, image_points, weights);
+  const Eigen::Matrix3d intrinsics = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K.data());
+  if (const auto error = validate_intrinsics(intrinsics)) raise_input_error(*error);
+  c.normalization = CameraNormalization::from_intrinsics(intrinsics);
+  return validated_estimate(c, [&](const Correspondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
+    return napose::estimate(view, options, ws, mask);
+  });
 }
 
 // Pixels of a camera with distortion: each pixel is unprojected to its bearing b_i, and the error
@@ -145,18 +154,9 @@ PyRobustResult estimate_bearings(const ObjectPoints& object_points, const Object
   const RobustOptions options =
       make_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed, refine);
   const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
-  require_three(c.n);
-  MaskBuffer mask(static_cast<std::size_t>(c.n));
-  std::optional<InputError> error;
-  RobustResult r;
-  {
-    nb::gil_scoped_release release;
-    error = validate(c);
-    RobustWorkspace ws;
-    if (!error) r = napose::estimate(c, nullptr, options, &ws, mask.data);
-  }
-  if (error) raise_input_error(*error);
-  return PyRobustResult(r, mask.array);
+  return validated_estimate(c, [&](const BearingCorrespondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
+    return napose::estimate(view, nullptr, options, ws, mask);
+  });
 }
 
 }  // namespace

@@ -170,9 +170,15 @@ def solve_bearings(
     return _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
 
 
-def _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine) -> tuple:
-    """The options shared by estimate() and estimate_bearings(), with their types checked (their
-    values are checked in C++, with errors that name them)."""
+def _robust_arguments(object_points, points, name, weights, confidence, min_trials, max_trials,
+                      min_inliers, seed, refine) -> tuple:
+    """The arrays (object points, image points or bearings, weights) and the options of
+    estimate() and estimate_bearings(), with the options' types checked (their values are checked
+    in C++, with errors that name them)."""
+    object_points = _as_float64(object_points, "object_points", (None, 3))
+    points = _as_float64(points, name, (None, 2 if name == "image_points" else 3))
+    if weights is not None:
+        weights = _as_float64(weights, "weights", (None,))
     for name, value in (("min_trials", min_trials), ("max_trials", max_trials),
                         ("min_inliers", min_inliers), ("seed", seed)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
@@ -181,8 +187,8 @@ def _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refin
         raise ValueError(f"seed: must lie in [0, 2**64), got {seed}")
     if not isinstance(refine, (bool, np.bool_)):
         raise ValueError(f"refine: must be True or False, got {refine!r}")
-    return (float(confidence), int(min_trials), int(max_trials), int(min_inliers), int(seed),
-            bool(refine))
+    return (object_points, points, weights, float(confidence), int(min_trials), int(max_trials),
+            int(min_inliers), int(seed), bool(refine))
 
 
 def estimate(
@@ -243,11 +249,9 @@ def estimate(
     Arrays that are already C-contiguous float64 are read in place; the work runs with the GIL
     released.
     """
-    object_points = _as_float64(object_points, "object_points", (None, 3))
-    image_points = _as_float64(image_points, "image_points", (None, 2))
-    if weights is not None:
-        weights = _as_float64(weights, "weights", (None,))
-    options = _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine)
+    object_points, image_points, weights, *options = _robust_arguments(
+        object_points, image_points, "image_points", weights, confidence, min_trials, max_trials,
+        min_inliers, seed, refine)
     if isinstance(camera_or_K, Camera):
         if camera_or_K.model != "pinhole":
             return _core.estimate_camera(object_points, image_points, camera_or_K, weights,
@@ -281,9 +285,7 @@ def estimate_bearings(
     may have any non-zero length. The other arguments, the result (reprojection_rms in radians)
     and the errors are those of ``estimate()``.
     """
-    object_points = _as_float64(object_points, "object_points", (None, 3))
-    bearings = _as_float64(bearings, "bearings", (None, 3))
-    if weights is not None:
-        weights = _as_float64(weights, "weights", (None,))
-    options = _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine)
+    object_points, bearings, weights, *options = _robust_arguments(
+        object_points, bearings, "bearings", weights, confidence, min_trials, max_trials,
+        min_inliers, seed, refine)
     return _core.estimate_bearings(object_points, bearings, weights, float(max_error_rad), *options)

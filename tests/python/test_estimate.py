@@ -269,3 +269,23 @@ def test_colmap_poses_from_putative_matches(colmap_scene, extra_outliers):
         # Nearly every match that COLMAP's tracks confirm is an inlier.
         confirmed = r.inlier_mask[: len(is_correct)] & is_correct
         assert confirmed.sum() >= 0.99 * is_correct.sum()
+
+
+def test_bench_robust_command_writes_json_and_markdown(tmp_path):
+    """`napose bench robust` on one tiny cell: the JSON and the report are written (no timing is
+    checked)."""
+    from napose import cli
+
+    json_path, markdown_path = tmp_path / "robust.json", tmp_path / "robust.md"
+    code = cli.main(["bench", "robust", "--sizes", "50", "--ratios", "0.5", "--scenes", "2",
+                     "--methods", "napose", "poselib", "--json", str(json_path),
+                     "--markdown", str(markdown_path)])
+    assert code == 0
+    import json
+
+    report = json.loads(json_path.read_text())
+    assert report["command"].startswith("napose bench robust --sizes 50 --ratios 0.5 --scenes 2")
+    assert {cell["method"] for cell in report["cells"]} == {"napose", "poselib"}
+    assert len(report["cells"]) == 4  # 2 methods x (general, planar)
+    assert all(cell["success_rate"] == 1.0 for cell in report["cells"] if not cell["planar"])
+    assert "| general | 50 | 50 | napose |" in markdown_path.read_text()

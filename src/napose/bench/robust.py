@@ -37,6 +37,7 @@ THRESHOLD_PX = 4.0
 CONFIDENCE = 0.9999
 MAX_ITERATIONS = 10000
 MIN_ITERATIONS = 20
+MIN_INLIERS = 6  # napose.estimate's default
 SUCCESS_DEG = 1.0
 RATIOS = (0.0, 0.25, 0.5, 0.75, 0.9)
 SIZES = (50, 200, 1000, 2000)
@@ -180,6 +181,21 @@ def _markdown(cells: list[dict], command: str, machine: str, versions: dict) -> 
         "",
         *[f"- {line}" for line in _verdict(cells)],
         "",
+        "## Notes",
+        "",
+        f"- napose reports success only with at least {MIN_INLIERS} inliers (napose.estimate's "
+        "min_inliers, so that pure outliers are no success): at n = 50 and 90 % outliers a scene "
+        "holds about 5 inliers, and napose declines there by design where the peers return a pose "
+        "fitted to 5 points.",
+        f"- A cell holds {cells[0]['scenes']} scenes: one scene moves its success rate by "
+        f"{1.0 / cells[0]['scenes']:.2f}.",
+        "- napose's final pose minimizes J (eq. 4 of the paper) on the inliers, not the reprojection "
+        "error; on small planar targets, whose rotation errors come near the 1 degree bound, a "
+        "maximum-likelihood refinement of the inliers (PoseLib's) stays under it a little more "
+        "often.",
+        "- Times are of single calls from Python on a machine shared with other jobs: compare the "
+        "methods within a cell, not across runs.",
+        "",
         "## Results",
         "",
         "| " + " | ".join(HEADER) + " |",
@@ -217,6 +233,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", type=Path, default=None, help="write every cell to this file")
     parser.add_argument("--markdown", type=Path, default=None,
                         help="write the report (verdict and table) to this file, e.g. docs/robust.md")
+    parser.add_argument("--from-json", type=Path, default=None,
+                        help="run nothing: print and report the cells of a JSON file written before")
     parser.add_argument("--machine", default=f"{platform.machine()}, {os.cpu_count()} cores",
                         help="the machine, as written in the report")
 
@@ -239,14 +257,20 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     console = Console(width=max(Console().width, 110))
-    cells = []
-    for planar in (False, True):
-        for n in args.sizes:
-            for ratio in args.ratios:
-                for method in args.methods:
-                    cells.append(_cell(method, n, ratio, planar, args.scenes, args.seed))
-                console.print(f"{'planar' if planar else 'general'} n={n} "
-                              f"{int(100 * ratio)} % outliers done", style="dim")
+    if args.from_json:
+        saved = json.loads(args.from_json.read_text())
+        cells, command, machine, versions = (saved["cells"], saved["command"], saved["machine"],
+                                             saved["versions"])
+    else:
+        cells = []
+        for planar in (False, True):
+            for n in args.sizes:
+                for ratio in args.ratios:
+                    for method in args.methods:
+                        cells.append(_cell(method, n, ratio, planar, args.scenes, args.seed))
+                    console.print(f"{'planar' if planar else 'general'} n={n} "
+                                  f"{int(100 * ratio)} % outliers done", style="dim")
+        command, machine, versions = _command(args), args.machine, _versions()
     table = Table(title="Robust estimation (success: rotation error < 1 deg)")
     for name in HEADER:
         table.add_column(name, justify="left" if name in ("object", "method") else "right")
@@ -255,10 +279,9 @@ def run(args: argparse.Namespace) -> int:
     console.print(table)
     for line in _verdict(cells):
         console.print(line)
-    command = _command(args)
     if args.json:
-        args.json.write_text(json.dumps({"command": command, "machine": args.machine,
-                                         "versions": _versions(), "cells": cells}, indent=1))
+        args.json.write_text(json.dumps({"command": command, "machine": machine,
+                                         "versions": versions, "cells": cells}, indent=1))
     if args.markdown:
-        args.markdown.write_text(_markdown(cells, command, args.machine, _versions()))
+        args.markdown.write_text(_markdown(cells, command, machine, versions))
     return 0
