@@ -96,6 +96,15 @@ def main(argv: list[str] | None = None) -> int:
     speed.configure(speed_parser)
     speed_parser.set_defaults(run=speed.run)
 
+    from napose.bench import robust
+
+    robust_parser = benches.add_parser(
+        "robust", help="outliers: napose.estimate vs cv2.solvePnPRansac and PoseLib",
+        description=robust.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    robust.configure(robust_parser)
+    robust_parser.set_defaults(run=robust.run)
+
     reproduce_parser = commands.add_parser(
         "reproduce", help="run the paper's experiment", add_help=False
     )
