@@ -8,6 +8,7 @@
 #include "napose/correspondences.hpp"
 #include "napose/cost.hpp"
 #include "napose/lhm.hpp"
+#include "napose/ml_refine.hpp"
 #include "napose/moments.hpp"
 #include "napose/perspective.hpp"
 #include "napose/pose.hpp"

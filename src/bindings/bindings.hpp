@@ -30,6 +30,7 @@ void register_solve(nb::module_& m);
 void register_diagnostics(nb::module_& m);
 void register_camera(nb::module_& m);
 void register_batch(nb::module_& m);
+void register_refine(nb::module_& m);
 
 // The Method named `name` (one of napose.METHODS; not "lhm" for bearings), or a ValueError naming
 // the argument (register_solve.cpp).
@@ -42,14 +43,12 @@ Method parse_method(std::string_view name, bool bearings = false);
   throw nb::value_error(message.c_str());
 }
 
-// A view of the arrays (no copy). Checks that the row counts agree and fit in an int; the values
-// are checked by napose::validate().
-inline Correspondences make_correspondences(const ObjectPoints& object_points,
-                                            const ImagePoints& image_points,
-                                            const std::optional<Weights>& weights) {
-  const std::size_t n = object_points.shape(0);
-  if (image_points.shape(0) != n)
-    throw nb::value_error(("image_points: has " + std::to_string(image_points.shape(0)) +
+// The number of rows n of object_points, checked against the rows of the second array (named
+// `name`) and of the weights, and to fit in an int.
+inline int checked_rows(std::size_t n, std::size_t rows, const char* name,
+                        const std::optional<Weights>& weights) {
+  if (rows != n)
+    throw nb::value_error((std::string(name) + ": has " + std::to_string(rows) +
                            " rows but object_points has " + std::to_string(n))
                               .c_str());
   if (weights && weights->shape(0) != n)
@@ -58,12 +57,31 @@ inline Correspondences make_correspondences(const ObjectPoints& object_points,
                               .c_str());
   if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
     throw nb::value_error("object_points: too many rows");
+  return static_cast<int>(n);
+}
 
+// A view of the arrays (no copy). Checks that the row counts agree and fit in an int; the values
+// are checked by napose::validate().
+inline Correspondences make_correspondences(const ObjectPoints& object_points,
+                                            const ImagePoints& image_points,
+                                            const std::optional<Weights>& weights) {
   Correspondences c;
+  c.n = checked_rows(object_points.shape(0), image_points.shape(0), "image_points", weights);
   c.object_points = object_points.data();
   c.image_points = image_points.data();
   c.weights = weights ? weights->data() : nullptr;
-  c.n = static_cast<int>(n);
+  return c;
+}
+
+// The same for object points and bearings ((n, 3), any non-zero length).
+inline BearingCorrespondences make_bearing_correspondences(const ObjectPoints& object_points,
+                                                           const ObjectPoints& bearings,
+                                                           const std::optional<Weights>& weights) {
+  BearingCorrespondences c;
+  c.n = checked_rows(object_points.shape(0), bearings.shape(0), "bearings", weights);
+  c.object_points = object_points.data();
+  c.bearings = bearings.data();
+  c.weights = weights ? weights->data() : nullptr;
   return c;
 }
 

@@ -7,4 +7,5 @@ NB_MODULE(_core, m) {
   napose::bindings::register_diagnostics(m);
   napose::bindings::register_camera(m);
   napose::bindings::register_batch(m);
+  napose::bindings::register_refine(m);
 }

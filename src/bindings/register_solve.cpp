@@ -227,22 +227,7 @@ PyPoseResult solve_bearings(const ObjectPoints& object_points, const ObjectPoint
                             const std::optional<Weights>& weights, std::string_view method,
                             std::optional<double> tol, int max_iterations) {
   const SolveOptions options = make_options(method, tol, max_iterations, true);
-  const std::size_t n = object_points.shape(0);
-  if (bearings.shape(0) != n)
-    throw nb::value_error(("bearings: has " + std::to_string(bearings.shape(0)) +
-                           " rows but object_points has " + std::to_string(n))
-                              .c_str());
-  if (weights && weights->shape(0) != n)
-    throw nb::value_error(("weights: has " + std::to_string(weights->shape(0)) +
-                           " entries but object_points has " + std::to_string(n) + " rows")
-                              .c_str());
-  if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
-    throw nb::value_error("object_points: too many rows");
-  BearingCorrespondences c;
-  c.object_points = object_points.data();
-  c.bearings = bearings.data();
-  c.weights = weights ? weights->data() : nullptr;
-  c.n = static_cast<int>(n);
+  const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
 
   std::optional<InputError> error;
   std::optional<PyPoseResult> result;

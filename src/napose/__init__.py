@@ -6,6 +6,9 @@ in the world (object) frame. ``t`` is in the length unit of the object points; `
 points are pixels when an intrinsic matrix ``K`` is given, and normalized coordinates
 ``(x / z, y / z)`` of the camera frame (focal length 1) when it is not. Bearings (``solve_bearings``,
 any central camera) are directions of the sight rays in the camera frame, of any non-zero length.
+
+``refine`` / ``refine_bearings`` (and ``solve(..., refine="ml")``) give the maximum-likelihood pose
+under image noise, with robust losses, and its covariance (see ``RefineResult``).
 """
 
 from importlib.metadata import version as _version
@@ -13,18 +16,22 @@ from importlib.metadata import version as _version
 import numpy as np
 
 from napose import _core
-from napose._core import METHODS, STATUSES, Camera, PoseResult
+from napose._core import LOSSES, METHODS, STATUSES, Camera, PoseResult, RefineResult
 from napose.batch import BatchResult, solve_batch
 
 __version__ = _version("napose")
 
 __all__ = [
+    "LOSSES",
     "METHODS",
     "STATUSES",
     "BatchResult",
     "Camera",
     "PoseResult",
+    "RefineResult",
     "__version__",
+    "refine",
+    "refine_bearings",
     "solve",
     "solve_batch",
     "solve_bearings",
@@ -73,7 +80,8 @@ def solve(
     method: str = "auto",
     tol: float | None = None,
     max_iterations: int = 100,
-) -> PoseResult:
+    refine: str | None = None,
+) -> PoseResult | RefineResult:
     """Camera pose from n 2D-3D correspondences.
 
     Args:
@@ -90,9 +98,16 @@ def solve(
             "perspective+iter", "lhm".
         tol: stopping tolerance of the iteration (> 0); None for the method's default.
         max_iterations: at most this many iterations (>= 1).
+        refine: None (default) returns the solve's ``PoseResult``; "ml" finishes with
+            ``napose.refine()`` (squared loss, sigma estimated) from the solved pose, in pixels
+            through ``K`` or the camera (normalized units without ``K``), and returns its
+            ``RefineResult`` (with the covariance; ``result.start`` is the solve's
+            ``PoseResult``). A solve that fails (status other than "ok" or "not_converged") is
+            not refined: the RefineResult carries its status.
 
     Returns:
-        A read-only ``PoseResult``: the pose cam_from_world (``X_cam = R @ p + t``) with ``R``
+        A read-only ``PoseResult`` (a ``RefineResult`` with refine="ml"): the pose
+        cam_from_world (``X_cam = R @ p + t``) with ``R``
         (3, 3), ``t`` (3,) in the unit of the object points, ``rvec`` (3,), ``success``,
         ``status``, ``method``, ``iterations``, ``total_iterations``, ``cost`` (J of eq. 4 in
         normalized coordinates) and ``reprojection_rms`` (pixels when ``K`` is given).
@@ -102,23 +117,47 @@ def solve(
     Raises:
         ValueError: invalid input (the message names the argument): wrong shape, dtype or row
             count, NaN / Inf, negative or all-zero weights, a K that is not upper triangular with
-            last row [0, 0, 1] or not invertible, an unknown method, tol <= 0, max_iterations < 1.
+            last row [0, 0, 1] or not invertible, an unknown method, tol <= 0, max_iterations < 1,
+            refine other than None or "ml".
 
     Arrays that are already C-contiguous float64 are read in place, without a copy; the solve
     itself runs with the GIL released.
     """
+    _check_refine(refine)
     object_points = _as_float64(object_points, "object_points", (None, 3))
     image_points = _as_float64(image_points, "image_points", (None, 2))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
+    camera = K
     if isinstance(K, Camera):
         if K.model != "pinhole":
-            return _core.solve_camera(object_points, image_points, K, weights, method, tol,
-                                      max_iterations)
+            result = _core.solve_camera(object_points, image_points, K, weights, method, tol,
+                                        max_iterations)
+            return _refine_solved(result, refine, object_points, image_points, camera, weights)
         K = K.K
     if K is not None:
         K = _as_float64(K, "K", (3, 3))
-    return _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
+    result = _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
+    if refine is None:
+        return result
+    if camera is None:
+        camera = Camera(1.0, 1.0, 0.0, 0.0)
+    elif not isinstance(camera, Camera):
+        camera = Camera.from_K(K)
+    return _refine_solved(result, refine, object_points, image_points, camera, weights)
+
+
+def _check_refine(refine) -> None:
+    if refine is not None and refine != "ml":
+        raise ValueError(f"refine: unknown refinement {refine!r} (expected None or 'ml')")
+
+
+def _refine_solved(result, refine, object_points, image_points, camera, weights):
+    """The solve's result, or (refine="ml") its maximum-likelihood refinement."""
+    if refine is None:
+        return result
+    return _core.refine(object_points, image_points, camera, result.R, result.t, weights,
+                        start=result)
 
 
 def solve_bearings(
@@ -129,7 +168,8 @@ def solve_bearings(
     method: str = "auto",
     tol: float | None = None,
     max_iterations: int = 100,
-) -> PoseResult:
+    refine: str | None = None,
+) -> PoseResult | RefineResult:
     """Camera pose from n object points and the bearings of their sight rays (any central camera:
     fisheye, omnidirectional).
 
@@ -149,6 +189,8 @@ def solve_bearings(
             direction.
         tol: stopping tolerance of the iteration (> 0); None for the default.
         max_iterations: at most this many iterations (>= 1).
+        refine: None (default), or "ml": finish with ``napose.refine_bearings()`` and return its
+            ``RefineResult``, as for ``solve()``.
 
     Returns:
         A read-only ``PoseResult`` as for ``solve()``, except that ``cost`` is the object-space J
@@ -163,8 +205,136 @@ def solve_bearings(
     Arrays that are already C-contiguous float64 are read in place, without a copy; the solve
     itself runs with the GIL released.
     """
+    _check_refine(refine)
     object_points = _as_float64(object_points, "object_points", (None, 3))
     bearings = _as_float64(bearings, "bearings", (None, 3))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
-    return _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
+    result = _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
+    if refine is None:
+        return result
+    return _core.refine_bearings(object_points, bearings, result.R, result.t, weights,
+                                 start=result)
+
+
+_REFINE_RETURNS = """
+    Returns:
+        A read-only ``RefineResult``: ``R``, ``t``, ``rvec``, ``success``, ``status``,
+        ``iterations`` (Levenberg-Marquardt steps tried), ``cost`` (sum_i w_i rho(|r_i|^2)),
+        ``reprojection_rms``, ``covariance`` (6, 6), ``camera_center_covariance`` (3, 3),
+        ``sigma``, ``sigma_estimated``, ``dof``, ``num_inliers``, ``loss``.
+
+        ``covariance`` is sigma^2 (J^T W J)^-1 at the optimum for the pose error x = [dw; dt] in
+        the left-perturbation chart ``R = exp(hat(dw)) @ R_hat``, ``t = t_hat + dt``: dw a
+        rotation vector in radians and dt a translation in the unit of the object points, both
+        in the camera frame, in the order [dw_x, dw_y, dw_z, dt_x, dt_y, dt_z]. W holds the final
+        IRLS weights w_i rho'(|r_i|^2). sigma is the one given, or estimated as
+        sqrt(sum_i W_i |r_i|^2 / dof) with dof = 2 * num_inliers - 6 (NaN covariance when
+        dof = 0). ``camera_center_covariance`` is that of C = -R^T t (world frame).
+        A start with a point of positive weight behind the camera (or outside the camera model's
+        valid range) gives status "behind_camera"; fewer than 3 points of positive weight
+        "too_few_points"; a singular J^T W J "degenerate"; max_iterations reached
+        "not_converged".
+"""
+
+_REFINE_LOSSES = """'squared', 'huber' (rho(s) = s for s <= c^2, 2 c sqrt(s) - c^2
+            beyond), 'cauchy' (c^2 log(1 + s / c^2)) or 'truncated' (min(s, c^2)); s = |r_i|^2"""
+
+
+def refine(
+    object_points,
+    image_points,
+    camera_or_K,
+    R,
+    t,
+    *,
+    weights=None,
+    loss: str = "squared",
+    loss_scale_px: float = 1.0,
+    max_iterations: int = 100,
+    sigma_px: float | None = None,
+) -> RefineResult:
+    """Maximum-likelihood pose from pixels, refined from a start (R, t) by Levenberg-Marquardt.
+
+    Minimizes ``sum_i w_i rho(|r_i|^2)``, ``r_i = project(camera, R p_i + t) - u_i`` in pixels
+    through the camera model (distortion included), with an analytic Jacobian; robust losses by
+    iteratively reweighted least squares. Stops when a step is below 1e-10 (radians, and relative
+    to the points' distance) or lowers the cost by less than 1e-12 of it.
+
+    Args:
+        object_points: (n, 3) points p_i in the world frame.
+        image_points: (n, 2) their pixels u_i.
+        camera_or_K: a ``napose.Camera`` or a (3, 3) intrinsic matrix (pinhole).
+        R: (3, 3) start rotation cam_from_world (a rotation to 1e-6).
+        t: (3,) start translation.
+        weights: optional (n,) non-negative weights, not all zero: point i's noise has standard
+            deviation sigma / sqrt(w_i).
+        loss: LOSS.
+        loss_scale_px: c of the robust losses, pixels (> 0).
+        max_iterations: at most this many Levenberg-Marquardt steps (>= 1).
+        sigma_px: the image noise's standard deviation in pixels (> 0), or None to estimate it.
+    RETURNS
+    Raises:
+        ValueError: naming the argument: wrong shape, dtype or row count, NaN / Inf, negative or
+            all-zero weights, a bad K, R not a rotation, an unknown loss, loss_scale_px <= 0,
+            sigma_px <= 0, max_iterations < 1.
+    """
+    object_points = _as_float64(object_points, "object_points", (None, 3))
+    image_points = _as_float64(image_points, "image_points", (None, 2))
+    camera = camera_or_K if isinstance(camera_or_K, Camera) else Camera.from_K(camera_or_K)
+    R = _as_float64(R, "R", (3, 3))
+    t = _as_float64(t, "t", (3,))
+    if weights is not None:
+        weights = _as_float64(weights, "weights", (None,))
+    return _core.refine(object_points, image_points, camera, R, t, weights, loss, loss_scale_px,
+                        max_iterations, sigma_px)
+
+
+def refine_bearings(
+    object_points,
+    bearings,
+    R,
+    t,
+    *,
+    weights=None,
+    loss: str = "squared",
+    loss_scale_rad: float = 1e-3,
+    max_iterations: int = 100,
+    sigma_rad: float | None = None,
+) -> RefineResult:
+    """Maximum-likelihood pose from bearings (any central camera), refined from a start (R, t).
+
+    As ``refine()``, with the tangent-plane residual ``r_i = E_i^T X_i / (b_i . X_i)``,
+    X_i = R p_i + t, E_i an orthonormal basis of the plane orthogonal to b_i: the tangents of the
+    angle between b_i and X_i along two fixed orthogonal directions (tangent units, equal to
+    radians to first order). A point is in front when b_i . X_i > 0.
+
+    Args:
+        object_points: (n, 3) points p_i in the world frame.
+        bearings: (n, 3) directions b_i of their sight rays in the camera frame, any non-zero
+            length.
+        R, t: the start pose cam_from_world (R a rotation to 1e-6).
+        weights: optional (n,) non-negative weights, not all zero.
+        loss: LOSS.
+        loss_scale_rad: c of the robust losses, tangent units ~ radians (> 0).
+        max_iterations: at most this many Levenberg-Marquardt steps (>= 1).
+        sigma_rad: the bearings' noise per tangent direction (> 0), or None to estimate it.
+    RETURNS
+    Raises:
+        ValueError: as for ``refine()`` (loss_scale_rad, sigma_rad), and a bearing of zero length.
+    """
+    object_points = _as_float64(object_points, "object_points", (None, 3))
+    bearings = _as_float64(bearings, "bearings", (None, 3))
+    R = _as_float64(R, "R", (3, 3))
+    t = _as_float64(t, "t", (3,))
+    if weights is not None:
+        weights = _as_float64(weights, "weights", (None,))
+    return _core.refine_bearings(object_points, bearings, R, t, weights, loss, loss_scale_rad,
+                                 max_iterations, sigma_rad)
+
+
+for _function in (refine, refine_bearings):
+    _function.__doc__ = _function.__doc__.replace("    RETURNS\n", _REFINE_RETURNS).replace(
+        "LOSS.", _REFINE_LOSSES + "."
+    )
+del _function

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "napose/lhm.hpp"
+#include "napose/ml_refine.hpp"
 #include "napose/solve.hpp"
 #include "scene.hpp"
 
@@ -65,4 +66,28 @@ TEST_CASE("lhm and solve allocate nothing") {
   Eigen::internal::set_is_malloc_allowed(true);
   CHECK(g_new_calls.load() - before == 0);
   CHECK(r.success());
+}
+
+TEST_CASE("ml_refine allocates nothing") {
+  Rng rng(43);
+  Scene s = random_front_scene(rng, 300, 10.0);
+  s.add_image_noise(rng, 1e-3);
+  s.random_weights(rng);
+  const napose::Correspondences c = s.view();  // normalized coordinates: a camera with f = 1
+  const napose::Camera camera;
+  const Eigen::Matrix3d R0 = exp_so3(Eigen::Vector3d(0.02, -0.01, 0.03)) * s.R;
+  for (napose::Loss loss : {napose::Loss::kSquared, napose::Loss::kHuber, napose::Loss::kCauchy,
+                            napose::Loss::kTruncated}) {
+    napose::MlRefineOptions options;
+    options.loss = loss;
+    options.loss_scale = 2e-3;
+    const long before = g_new_calls.load();
+    Eigen::internal::set_is_malloc_allowed(false);
+    const napose::MlRefineResult r = napose::ml_refine(c, camera, R0, s.t, options);
+    Eigen::internal::set_is_malloc_allowed(true);
+    const std::string name = napose::to_string(loss);
+    CAPTURE(name);
+    CHECK(r.success());
+    CHECK(g_new_calls.load() - before == 0);
+  }
 }

@@ -1,0 +1,377 @@
+// napose/ml_refine.hpp: maximum-likelihood refinement of a pose, with robust losses and the pose
+// covariance.
+//
+// Equation solved. From a start (R, t) (cam_from_world: X_i = R p_i + t), Levenberg-Marquardt
+// minimizes
+//   F(R, t) = sum_i w_i rho(|r_i|^2),
+//   pixels:   r_i = project(camera, R p_i + t) - u_i, in pixels (camera.hpp, distortion included);
+//   bearings: r_i = E_i^T X_i / (b_i . X_i), E_i = [e1 e2] an orthonormal basis of the plane
+//             orthogonal to b_i: tangent units (the tangents of the angle between b_i and X_i
+//             along e1 and e2; radians to first order),
+// the negative log-likelihood of Gaussian residuals of standard deviation sigma / sqrt(w_i) when
+// rho(s) = s. The robust losses, with c = options.loss_scale (pixels, or tangent units):
+//   squared   rho(s) = s
+//   huber     rho(s) = s (s <= c^2),  2 c sqrt(s) - c^2 otherwise
+//   cauchy    rho(s) = c^2 log(1 + s / c^2)
+//   truncated rho(s) = min(s, c^2)
+// are minimized by iteratively reweighted least squares: each step is a damped Gauss-Newton step
+// on sum_i W_i |r_i|^2 with W_i = w_i rho'(|r_i|^2) at the current pose, accepted only when it
+// lowers F itself (Triggs et al., "Bundle Adjustment - A Modern Synthesis", 2000, sec. 3.3, 4.3).
+//
+// Parametrization (also the covariance's): the left perturbation x = (dw, dt) in R^6,
+//   R <- exp(hat(dw)) R,  t <- t + dt,
+// dw a rotation vector (radians) and dt a translation (unit of the object points), both expressed
+// in the camera frame. Then dX_i/dx = [-hat(R p_i), I], and the residual Jacobian is the chain rule
+// through project_with_jacobian() (pixels) or d r / dX = (E^T - r b^T) / (b . X) (bearings).
+//
+// Levenberg-Marquardt: (H + lambda diag(H)) x = -g, H = sum J_i^T W_i J_i, g = sum J_i^T W_i r_i
+// (fixed-size 6x6, accumulated point by point: no heap allocation, O(n) per step). lambda starts at
+// 1e-4, falls by 10 after an accepted step and rises by 10 after a rejected one. Stops (kOk) when a
+// step is small (|dw| <= step_tol and |dt| <= step_tol * scale, scale the RMS distance of the
+// points from the camera at the start) or when an accepted step lowers F by at most cost_tol * F
+// (or to F = 0); kNotConverged after max_iterations steps tried (accepted or not).
+//
+// Covariance at the optimum: Sigma = sigma^2 (J^T W J)^-1 (6x6, order [dw; dt] as above), W the
+// final IRLS weights. sigma is options.sigma when > 0 (the residuals' standard deviation for
+// w_i = 1), else estimated as sqrt(sum_i W_i |r_i|^2 / dof) with dof = m - 6, m = 2 * (number of
+// points with W_i > 0) (NaN covariance when dof = 0). The camera centre C = -R^T t moves by
+// dC = -R^T hat(t) dw - R^T dt, so its covariance is G Sigma G^T with G = [-R^T hat(t), -R^T]
+// (world frame). For the robust losses this is the usual IRLS approximation (the weights held
+// fixed at their values at the optimum).
+//
+// Preconditions: a valid view (validate.hpp), R a rotation (validate_rotation(); the start is its
+// nearest rotation), t finite, the options valid (MlRefineOptions::validate()).
+// Statuses: kTooFewPoints (fewer than 3 points of positive weight), kBehindCamera (at the start, a
+// point of positive weight is behind the camera or outside the camera model's valid range,
+// in_valid_range(); bearings: b_i . X_i <= 0; steps that would move one there are rejected), kDegenerate (J^T W J singular, see well_conditioned(): the
+// points do not determine the pose, or every IRLS weight is zero), kNotConverged (see above).
+// No exceptions, no heap allocation.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <optional>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include "napose/camera.hpp"
+#include "napose/correspondences.hpp"
+#include "napose/so3.hpp"
+#include "napose/status.hpp"
+#include "napose/validate.hpp"
+
+namespace napose {
+
+enum class Loss : std::uint8_t { kSquared = 0, kHuber, kCauchy, kTruncated };
+
+constexpr const char* to_string(Loss loss) {
+  switch (loss) {
+    case Loss::kSquared: return "squared";
+    case Loss::kHuber: return "huber";
+    case Loss::kCauchy: return "cauchy";
+    case Loss::kTruncated: return "truncated";
+  }
+  return "unknown";
+}
+
+struct MlRefineOptions {
+  Loss loss = Loss::kSquared;
+  double loss_scale = 1.0;  // c of the robust losses, in the residual's unit (pixels / tangent)
+  int max_iterations = 100;  // Levenberg-Marquardt steps tried
+  double step_tol = 1e-10;   // radians, and relative to the points' distance for dt
+  double cost_tol = 1e-12;   // relative decrease of F
+  double sigma = 0.0;        // > 0: the residuals' standard deviation; 0: estimate it
+
+  // The errors name "loss_scale", "max_iterations", "step_tol", "cost_tol" or "sigma".
+  std::optional<InputError> validate() const {
+    if (!(std::isfinite(loss_scale) && loss_scale > 0.0))
+      return InputError{"loss_scale", "must be a finite number > 0", -1};
+    if (max_iterations < 1) return InputError{"max_iterations", "must be >= 1", -1};
+    if (!(std::isfinite(step_tol) && step_tol > 0.0))
+      return InputError{"step_tol", "must be a finite number > 0", -1};
+    if (!(std::isfinite(cost_tol) && cost_tol > 0.0))
+      return InputError{"cost_tol", "must be a finite number > 0", -1};
+    if (!(std::isfinite(sigma) && sigma >= 0.0))
+      return InputError{"sigma", "must be a finite number > 0 (or 0: estimated)", -1};
+    if (loss != Loss::kSquared && loss != Loss::kHuber && loss != Loss::kCauchy &&
+        loss != Loss::kTruncated)
+      return InputError{"loss", "unknown loss", -1};
+    return std::nullopt;
+  }
+};
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+struct MlRefineResult {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // cam_from_world
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  Status status = Status::kDegenerate;
+  int iterations = 0;  // Levenberg-Marquardt steps tried (accepted or not)
+  // F = sum w_i rho(|r_i|^2) at (R, t); and sqrt(sum w_i |r_i|^2 / sum w_i) over the points of
+  // positive weight (pixels / tangent units). NaN for kTooFewPoints, +inf for kBehindCamera.
+  double cost = std::numeric_limits<double>::quiet_NaN();
+  double reprojection_rms = std::numeric_limits<double>::quiet_NaN();
+  int num_inliers = 0;  // points with final IRLS weight W_i > 0
+  int dof = 0;          // 2 num_inliers - 6
+  double sigma = std::numeric_limits<double>::quiet_NaN();  // the sigma of the covariance
+  bool sigma_estimated = false;
+  Matrix6d covariance = Matrix6d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Matrix3d camera_center_covariance =
+      Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+
+  bool success() const { return status == Status::kOk; }
+};
+
+// R is a rotation: finite, |R^T R - I| <= tol entrywise and det(R) > 0. The error names "R".
+inline std::optional<InputError> validate_rotation(const Eigen::Matrix3d& R, double tol = 1e-6) {
+  if (!R.allFinite()) return InputError{"R", "contains NaN or Inf", -1};
+  if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= tol))
+    return InputError{"R", "is not a rotation (R^T R differs from I by more than 1e-6)", -1};
+  if (!(R.determinant() > 0.0)) return InputError{"R", "is not a rotation (det(R) < 0)", -1};
+  return std::nullopt;
+}
+
+namespace ml_detail {
+
+// rho(s) and rho'(s) of the loss at s = |r|^2, scale c.
+inline double loss_value(Loss loss, double c, double s, double* derivative) {
+  const double c2 = c * c;
+  switch (loss) {
+    case Loss::kSquared: *derivative = 1.0; return s;
+    case Loss::kHuber:
+      if (s <= c2) {
+        *derivative = 1.0;
+        return s;
+      } else {
+        const double root = std::sqrt(s);
+        *derivative = c / root;
+        return 2.0 * c * root - c2;
+      }
+    case Loss::kCauchy: *derivative = 1.0 / (1.0 + s / c2); return c2 * std::log1p(s / c2);
+    case Loss::kTruncated:
+      *derivative = s < c2 ? 1.0 : 0.0;
+      return s < c2 ? s : c2;
+  }
+  *derivative = 0.0;
+  return 0.0;
+}
+
+// The residual of a pixel: project(camera, X) - u and its Jacobian d r / dX. False outside the
+// camera model's valid range.
+struct PixelResidual {
+  const Correspondences& c;
+  const Camera& camera;
+
+  bool operator()(int i, const Eigen::Vector3d& X, Eigen::Vector2d* r,
+                  Eigen::Matrix<double, 2, 3>* dr_dX) const {
+    if (!in_valid_range(camera, X)) return false;
+    *r = project_with_jacobian(camera, X, dr_dX) -
+         Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i);
+    return r->allFinite();
+  }
+};
+
+// An orthonormal basis E = [e1 e2] of the plane orthogonal to the unit vector b (a fixed choice:
+// e1 orthogonal to b and to the axis along which b is smallest).
+inline Eigen::Matrix<double, 3, 2> tangent_basis(const Eigen::Vector3d& b) {
+  int axis = 0;
+  b.cwiseAbs().minCoeff(&axis);
+  const Eigen::Vector3d e1 = b.cross(Eigen::Vector3d::Unit(axis)).normalized();
+  Eigen::Matrix<double, 3, 2> E;
+  E.col(0) = e1;
+  E.col(1) = b.cross(e1);
+  return E;
+}
+
+// The tangent-plane residual of a bearing, E^T X / (b . X), and d r / dX = (E^T - r b^T) / (b . X).
+// False when the point is not in front (b . X <= 0).
+struct BearingResidual {
+  const BearingCorrespondences& c;
+
+  bool operator()(int i, const Eigen::Vector3d& X, Eigen::Vector2d* r,
+                  Eigen::Matrix<double, 2, 3>* dr_dX) const {
+    const Eigen::Vector3d b = c.b(i);
+    const double along = b.dot(X);
+    if (!(along > 0.0)) return false;
+    const Eigen::Matrix<double, 3, 2> E = tangent_basis(b);
+    *r = E.transpose() * X / along;
+    if (dr_dX) *dr_dX = (E.transpose() - *r * b.transpose()) / along;
+    return r->allFinite();
+  }
+};
+
+// r_i at X_i = R p + t and, if asked, d r_i / dx (2x6) for the left perturbation x = (dw, dt):
+// dX/dx = [-hat(R p), I]. False where the residual is undefined (see the Residual types).
+template <class Residual>
+bool pose_residual(const Residual& residual, int i, const Eigen::Vector3d& p,
+                   const Eigen::Matrix3d& R, const Eigen::Vector3d& t, Eigen::Vector2d* r,
+                   Eigen::Matrix<double, 2, 6>* J) {
+  const Eigen::Vector3d Rp = R * p;
+  Eigen::Matrix<double, 2, 3> dr_dX;
+  if (!residual(i, Rp + t, r, J ? &dr_dX : nullptr)) return false;
+  if (J) {
+    J->leftCols<3>() = -dr_dX * hat(Rp);
+    J->rightCols<3>() = dr_dX;
+  }
+  return true;
+}
+
+// What one pass over the points makes of a pose.
+struct Accumulated {
+  bool in_range = true;
+  double cost = 0.0;       // F
+  double sum_w_sq = 0.0;   // sum w_i |r_i|^2
+  double sum_w = 0.0;
+  double sum_W_sq = 0.0;   // sum W_i |r_i|^2
+  int num_inliers = 0;     // W_i > 0
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d g = Vector6d::Zero();
+};
+
+template <class View, class Residual>
+Accumulated accumulate(const View& c, const Residual& residual, const MlRefineOptions& options,
+                       const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  Accumulated a;
+  for (int i = 0; i < c.n; ++i) {
+    const double w = c.w(i);
+    if (w == 0.0) continue;
+    Eigen::Vector2d r;
+    Eigen::Matrix<double, 2, 6> J;
+    if (!pose_residual(residual, i, c.p(i), R, t, &r, &J)) {
+      a.in_range = false;
+      return a;
+    }
+    const double s = r.squaredNorm();
+    double d_rho;
+    a.cost += w * loss_value(options.loss, options.loss_scale, s, &d_rho);
+    a.sum_w_sq += w * s;
+    a.sum_w += w;
+    const double W = w * d_rho;
+    if (!(W > 0.0)) continue;
+    ++a.num_inliers;
+    a.sum_W_sq += W * s;
+    a.H.noalias() += W * J.transpose() * J;
+    a.g.noalias() += W * J.transpose() * r;
+  }
+  return a;
+}
+
+// Whether J^T W J determines every direction of the pose: the smallest eigenvalue of
+// D^-1/2 H D^-1/2 (D = diag(H), which takes out the units of dw and dt) exceeds kMinEigenvalue.
+constexpr double kMinEigenvalue = 1e-10;
+inline bool well_conditioned(const Matrix6d& H) {
+  const Vector6d diagonal = H.diagonal();
+  if (!(diagonal.minCoeff() > 0.0)) return false;
+  const Vector6d inv_sqrt = diagonal.cwiseSqrt().cwiseInverse();
+  const Matrix6d normalized = inv_sqrt.asDiagonal() * H * inv_sqrt.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(normalized, Eigen::EigenvaluesOnly);
+  return eig.info() == Eigen::Success && eig.eigenvalues()(0) > kMinEigenvalue;
+}
+
+template <class View, class Residual>
+MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matrix3d& R_start,
+                      const Eigen::Vector3d& t_start, const MlRefineOptions& options) {
+  MlRefineResult result;
+  result.R = nearest_rotation(R_start);
+  result.t = t_start;
+  int num_positive = 0;
+  double sum_w = 0.0, sum_distance_sq = 0.0;
+  for (int i = 0; i < c.n; ++i) {
+    const double w = c.w(i);
+    if (w == 0.0) continue;
+    ++num_positive;
+    sum_w += w;
+    sum_distance_sq += w * (result.R * c.p(i) + result.t).squaredNorm();
+  }
+  if (num_positive < 3) {
+    result.status = Status::kTooFewPoints;
+    return result;
+  }
+  const double scale = std::sqrt(sum_distance_sq / sum_w);
+
+  Accumulated current = accumulate(c, residual, options, result.R, result.t);
+  if (!current.in_range) {
+    result.status = Status::kBehindCamera;
+    result.cost = result.reprojection_rms = std::numeric_limits<double>::infinity();
+    return result;
+  }
+  const auto record_fit = [&result, &current]() {
+    result.cost = current.cost;
+    result.reprojection_rms = std::sqrt(current.sum_w_sq / current.sum_w);
+    result.num_inliers = current.num_inliers;
+    result.dof = 2 * current.num_inliers - 6;
+  };
+  double lambda = 1e-4;
+  bool converged = current.cost == 0.0;
+  while (!converged && result.iterations < options.max_iterations) {
+    ++result.iterations;
+    Matrix6d A = current.H;
+    const double floor = 1e-12 * current.H.diagonal().maxCoeff();
+    for (int k = 0; k < 6; ++k) A(k, k) += lambda * std::fmax(current.H(k, k), floor);
+    const Eigen::LLT<Matrix6d> llt(A);
+    if (llt.info() != Eigen::Success || !(floor > 0.0)) {
+      record_fit();
+      result.status = Status::kDegenerate;
+      return result;
+    }
+    const Vector6d x = -llt.solve(current.g);
+    const Eigen::Matrix3d R_trial = rotation_from_vector(x.head<3>()) * result.R;
+    const Eigen::Vector3d t_trial = result.t + x.tail<3>();
+    const bool small_step =
+        x.head<3>().norm() <= options.step_tol && x.tail<3>().norm() <= options.step_tol * scale;
+    const Accumulated trial = accumulate(c, residual, options, R_trial, t_trial);
+    if (trial.in_range && trial.cost < current.cost) {
+      converged = small_step || trial.cost == 0.0 ||
+                  current.cost - trial.cost <= options.cost_tol * current.cost;
+      result.R = R_trial;
+      result.t = t_trial;
+      current = trial;
+      lambda = std::fmax(lambda / 10.0, 1e-12);
+    } else {
+      converged = small_step;
+      lambda *= 10.0;
+    }
+  }
+
+  record_fit();
+  result.sigma_estimated = !(options.sigma > 0.0);
+  result.sigma = result.sigma_estimated
+                     ? (result.dof > 0 ? std::sqrt(current.sum_W_sq / result.dof)
+                                       : std::numeric_limits<double>::quiet_NaN())
+                     : options.sigma;
+  const Eigen::LLT<Matrix6d> information(current.H);
+  if (current.num_inliers < 3 || information.info() != Eigen::Success ||
+      !well_conditioned(current.H)) {
+    result.status = Status::kDegenerate;
+    return result;
+  }
+  result.covariance = (result.sigma * result.sigma) * information.solve(Matrix6d::Identity());
+  result.covariance = 0.5 * (result.covariance + result.covariance.transpose()).eval();
+  Eigen::Matrix<double, 3, 6> G;
+  G.leftCols<3>() = -result.R.transpose() * hat(result.t);
+  G.rightCols<3>() = -result.R.transpose();
+  result.camera_center_covariance = G * result.covariance * G.transpose();
+  result.status = converged ? Status::kOk : Status::kNotConverged;
+  return result;
+}
+
+}  // namespace ml_detail
+
+// Pixels: c.image_points are pixels of `camera` (c.normalization is not used).
+inline MlRefineResult ml_refine(const Correspondences& c, const Camera& camera,
+                                const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                                const MlRefineOptions& options = {}) {
+  return ml_detail::refine(c, ml_detail::PixelResidual{c, camera}, R, t, options);
+}
+
+// Bearings: tangent-plane residuals (tangent units; loss_scale and sigma in the same units).
+inline MlRefineResult ml_refine(const BearingCorrespondences& c, const Eigen::Matrix3d& R,
+                                const Eigen::Vector3d& t, const MlRefineOptions& options = {}) {
+  return ml_detail::refine(c, ml_detail::BearingResidual{c}, R, t, options);
+}
+
+}  // namespace napose

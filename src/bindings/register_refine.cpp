@@ -1,0 +1,299 @@
+// register_refine.cpp: napose._core.refine() and napose._core.refine_bearings() (the
+// maximum-likelihood refinement of napose/ml_refine.hpp) and the RefineResult they return.
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include <Eigen/Core>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/string_view.h>
+
+#include "bindings.hpp"
+#include "napose/camera.hpp"
+#include "napose/ml_refine.hpp"
+#include "napose/so3.hpp"
+#include "napose/status.hpp"
+
+namespace napose::bindings {
+
+namespace {
+
+using namespace nb::literals;
+
+constexpr Loss kLosses[] = {Loss::kSquared, Loss::kHuber, Loss::kCauchy, Loss::kTruncated};
+
+using Rotation = Intrinsics;  // (3, 3) float64, C-contiguous
+using Translation = nb::ndarray<const double, nb::shape<3>, nb::c_contig, nb::device::cpu>;
+using Matrix33View = nb::ndarray<nb::numpy, const double, nb::shape<3, 3>, nb::c_contig>;
+using Matrix66View = nb::ndarray<nb::numpy, const double, nb::shape<6, 6>, nb::c_contig>;
+using Vector3View = nb::ndarray<nb::numpy, const double, nb::shape<3>, nb::c_contig>;
+
+// What Python sees of an MlRefineResult; matrices row-major so that they are handed out as
+// read-only C-contiguous views of this object.
+struct PyRefineResult {
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R;
+  Eigen::Vector3d t;
+  Eigen::Vector3d rvec;
+  Status status;
+  int iterations;
+  double cost;
+  double reprojection_rms;
+  Eigen::Matrix<double, 6, 6, Eigen::RowMajor> covariance;
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> camera_center_covariance;
+  double sigma;
+  bool sigma_estimated;
+  int dof;
+  int num_inliers;
+  Loss loss;
+  bool bearings;
+  nb::object start;  // the PoseResult of solve(..., refine="ml"), else None
+
+  PyRefineResult(const MlRefineResult& r, Loss loss, bool bearings, nb::object start)
+      : R(r.R),
+        t(r.t),
+        rvec(rotation_vector(r.R)),
+        status(r.status),
+        iterations(r.iterations),
+        cost(r.cost),
+        reprojection_rms(r.reprojection_rms),
+        covariance(r.covariance),
+        camera_center_covariance(r.camera_center_covariance),
+        sigma(r.sigma),
+        sigma_estimated(r.sigma_estimated),
+        dof(r.dof),
+        num_inliers(r.num_inliers),
+        loss(loss),
+        bearings(bearings),
+        start(std::move(start)) {}
+};
+
+std::string format_number(double x) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%g", x);
+  return buffer;
+}
+
+Loss parse_loss(std::string_view name) {
+  std::string names;
+  for (Loss loss : kLosses) {
+    if (name == to_string(loss)) return loss;
+    names += names.empty() ? "" : ", ";
+    names += to_string(loss);
+  }
+  throw nb::value_error(
+      ("loss: unknown loss '" + std::string(name) + "' (expected one of " + names + ")").c_str());
+}
+
+// The options, checked; errors name the Python argument (loss_scale_px / sigma_px for pixels,
+// loss_scale_rad / sigma_rad for bearings).
+MlRefineOptions make_options(std::string_view loss, double loss_scale, int max_iterations,
+                             std::optional<double> sigma, const char* unit) {
+  MlRefineOptions options;
+  options.loss = parse_loss(loss);
+  options.loss_scale = loss_scale;
+  options.max_iterations = max_iterations;
+  if (sigma) {
+    if (!(std::isfinite(*sigma) && *sigma > 0.0))
+      throw nb::value_error(("sigma_" + std::string(unit) + ": must be a finite number > 0 (got " +
+                             format_number(*sigma) + "), or None to estimate it")
+                                .c_str());
+    options.sigma = *sigma;
+  }
+  if (const auto error = options.validate()) {
+    const std::string argument = error->argument;
+    const std::string name =
+        argument == "loss_scale" || argument == "sigma" ? argument + "_" + unit : argument;
+    std::string got;
+    if (argument == "loss_scale") got = " (got " + format_number(loss_scale) + ")";
+    if (argument == "max_iterations") got = " (got " + std::to_string(max_iterations) + ")";
+    throw nb::value_error((name + ": " + error->problem + got).c_str());
+  }
+  return options;
+}
+
+// R (a rotation to 1e-6) and t (finite) of the start.
+void read_start(const Rotation& R_in, const Translation& t_in, Eigen::Matrix3d* R,
+                Eigen::Vector3d* t) {
+  *R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R_in.data());
+  *t = Eigen::Map<const Eigen::Vector3d>(t_in.data());
+  if (const auto error = validate_rotation(*R)) raise_input_error(*error);
+  if (!t->allFinite()) throw nb::value_error("t: contains NaN or Inf");
+}
+
+// A start from solve() that did not produce a pose (anything but 'ok' or 'not_converged') is not
+// refined: its status is returned.
+std::optional<Status> failed_start(const nb::object& start) {
+  if (start.is_none()) return std::nullopt;
+  const std::string status = nb::cast<std::string>(start.attr("status"));
+  if (status == "ok" || status == "not_converged") return std::nullopt;
+  for (int s = 0; s <= std::numeric_limits<std::uint8_t>::max(); ++s)
+    if (status == to_string(static_cast<Status>(s))) return static_cast<Status>(s);
+  throw nb::value_error(("start: unknown status '" + status + "'").c_str());
+}
+
+// Reads and checks the start, then runs refine_view(view, R, t, options) on the view with the GIL
+// released (not at all when the start from solve() failed).
+template <class View, class Kernel>
+PyRefineResult run(const View& c, const Rotation& R_in, const Translation& t_in,
+                   const MlRefineOptions& options, bool bearings, nb::object start,
+                   const Kernel& refine_view) {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  read_start(R_in, t_in, &R, &t);
+  MlRefineResult result;
+  if (const auto status = failed_start(start)) {
+    result.R = R;
+    result.t = t;
+    result.status = *status;
+    return PyRefineResult(result, options.loss, bearings, std::move(start));
+  }
+  std::optional<InputError> error;
+  {
+    nb::gil_scoped_release release;
+    error = validate(c);
+    if (!error) result = refine_view(c, R, t, options);
+  }
+  if (error) raise_input_error(*error);
+  return PyRefineResult(result, options.loss, bearings, std::move(start));
+}
+
+PyRefineResult refine(const ObjectPoints& object_points, const ImagePoints& image_points,
+                      const Camera& camera, const Rotation& R, const Translation& t,
+                      const std::optional<Weights>& weights, std::string_view loss,
+                      double loss_scale_px, int max_iterations, std::optional<double> sigma_px,
+                      nb::object start) {
+  const MlRefineOptions options =
+      make_options(loss, loss_scale_px, max_iterations, sigma_px, "px");
+  const Correspondences c = make_correspondences(object_points, image_points, weights);
+  const Camera cam = camera;
+  return run(c, R, t, options, false, std::move(start),
+             [&cam](const Correspondences& view, const Eigen::Matrix3d& R0,
+                    const Eigen::Vector3d& t0, const MlRefineOptions& o) {
+               return ml_refine(view, cam, R0, t0, o);
+             });
+}
+
+PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
+                               const Rotation& R, const Translation& t,
+                               const std::optional<Weights>& weights, std::string_view loss,
+                               double loss_scale_rad, int max_iterations,
+                               std::optional<double> sigma_rad, nb::object start) {
+  const MlRefineOptions options =
+      make_options(loss, loss_scale_rad, max_iterations, sigma_rad, "rad");
+  const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
+  return run(c, R, t, options, true, std::move(start),
+             [](const BearingCorrespondences& view, const Eigen::Matrix3d& R0,
+                const Eigen::Vector3d& t0, const MlRefineOptions& o) {
+               return ml_refine(view, R0, t0, o);
+             });
+}
+
+std::string repr(const PyRefineResult& r) {
+  char buffer[512];
+  std::snprintf(buffer, sizeof buffer,
+                "RefineResult(success=%s, status='%s', loss='%s', iterations=%d, cost=%.6g, "
+                "reprojection_rms=%.6g, sigma=%.6g (%s), dof=%d, rvec=[%.6g, %.6g, %.6g], "
+                "t=[%.6g, %.6g, %.6g])",
+                r.status == Status::kOk ? "True" : "False", to_string(r.status),
+                to_string(r.loss), r.iterations, r.cost, r.reprojection_rms, r.sigma,
+                r.sigma_estimated ? "estimated" : "given", r.dof, r.rvec(0), r.rvec(1), r.rvec(2),
+                r.t(0), r.t(1), r.t(2));
+  return buffer;
+}
+
+}  // namespace
+
+void register_refine(nb::module_& m) {
+  nb::list losses;
+  for (Loss loss : kLosses) losses.append(to_string(loss));
+  m.attr("LOSSES") = nb::tuple(losses);
+
+  nb::class_<PyRefineResult>(
+      m, "RefineResult",
+      "A maximum-likelihood pose cam_from_world (X_cam = R p + t) with its covariance. Read-only.")
+      .def_prop_ro(
+          "R", [](const PyRefineResult& r) { return Matrix33View(r.R.data()); },
+          nb::rv_policy::reference_internal, "Rotation world -> camera, (3, 3) float64.")
+      .def_prop_ro(
+          "t", [](const PyRefineResult& r) { return Vector3View(r.t.data()); },
+          nb::rv_policy::reference_internal,
+          "Translation world -> camera, (3,) float64, in the unit of the object points.")
+      .def_prop_ro(
+          "rvec", [](const PyRefineResult& r) { return Vector3View(r.rvec.data()); },
+          nb::rv_policy::reference_internal,
+          "R as a rotation vector (axis * angle in radians, OpenCV's Rodrigues), (3,) float64.")
+      .def_prop_ro(
+          "success", [](const PyRefineResult& r) { return r.status == Status::kOk; },
+          "True when status is 'ok'.")
+      .def_prop_ro(
+          "status", [](const PyRefineResult& r) { return to_string(r.status); },
+          "One of napose.STATUSES. 'behind_camera': a point of positive weight is behind the "
+          "camera or outside the camera model's valid range at the start; 'degenerate': J^T W J "
+          "is singular; 'not_converged': max_iterations reached (the pose and covariance are "
+          "those of the last accepted step).")
+      .def_prop_ro(
+          "iterations", [](const PyRefineResult& r) { return r.iterations; },
+          "Levenberg-Marquardt steps tried (accepted or not).")
+      .def_prop_ro(
+          "cost", [](const PyRefineResult& r) { return r.cost; },
+          "sum_i w_i rho(|r_i|^2) at the pose: r_i the reprojection error in pixels (refine) or "
+          "the tangent-plane residual (refine_bearings), rho the loss.")
+      .def_prop_ro(
+          "reprojection_rms", [](const PyRefineResult& r) { return r.reprojection_rms; },
+          "sqrt(sum w_i |r_i|^2 / sum w_i) over the points of positive weight (outliers "
+          "included): pixels (refine) or tangent units ~ radians (refine_bearings).")
+      .def_prop_ro(
+          "covariance", [](const PyRefineResult& r) { return Matrix66View(r.covariance.data()); },
+          nb::rv_policy::reference_internal,
+          "(6, 6) covariance sigma^2 (J^T W J)^-1 of the pose error x = [dw; dt] in the\n"
+          "left-perturbation chart R = exp(hat(dw)) R_hat, t = t_hat + dt: dw a rotation\n"
+          "vector (radians) and dt a translation (unit of the object points), both in the\n"
+          "camera frame; order [dw_x, dw_y, dw_z, dt_x, dt_y, dt_z]. NaN when the status is\n"
+          "not 'ok' or 'not_converged', or when sigma is estimated with dof = 0.")
+      .def_prop_ro(
+          "camera_center_covariance",
+          [](const PyRefineResult& r) { return Matrix33View(r.camera_center_covariance.data()); },
+          nb::rv_policy::reference_internal,
+          "(3, 3) covariance of the camera centre C = -R^T t (world frame), propagated from\n"
+          "covariance by dC = -R^T hat(t) dw - R^T dt.")
+      .def_prop_ro(
+          "sigma", [](const PyRefineResult& r) { return r.sigma; },
+          "The residuals' standard deviation (for weight 1) used in covariance: pixels (refine) "
+          "or tangent units (refine_bearings); given (sigma_px / sigma_rad) or estimated.")
+      .def_prop_ro(
+          "sigma_estimated", [](const PyRefineResult& r) { return r.sigma_estimated; },
+          "True when sigma was estimated as sqrt(sum W_i |r_i|^2 / dof), W the final IRLS "
+          "weights.")
+      .def_prop_ro(
+          "dof", [](const PyRefineResult& r) { return r.dof; },
+          "Degrees of freedom of the residuals: 2 * num_inliers - 6.")
+      .def_prop_ro(
+          "num_inliers", [](const PyRefineResult& r) { return r.num_inliers; },
+          "Points whose final IRLS weight is > 0 (all points of positive weight but for the "
+          "truncated loss).")
+      .def_prop_ro(
+          "loss", [](const PyRefineResult& r) { return to_string(r.loss); },
+          "The loss minimized (one of napose.LOSSES).")
+      .def_prop_ro(
+          "start", [](const PyRefineResult& r) { return r.start; },
+          "solve(..., refine='ml'): the PoseResult of the solve it started from (its method, "
+          "alternatives, ambiguous flag); None for refine().")
+      .def("__repr__", &repr);
+
+  m.def("refine", &refine, "object_points"_a, "image_points"_a, "camera"_a, "R"_a, "t"_a,
+        "weights"_a = nb::none(), "loss"_a = "squared", "loss_scale_px"_a = 1.0,
+        "max_iterations"_a = 100, "sigma_px"_a = nb::none(), "start"_a = nb::none(),
+        "Maximum-likelihood pose from pixels; see napose.refine().");
+  m.def("refine_bearings", &refine_bearings, "object_points"_a, "bearings"_a, "R"_a, "t"_a,
+        "weights"_a = nb::none(), "loss"_a = "squared", "loss_scale_rad"_a = 1e-3,
+        "max_iterations"_a = 100, "sigma_rad"_a = nb::none(), "start"_a = nb::none(),
+        "Maximum-likelihood pose from bearings; see napose.refine_bearings().");
+}
+
+}  // namespace napose::bindings
