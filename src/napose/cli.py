@@ -96,6 +96,17 @@ def main(argv: list[str] | None = None) -> int:
     speed.configure(speed_parser)
     speed_parser.set_defaults(run=speed.run)
 
+    from napose.bench import ml
+
+    ml_parser = benches.add_parser(
+        "ml",
+        help="maximum-likelihood refinement vs cv2 ITERATIVE, refineLM and PoseLib; NEES study",
+        description=ml.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ml.configure(ml_parser)
+    ml_parser.set_defaults(run=ml.run)
+
     reproduce_parser = commands.add_parser(
         "reproduce", help="run the paper's experiment", add_help=False
     )

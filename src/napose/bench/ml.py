@@ -1,0 +1,353 @@
+"""``napose bench ml``: the maximum-likelihood refinement (napose.refine) against the peers, and the
+consistency of its covariance.
+
+Accuracy: Monte Carlo scenes with 1 px Gaussian pixel noise, f = 800 (640 x 480), near and far,
+n = 6, 20, 200, planar and not. On the same data: napose (solve, then refine="ml"),
+cv2.solvePnP(SOLVEPNP_ITERATIVE) (its own start), cv2.solvePnPRefineLM and
+poselib.refine_absolute_pose from napose's start, and that start itself (napose auto, Theorem 6).
+RMS rotation error (degrees) and RMS relative translation error |t - t_true| / |t_true|.
+
+Consistency: over >= 1000 trials per configuration, the NEES x^T Sigma^-1 x of the 6-dof pose
+error x = [log(R R_true^T); t - t_true] (the chart of RefineResult.covariance) with sigma given
+(1 px): chi2(6) when the covariance is right, mean 6. Also with sigma estimated from the
+residuals (then 6 F(6, dof), mean 6 dof / (dof - 2)), and over the trials whose solve did not flag
+the planar two-fold ambiguity (PoseResult.ambiguous; a local covariance cannot describe the other
+minimum). Writes ml.json, ml.md (the tables in Markdown) and, with matplotlib, nees.png: the
+empirical NEES distribution against chi2(6).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+import napose
+from napose.reproduce.methods import versions
+from napose.reproduce.protocol import exp_so3, rotation_error_deg
+
+FOCAL = 800.0
+WIDTH, HEIGHT = 640, 480
+K = np.array([[FOCAL, 0.0, WIDTH / 2], [0.0, FOCAL, HEIGHT / 2], [0.0, 0.0, 1.0]])
+NOISE_PX = 1.0
+# Camera-frame geometry: (depth of the centre, lateral half-width, depth half-thickness). The
+# lateral extents fill most of the 640 x 480 image (near: +-27 degrees, far: +-8.5 degrees).
+DISTANCES = {"near": (6.0, 3.0, 2.0), "far": (40.0, 6.0, 2.0)}
+SIZES = (6, 20, 200)
+SHAPES = ("3d", "planar")
+CHI2_6_95 = 12.591587243743977  # the 0.95 quantile of chi2(6)
+METHODS = ("napose ml", "napose auto", "cv2 iterative", "cv2 refineLM", "poselib refine")
+
+
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """w with exp(hat(w)) = R, |w| < pi (from the quaternion, accurate for small angles)."""
+    angle = math.atan2(
+        0.5 * math.sqrt((R[2, 1] - R[1, 2]) ** 2 + (R[0, 2] - R[2, 0]) ** 2
+                        + (R[1, 0] - R[0, 1]) ** 2),
+        0.5 * (np.trace(R) - 1.0),
+    )
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    norm = np.linalg.norm(axis)
+    return axis * (angle / norm) if norm > 0.0 else np.zeros(3)
+
+
+def make_scene(rng: np.random.Generator, distance: str, n: int, shape: str):
+    """Object points (world frame), noisy pixels and the true pose cam_from_world. 3d: points
+    uniform in a camera-frame box; planar: on a square board (world z = 0) tilted by up to 40
+    degrees. Every point is in front of the camera."""
+    depth, lateral, thickness = DISTANCES[distance]
+    centre = np.array([rng.uniform(-0.2, 0.2) * lateral, rng.uniform(-0.2, 0.2) * lateral, depth])
+    if shape == "3d":
+        X = centre + rng.uniform(-1.0, 1.0, size=(n, 3)) * np.array([lateral, lateral, thickness])
+        R = exp_so3(rng.normal(0.0, 1.0, 3))
+        t = centre + rng.normal(0.0, 0.3, 3) * np.array([lateral, lateral, thickness])
+        p = (X - t) @ R
+    else:
+        p = np.column_stack([rng.uniform(-lateral, lateral, size=(n, 2)), np.zeros(n)])
+        tilt = rng.normal(0.0, 1.0, 2)
+        tilt *= math.radians(rng.uniform(0.0, 40.0)) / np.linalg.norm(tilt)
+        R = exp_so3(np.array([tilt[0], tilt[1], rng.uniform(-math.pi, math.pi)]))
+        t = centre
+        X = p @ R.T + t
+    pixels = (X[:, :2] / X[:, 2:3]) * FOCAL + K[:2, 2]
+    pixels = pixels + rng.normal(0.0, NOISE_PX, size=pixels.shape)
+    return np.ascontiguousarray(p), np.ascontiguousarray(pixels), R, t
+
+
+def _cv2_iterative(cv2, p, pixels, start):
+    ok, rvec, tvec = cv2.solvePnP(p, pixels, K, None, flags=cv2.SOLVEPNP_ITERATIVE)
+    if not ok:
+        return None
+    return cv2.Rodrigues(rvec)[0], tvec.ravel()
+
+
+def _cv2_refine_lm(cv2, p, pixels, start):
+    rvec, tvec = cv2.solvePnPRefineLM(p, pixels, K, None, start.rvec.copy().reshape(3, 1),
+                                      start.t.copy().reshape(3, 1))
+    return cv2.Rodrigues(rvec)[0], tvec.ravel()
+
+
+def _poselib_refine(poselib, p, pixels, start):
+    camera = {"model": "PINHOLE", "width": WIDTH, "height": HEIGHT,
+              "params": [FOCAL, FOCAL, K[0, 2], K[1, 2]]}
+    pose = poselib.CameraPose()
+    pose.R = np.array(start.R)
+    pose.t = np.array(start.t)
+    # Plain least squares (PoseLib's default loss is robust): the ML estimate under Gaussian noise.
+    refined, _info = poselib.refine_absolute_pose(pixels, p, pose, camera, {"loss_type": "TRIVIAL"})
+    return np.asarray(refined.R), np.asarray(refined.t).ravel()
+
+
+def _peers() -> dict:
+    """The peers' pose functions f(p, pixels, start) -> (R, t) or None, by column name; a missing
+    package leaves its columns out."""
+    peers = {}
+    try:
+        cv2 = importlib.import_module("cv2")
+    except ImportError:
+        cv2 = None
+    if cv2 is not None:
+        peers["cv2 iterative"] = lambda p, u, s: _cv2_iterative(cv2, p, u, s)
+        peers["cv2 refineLM"] = lambda p, u, s: _cv2_refine_lm(cv2, p, u, s)
+    try:
+        poselib = importlib.import_module("poselib")
+    except ImportError:
+        poselib = None
+    if poselib is not None:
+        peers["poselib refine"] = lambda p, u, s: _poselib_refine(poselib, p, u, s)
+    return peers
+
+
+def _errors(R, t, R_true, t_true) -> tuple[float, float]:
+    """Rotation error (degrees) and relative translation error."""
+    return rotation_error_deg(R, R_true), float(np.linalg.norm(t - t_true) / np.linalg.norm(t_true))
+
+
+def _rms(values) -> float:
+    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
+
+
+def accuracy(config, trials: int, rng: np.random.Generator, peers: dict) -> dict:
+    """RMS errors of every method over `trials` scenes of one configuration, with failures (no
+    pose, a non-finite one, or one with an error above 10 degrees) counted."""
+    distance, n, shape = config
+    errors = {name: ([], []) for name in METHODS if name.startswith("napose") or name in peers}
+    failures = dict.fromkeys(errors, 0)
+    for _ in range(trials):
+        p, pixels, R_true, t_true = make_scene(rng, distance, n, shape)
+        ml = napose.solve(p, pixels, K, refine="ml")
+        start = ml.start
+        poses = {"napose ml": (ml.R, ml.t) if ml.success else None,
+                 "napose auto": (start.R, start.t) if start.success else None}
+        for name, peer in peers.items():
+            try:
+                poses[name] = peer(p, pixels, start) if start.success or name == "cv2 iterative" \
+                    else None
+            except Exception:  # a peer that raises fails the trial (counted)
+                poses[name] = None
+        for name, pose in poses.items():
+            if pose is None or not (np.all(np.isfinite(pose[0])) and np.all(np.isfinite(pose[1]))):
+                failures[name] += 1
+                continue
+            rotation, translation = _errors(np.asarray(pose[0]), np.asarray(pose[1]), R_true,
+                                            t_true)
+            if rotation > 10.0:
+                failures[name] += 1
+                continue
+            errors[name][0].append(rotation)
+            errors[name][1].append(translation)
+    return {
+        name: {"rms_rotation_deg": _rms(rot), "rms_translation_rel": _rms(trans),
+               "failures": failures[name], "trials": trials}
+        for name, (rot, trans) in errors.items()
+    }
+
+
+def nees(config, trials: int, rng: np.random.Generator) -> dict:
+    """NEES with sigma given (1 px) and estimated, over `trials` scenes."""
+    distance, n, shape = config
+    given, estimated, ambiguous, failures = [], [], [], 0
+    for _ in range(trials):
+        p, pixels, R_true, t_true = make_scene(rng, distance, n, shape)
+        solved = napose.solve(p, pixels, K)
+        if not solved.success:
+            failures += 1
+            continue
+        known = napose.refine(p, pixels, K, solved.R, solved.t, sigma_px=NOISE_PX)
+        free = napose.refine(p, pixels, K, solved.R, solved.t)
+        if not (known.success and free.success):
+            failures += 1
+            continue
+        x = np.concatenate([rotation_vector(known.R @ R_true.T), known.t - t_true])
+        given.append(float(x @ np.linalg.solve(known.covariance, x)))
+        estimated.append(float(x @ np.linalg.solve(free.covariance, x)))
+        ambiguous.append(solved.ambiguous)
+    given_array = np.array(given)
+    clear = given_array[~np.array(ambiguous, dtype=bool)]
+    dof = 2 * n - 6
+    m = len(given)
+    return {
+        "trials": trials,
+        "failures": failures,
+        "mean_nees": float(np.mean(given_array)),
+        # The 95 % band of the mean of m chi2(6) draws (normal approximation, variance 12 / m).
+        "band_95": [6.0 - 1.96 * math.sqrt(12.0 / m), 6.0 + 1.96 * math.sqrt(12.0 / m)],
+        "fraction_below_chi2_95": float(np.mean(given_array < CHI2_6_95)),
+        "ks_statistic": ks_statistic(given_array),
+        "num_ambiguous": int(m - len(clear)),
+        "mean_nees_not_ambiguous": float(np.mean(clear)) if len(clear) else float("nan"),
+        "mean_nees_sigma_estimated": float(np.mean(estimated)),
+        "expected_sigma_estimated": 6.0 * dof / (dof - 2) if dof > 2 else float("inf"),
+        "nees": given,
+    }
+
+
+def chi2_6_cdf(x: np.ndarray) -> np.ndarray:
+    half = np.asarray(x) / 2.0
+    return 1.0 - np.exp(-half) * (1.0 + half + half * half / 2.0)
+
+
+def ks_statistic(samples: np.ndarray) -> float:
+    """Kolmogorov-Smirnov distance between the samples' empirical CDF and chi2(6)."""
+    x = np.sort(samples)
+    m = len(x)
+    cdf = chi2_6_cdf(x)
+    return float(max(np.max(np.arange(1, m + 1) / m - cdf), np.max(cdf - np.arange(m) / m)))
+
+
+def plot(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), dpi=80)
+    pooled = np.concatenate([np.array(r["nees"]) for r in results.values()])
+    bins = np.linspace(0.0, 30.0, 61)
+    left.hist(pooled, bins=bins, density=True, color="tab:blue", alpha=0.6,
+              label=f"napose ML, {len(pooled)} trials (all configurations)")
+    x = np.linspace(0.0, 30.0, 301)
+    half = x / 2.0
+    left.plot(x, half * half * np.exp(-half) / 8.0, "k-", label="chi2(6) density")
+    left.set_xlabel("NEES (sigma given, 1 px)")
+    left.set_ylabel("density")
+    left.legend()
+    for label, r in results.items():
+        samples = np.sort(np.array(r["nees"]))
+        right.plot(samples, np.arange(1, len(samples) + 1) / len(samples), lw=0.8, label=label)
+    right.plot(x, chi2_6_cdf(x), "k--", lw=1.5, label="chi2(6)")
+    right.set_xlim(0.0, 30.0)
+    right.set_xlabel("NEES")
+    right.set_ylabel("empirical CDF")
+    right.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def markdown_table(title: str, header: list[str], rows: list[list[str]]) -> str:
+    lines = [f"{title}:", "", "| " + " | ".join(header) + " |",
+             "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _label(config) -> str:
+    distance, n, shape = config
+    return f"{distance} {shape} n={n}"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--trials", type=int, default=1000,
+                        help="accuracy trials per configuration (default 1000)")
+    parser.add_argument("--nees-trials", type=int, default=1000,
+                        help="NEES trials per configuration (default 1000)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--out", type=Path, default=Path("bench-ml"),
+                        help="directory for ml.json and nees.png (default ./bench-ml)")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.trials < 1 or args.nees_trials < 2:
+        raise SystemExit("napose bench ml: --trials must be >= 1 and --nees-trials >= 2")
+    console = Console(width=200)
+    peers = _peers()
+    configs = [(d, n, s) for d in DISTANCES for s in SHAPES for n in SIZES]
+    rng = np.random.default_rng(args.seed)
+    started = time.perf_counter()
+    accuracy_results = {}
+    for config in configs:
+        accuracy_results[_label(config)] = accuracy(config, args.trials, rng, peers)
+    nees_results = {}
+    for config in configs:
+        nees_results[_label(config)] = nees(config, args.nees_trials, rng)
+    elapsed = time.perf_counter() - started
+
+    columns = [name for name in METHODS if name in next(iter(accuracy_results.values()))]
+    accuracy_title = (f"RMS rotation error (deg) / RMS relative translation error (%), "
+                      f"{args.trials} trials per configuration, 1 px noise, f = {FOCAL:g} "
+                      "[failures: no pose or an error above 10 degrees]")
+    accuracy_rows = []
+    for label, row in accuracy_results.items():
+        cells = [label]
+        for name in columns:
+            r = row[name]
+            cell = f"{r['rms_rotation_deg']:.4f} / {100 * r['rms_translation_rel']:.3f}"
+            if r["failures"]:
+                cell += f" [{r['failures']}]"
+            cells.append(cell)
+        accuracy_rows.append(cells)
+    nees_title = (f"NEES of napose ML, {args.nees_trials} trials per configuration "
+                  "(chi2(6): mean 6, 95 % below 12.59)")
+    nees_header = ["configuration", "mean, sigma given", "95 % band of the mean",
+                   "fraction < 12.59", "KS distance", "mean, not ambiguous (count ambiguous)",
+                   "mean, sigma estimated", "6 dof / (dof - 2)", "failures"]
+    nees_rows = [
+        [label, f"{r['mean_nees']:.3f}", f"[{r['band_95'][0]:.3f}, {r['band_95'][1]:.3f}]",
+         f"{r['fraction_below_chi2_95']:.3f}", f"{r['ks_statistic']:.3f}",
+         f"{r['mean_nees_not_ambiguous']:.3f} ({r['num_ambiguous']})",
+         f"{r['mean_nees_sigma_estimated']:.3f}", f"{r['expected_sigma_estimated']:.3f}",
+         str(r["failures"])]
+        for label, r in nees_results.items()
+    ]
+    tables = [(accuracy_title, ["configuration", *columns], accuracy_rows),
+              (nees_title, nees_header, nees_rows)]
+    for title, header, rows in tables:
+        table = Table(title=title)
+        for column in header:
+            table.add_column(column, justify="left" if column == "configuration" else "right")
+        for row in rows:
+            table.add_row(*row)
+        console.print(table)
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    summary = {
+        "command": f"napose bench ml --trials {args.trials} --nees-trials {args.nees_trials} "
+                   f"--seed {args.seed}",
+        "versions": versions(),
+        "seconds": elapsed,
+        "focal_px": FOCAL, "noise_px": NOISE_PX, "geometry": DISTANCES,
+        "accuracy": accuracy_results,
+        "nees": {label: {k: v for k, v in r.items() if k != "nees"}
+                 for label, r in nees_results.items()},
+    }
+    (args.out / "ml.json").write_text(json.dumps(summary, indent=2))
+    (args.out / "ml.md").write_text("\n".join(markdown_table(*table) for table in tables))
+    console.print(f"wrote {args.out / 'ml.json'} ({elapsed:.0f} s)")
+    try:
+        importlib.import_module("matplotlib")
+    except ImportError:
+        console.print("matplotlib is not installed: no plot (pip install 'napose[plot]')")
+    else:
+        plot(nees_results, args.out / "nees.png")
+        console.print(f"wrote {args.out / 'nees.png'}")
+    return 0
+
