@@ -26,7 +26,10 @@
 //
 // Levenberg-Marquardt: (H + lambda diag(H)) x = -g, H = sum J_i^T W_i J_i, g = sum J_i^T W_i r_i
 // (fixed-size 6x6, accumulated point by point: no heap allocation, O(n) per step). lambda starts at
-// 1e-4, falls by 10 after an accepted step and rises by 10 after a rejected one. Stops (kOk) when a
+// 1e-4 and follows Nielsen's rule (Madsen, Nielsen, Tingleff, "Methods for Non-Linear Least Squares
+// Problems", 2004, sec. 3.2): after an accepted step it is multiplied by max(1/3, 1 - (2 q - 1)^3),
+// q the gain ratio (the decrease of F over that of its Gauss-Newton model), after a rejected one by
+// 2, 4, 8, ... in turn. Stops (kOk) when a
 // step is small (|dw| <= step_tol and |dt| <= step_tol * scale, scale the RMS distance of the
 // points from the camera at the start) or when an accepted step lowers F by at most cost_tol * F
 // (or to F = 0); kNotConverged after max_iterations steps tried (accepted or not).
@@ -306,6 +309,7 @@ MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matr
     result.dof = 2 * current.num_inliers - 6;
   };
   double lambda = 1e-4;
+  double growth = 2.0;
   bool converged = current.cost == 0.0;
   while (!converged && result.iterations < options.max_iterations) {
     ++result.iterations;
@@ -327,13 +331,20 @@ MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matr
     if (trial.in_range && trial.cost < current.cost) {
       converged = small_step || trial.cost == 0.0 ||
                   current.cost - trial.cost <= options.cost_tol * current.cost;
+      // Nielsen's update from the gain ratio: the decrease of F over the decrease of its
+      // Gauss-Newton model F + 2 g^T x + x^T H x.
+      const double predicted = -(2.0 * current.g.dot(x) + x.dot(current.H * x));
+      const double gain = predicted > 0.0 ? (current.cost - trial.cost) / predicted : 0.0;
+      const double shrink = 1.0 - std::pow(2.0 * gain - 1.0, 3);
+      lambda = std::fmax(lambda * std::fmax(1.0 / 3.0, shrink), 1e-12);
+      growth = 2.0;
       result.R = R_trial;
       result.t = t_trial;
       current = trial;
-      lambda = std::fmax(lambda / 10.0, 1e-12);
     } else {
       converged = small_step;
-      lambda *= 10.0;
+      lambda *= growth;
+      growth *= 2.0;
     }
   }
 
