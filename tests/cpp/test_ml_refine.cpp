@@ -1,6 +1,6 @@
 // Tests of the maximum-likelihood refinement (napose/ml_refine.hpp): the analytic residual Jacobian
-// against central differences in the left-perturbation chart (pinhole, radtan with 5 and 8
-// coefficients, fisheye, bearings), exactness on noise-free data from a perturbed start, the
+// against central differences in the left-perturbation chart (the cameras of cameras.hpp: pinhole,
+// radtan with 4, 5 and 8 coefficients, fisheye; and bearings), exactness on noise-free data from a perturbed start, the
 // camera-centre covariance against its numerical Jacobian, the robust losses and the statuses.
 #include <doctest/doctest.h>
 
@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include "cameras.hpp"
 #include "napose/camera.hpp"
 #include "napose/ml_refine.hpp"
 #include "scene.hpp"
@@ -20,38 +21,15 @@ using napose::Loss;
 using napose::MlRefineOptions;
 using napose::MlRefineResult;
 using napose::Status;
-using Model = Camera::Model;
 using namespace napose_test;
 
 namespace {
 
 using Vector6 = napose::Vector6d;
 
-Camera make(Model model, std::vector<double> k, double skew = 0.0) {
-  Camera c;
-  const auto error = napose::make_camera(model, 800.0, 790.0, 321.0, 239.5, skew, k.data(),
-                                         static_cast<int>(k.size()), &c);
-  REQUIRE_FALSE(error.has_value());
-  return c;
-}
-
-struct NamedCamera {
-  std::string name;
-  Camera camera;
-};
-
-std::vector<NamedCamera> cameras() {
-  return {
-      {"pinhole", make(Model::kPinhole, {}, 1.5)},
-      {"radtan 5", make(Model::kRadialTangential, {-0.27, -0.04, 1.8e-3, -2.8e-4, 0.24})},
-      {"radtan 8",
-       make(Model::kRadialTangential, {2.9, -0.45, 2e-4, -1e-4, -0.01, 3.3, 0.4, -0.07})},
-      {"fisheye", make(Model::kFisheye, {0.03, -0.008, 0.0012, -0.0001}, 2.0)},
-  };
-}
-
-// A scene of n points in a camera-frame box in front of the camera (depth 4..8, up to ~30 degrees
-// off the axis), its pose, and the pixels of `camera` (noise-free).
+// A scene of n points in a camera-frame box in front of the camera (depth 4..8, up to ~35 degrees
+// off the axis, inside the camera's valid range), its pose, and the pixels of `camera`
+// (noise-free).
 struct PixelScene {
   Scene s;  // s.image holds pixels
   napose::Correspondences view() const { return s.view(); }
@@ -62,7 +40,10 @@ PixelScene make_pixel_scene(Rng& rng, const Camera& camera, int n) {
   scene.s.R = random_rotation(rng);
   scene.s.t = Eigen::Vector3d(uniform(rng, -1, 1), uniform(rng, -1, 1), 6.0);
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d X(uniform(rng, -2, 2), uniform(rng, -2, 2), uniform(rng, 4, 8));
+    Eigen::Vector3d X;
+    do {
+      X << uniform(rng, -2, 2), uniform(rng, -2, 2), uniform(rng, 4, 8);
+    } while (!napose::in_valid_range(camera, X));
     scene.s.add_point(scene.s.R.transpose() * (X - scene.s.t));
     scene.s.set_d(i, napose::project(camera, X));
   }
@@ -127,7 +108,7 @@ void perturbed_start(Rng& rng, const Scene& s, Eigen::Matrix3d* R, Eigen::Vector
 
 TEST_CASE("ml_refine: the analytic Jacobian matches central differences") {
   Rng rng(101);
-  for (const NamedCamera& named : cameras()) {
+  for (const TestCamera& named : test_cameras()) {
     CAPTURE(named.name);
     const PixelScene scene = make_pixel_scene(rng, named.camera, 30);
     const napose::Correspondences c = scene.view();
@@ -170,7 +151,7 @@ TEST_CASE("ml_refine: the tangent basis is orthonormal and orthogonal to b") {
 
 TEST_CASE("ml_refine: exact on noise-free data from a perturbed start, every camera and loss") {
   Rng rng(202);
-  for (const NamedCamera& named : cameras()) {
+  for (const TestCamera& named : test_cameras()) {
     for (Loss loss : {Loss::kSquared, Loss::kHuber, Loss::kCauchy, Loss::kTruncated}) {
       const std::string loss_name = napose::to_string(loss);
       CAPTURE(named.name);
@@ -182,7 +163,7 @@ TEST_CASE("ml_refine: exact on noise-free data from a perturbed start, every cam
       perturbed_start(rng, scene.s, &R0, &t0);
       MlRefineOptions options;
       options.loss = loss;
-      options.loss_scale = 50.0;  // the start's residuals are inliers of the truncated loss
+      options.loss_scale = 300.0;  // the start's residuals (< 100 px) are inliers of every loss
       const MlRefineResult r = napose::ml_refine(scene.view(), named.camera, R0, t0, options);
       CHECK(r.status == Status::kOk);
       CHECK(rotation_error(r.R, scene.s.R) < 1e-10);
@@ -208,7 +189,7 @@ TEST_CASE("ml_refine: exact on noise-free data from a perturbed start, every cam
 
 TEST_CASE("ml_refine: covariance, camera-centre covariance and sigma") {
   Rng rng(303);
-  const Camera camera = cameras()[1].camera;
+  const Camera camera = test_cameras()[1].camera;
   PixelScene scene = make_pixel_scene(rng, camera, 40);
   for (double& x : scene.s.image) x += gauss(rng, 1.0);
   MlRefineOptions options;
@@ -260,7 +241,7 @@ TEST_CASE("ml_refine: covariance, camera-centre covariance and sigma") {
 
 TEST_CASE("ml_refine: huber and cauchy resist gross outliers, squared does not") {
   Rng rng(404);
-  const Camera camera = cameras()[0].camera;
+  const Camera camera = test_cameras()[0].camera;
   PixelScene scene = make_pixel_scene(rng, camera, 50);
   for (double& x : scene.s.image) x += gauss(rng, 1.0);
   for (int i = 0; i < 10; ++i) {  // 20 % outliers, 50 to 150 px off
@@ -305,7 +286,7 @@ TEST_CASE("ml_refine: huber and cauchy resist gross outliers, squared does not")
 
 TEST_CASE("ml_refine: statuses and option checks") {
   Rng rng(505);
-  const Camera camera = cameras()[0].camera;
+  const Camera camera = test_cameras()[0].camera;
   PixelScene scene = make_pixel_scene(rng, camera, 10);
 
   SUBCASE("fewer than 3 points of positive weight") {

@@ -105,21 +105,22 @@ def _poselib_refine(poselib, p, pixels, start):
     return np.asarray(refined.R), np.asarray(refined.t).ravel()
 
 
+def _optional_module(name: str):
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        return None
+
+
 def _peers() -> dict:
     """The peers' pose functions f(p, pixels, start) -> (R, t) or None, by column name; a missing
     package leaves its columns out."""
     peers = {}
-    try:
-        cv2 = importlib.import_module("cv2")
-    except ImportError:
-        cv2 = None
+    cv2 = _optional_module("cv2")
     if cv2 is not None:
         peers["cv2 iterative"] = lambda p, u, s: _cv2_iterative(cv2, p, u, s)
         peers["cv2 refineLM"] = lambda p, u, s: _cv2_refine_lm(cv2, p, u, s)
-    try:
-        poselib = importlib.import_module("poselib")
-    except ImportError:
-        poselib = None
+    poselib = _optional_module("poselib")
     if poselib is not None:
         peers["poselib refine"] = lambda p, u, s: _poselib_refine(poselib, p, u, s)
     return peers
@@ -130,17 +131,28 @@ def _errors(R, t, R_true, t_true) -> tuple[float, float]:
     return rotation_error_deg(R, R_true), float(np.linalg.norm(t - t_true) / np.linalg.norm(t_true))
 
 
+def pixel_cost(R, t, p, pixels) -> float:
+    """sum_i |project(R p_i + t) - u_i|^2 in pixels (K, no distortion); inf if a point is behind."""
+    X = p @ R.T + t
+    if not np.all(X[:, 2] > 0.0):
+        return float("inf")
+    return float(np.sum(((X[:, :2] / X[:, 2:3]) * FOCAL + K[:2, 2] - pixels) ** 2))
+
+
 def _rms(values) -> float:
     return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
 
 
 def accuracy(config, trials: int, rng: np.random.Generator, peers: dict) -> dict:
-    """RMS errors of every method over `trials` scenes of one configuration, with failures (no
-    pose, a non-finite one, or one with an error above 10 degrees) counted."""
+    """RMS errors of every method over `trials` scenes of one configuration: over the trials where
+    every method succeeded (the same data for all), and over each method's own successes; failures
+    (no pose, a non-finite one, or one with an error above 10 degrees) counted."""
     distance, n, shape = config
-    errors = {name: ([], []) for name in METHODS if name.startswith("napose") or name in peers}
-    failures = dict.fromkeys(errors, 0)
-    for _ in range(trials):
+    names = [name for name in METHODS if name.startswith("napose") or name in peers]
+    rotation = np.full((trials, len(names)), np.nan)
+    translation = np.full((trials, len(names)), np.nan)
+    cost = np.full((trials, len(names)), np.nan)
+    for trial in range(trials):
         p, pixels, R_true, t_true = make_scene(rng, distance, n, shape)
         ml = napose.solve(p, pixels, K, refine="ml")
         start = ml.start
@@ -152,21 +164,29 @@ def accuracy(config, trials: int, rng: np.random.Generator, peers: dict) -> dict
                     else None
             except Exception:  # a peer that raises fails the trial (counted)
                 poses[name] = None
-        for name, pose in poses.items():
+        for column, name in enumerate(names):
+            pose = poses[name]
             if pose is None or not (np.all(np.isfinite(pose[0])) and np.all(np.isfinite(pose[1]))):
-                failures[name] += 1
                 continue
-            rotation, translation = _errors(np.asarray(pose[0]), np.asarray(pose[1]), R_true,
-                                            t_true)
-            if rotation > 10.0:
-                failures[name] += 1
-                continue
-            errors[name][0].append(rotation)
-            errors[name][1].append(translation)
+            cost[trial, column] = pixel_cost(np.asarray(pose[0]), np.asarray(pose[1]), p, pixels)
+            errors = _errors(np.asarray(pose[0]), np.asarray(pose[1]), R_true, t_true)
+            if errors[0] <= 10.0:
+                rotation[trial, column], translation[trial, column] = errors
+    ok = np.isfinite(rotation)
+    common = np.all(ok, axis=1)
+    ml_cost = cost[:, names.index("napose ml")]
     return {
-        name: {"rms_rotation_deg": _rms(rot), "rms_translation_rel": _rms(trans),
-               "failures": failures[name], "trials": trials}
-        for name, (rot, trans) in errors.items()
+        name: {"rms_rotation_deg": _rms(rotation[common, column]),
+               "rms_translation_rel": _rms(translation[common, column]),
+               "rms_rotation_deg_own": _rms(rotation[ok[:, column], column]),
+               "rms_translation_rel_own": _rms(translation[ok[:, column], column]),
+               "failures": int(trials - np.sum(ok[:, column])),
+               # Trials where the method's reprojection cost exceeds napose ml's, or is below it,
+               # by more than 1e-9 of it.
+               "higher_cost_than_ml": int(np.sum(cost[:, column] > ml_cost * (1.0 + 1e-9))),
+               "lower_cost_than_ml": int(np.sum(cost[:, column] < ml_cost * (1.0 - 1e-9))),
+               "common_trials": int(np.sum(common)), "trials": trials}
+        for column, name in enumerate(names)
     }
 
 
@@ -235,7 +255,7 @@ def plot(results: dict, path: Path) -> None:
               label=f"napose ML, {len(pooled)} trials (all configurations)")
     x = np.linspace(0.0, 30.0, 301)
     half = x / 2.0
-    left.plot(x, half * half * np.exp(-half) / 8.0, "k-", label="chi2(6) density")
+    left.plot(x, half * half * np.exp(-half) / 4.0, "k-", label="chi2(6) density")
     left.set_xlabel("NEES (sigma given, 1 px)")
     left.set_ylabel("density")
     left.legend()
@@ -292,12 +312,13 @@ def run(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - started
 
     columns = [name for name in METHODS if name in next(iter(accuracy_results.values()))]
-    accuracy_title = (f"RMS rotation error (deg) / RMS relative translation error (%), "
-                      f"{args.trials} trials per configuration, 1 px noise, f = {FOCAL:g} "
-                      "[failures: no pose or an error above 10 degrees]")
+    accuracy_title = (f"RMS rotation error (deg) / RMS relative translation error (%) over the "
+                      f"trials where every method succeeded (out of {args.trials} per "
+                      f"configuration), 1 px noise, f = {FOCAL:g} [failures: no pose or an "
+                      "error above 10 degrees]")
     accuracy_rows = []
     for label, row in accuracy_results.items():
-        cells = [label]
+        cells = [f"{label} ({next(iter(row.values()))['common_trials']})"]
         for name in columns:
             r = row[name]
             cell = f"{r['rms_rotation_deg']:.4f} / {100 * r['rms_translation_rel']:.3f}"
@@ -305,6 +326,11 @@ def run(args: argparse.Namespace) -> int:
                 cell += f" [{r['failures']}]"
             cells.append(cell)
         accuracy_rows.append(cells)
+    cost_title = (f"Trials (out of {args.trials}) where the method's reprojection cost is above / "
+                  "below napose ml's by more than 1e-9 of it")
+    cost_rows = [[label, *(f"{row[name]['higher_cost_than_ml']} / {row[name]['lower_cost_than_ml']}"
+                           for name in columns[1:])]
+                 for label, row in accuracy_results.items()]
     nees_title = (f"NEES of napose ML, {args.nees_trials} trials per configuration "
                   "(chi2(6): mean 6, 95 % below 12.59)")
     nees_header = ["configuration", "mean, sigma given", "95 % band of the mean",
@@ -319,6 +345,7 @@ def run(args: argparse.Namespace) -> int:
         for label, r in nees_results.items()
     ]
     tables = [(accuracy_title, ["configuration", *columns], accuracy_rows),
+              (cost_title, ["configuration", *columns[1:]], cost_rows),
               (nees_title, nees_header, nees_rows)]
     for title, header, rows in tables:
         table = Table(title=title)
@@ -342,9 +369,7 @@ def run(args: argparse.Namespace) -> int:
     (args.out / "ml.json").write_text(json.dumps(summary, indent=2))
     (args.out / "ml.md").write_text("\n".join(markdown_table(*table) for table in tables))
     console.print(f"wrote {args.out / 'ml.json'} ({elapsed:.0f} s)")
-    try:
-        importlib.import_module("matplotlib")
-    except ImportError:
+    if _optional_module("matplotlib") is None:
         console.print("matplotlib is not installed: no plot (pip install 'napose[plot]')")
     else:
         plot(nees_results, args.out / "nees.png")
