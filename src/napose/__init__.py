@@ -235,10 +235,12 @@ _REFINE_RETURNS = """
         valid range) gives status "behind_camera"; fewer than 3 points of positive weight
         "too_few_points"; a singular J^T W J "degenerate"; max_iterations reached
         "not_converged".
+
 """
 
 _REFINE_LOSSES = """'squared', 'huber' (rho(s) = s for s <= c^2, 2 c sqrt(s) - c^2
-            beyond), 'cauchy' (c^2 log(1 + s / c^2)) or 'truncated' (min(s, c^2)); s = |r_i|^2"""
+            beyond), 'cauchy' (c^2 log(1 + s / c^2)) or 'truncated' (min(s, c^2); it needs a start
+            whose inliers' residuals are below c); s = |r_i|^2, c the loss scale"""
 
 
 def refine(

@@ -26,10 +26,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
-from rich.table import Table
-
 import napose
+from napose.bench.planar import Grid
+from napose.console import wide_console
 from napose.reproduce.methods import versions
 from napose.reproduce.protocol import exp_so3, rotation_error_deg
 
@@ -273,13 +272,6 @@ def plot(results: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def markdown_table(title: str, header: list[str], rows: list[list[str]]) -> str:
-    lines = [f"{title}:", "", "| " + " | ".join(header) + " |",
-             "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
-
-
 def _label(config) -> str:
     distance, n, shape = config
     return f"{distance} {shape} n={n}"
@@ -298,7 +290,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.trials < 1 or args.nees_trials < 2:
         raise SystemExit("napose bench ml: --trials must be >= 1 and --nees-trials >= 2")
-    console = Console(width=200)
+    console = wide_console(200)
     peers = _peers()
     configs = [(d, n, s) for d in DISTANCES for s in SHAPES for n in SIZES]
     rng = np.random.default_rng(args.seed)
@@ -344,16 +336,11 @@ def run(args: argparse.Namespace) -> int:
          str(r["failures"])]
         for label, r in nees_results.items()
     ]
-    tables = [(accuracy_title, ["configuration", *columns], accuracy_rows),
-              (cost_title, ["configuration", *columns[1:]], cost_rows),
-              (nees_title, nees_header, nees_rows)]
-    for title, header, rows in tables:
-        table = Table(title=title)
-        for column in header:
-            table.add_column(column, justify="left" if column == "configuration" else "right")
-        for row in rows:
-            table.add_row(*row)
-        console.print(table)
+    grids = [Grid(accuracy_title, "", ["configuration", *columns], accuracy_rows, 1),
+             Grid(cost_title, "", ["configuration", *columns[1:]], cost_rows, 1),
+             Grid(nees_title, "", nees_header, nees_rows, 1)]
+    for grid in grids:
+        console.print(grid.rich())
 
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {
@@ -367,7 +354,7 @@ def run(args: argparse.Namespace) -> int:
                  for label, r in nees_results.items()},
     }
     (args.out / "ml.json").write_text(json.dumps(summary, indent=2))
-    (args.out / "ml.md").write_text("\n".join(markdown_table(*table) for table in tables))
+    (args.out / "ml.md").write_text("\n".join(grid.markdown() for grid in grids))
     console.print(f"wrote {args.out / 'ml.json'} ({elapsed:.0f} s)")
     if _optional_module("matplotlib") is None:
         console.print("matplotlib is not installed: no plot (pip install 'napose[plot]')")
