@@ -9,6 +9,7 @@
 #include "napose/cost.hpp"
 #include "napose/estimate.hpp"
 #include "napose/lhm.hpp"
+#include "napose/ml_refine.hpp"
 #include "napose/moments.hpp"
 #include "napose/p3p.hpp"
 #include "napose/perspective.hpp"

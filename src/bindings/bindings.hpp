@@ -30,6 +30,7 @@ void register_solve(nb::module_& m);
 void register_diagnostics(nb::module_& m);
 void register_camera(nb::module_& m);
 void register_batch(nb::module_& m);
+void register_refine(nb::module_& m);
 
 // The Method named `name` (one of napose.METHODS; not "lhm" for bearings), or a ValueError naming
 // the argument (register_solve.cpp).
@@ -43,8 +44,10 @@ void register_estimate(nb::module_& m);
   throw nb::value_error(message.c_str());
 }
 
-// Checks that the row counts of the arrays agree with object_points' n and fit in an int.
-inline int checked_rows(std::size_t n, std::size_t rows, const char* name, const std::optional<Weights>& weights) {
+// The number of rows n of object_points, checked against the rows of the second array (named
+// `name`) and of the weights, and to fit in an int.
+inline int checked_rows(std::size_t n, std::size_t rows, const char* name,
+                        const std::optional<Weights>& weights) {
   if (rows != n)
     throw nb::value_error((std::string(name) + ": has " + std::to_string(rows) +
                            " rows but object_points has " + std::to_string(n))
@@ -58,8 +61,8 @@ inline int checked_rows(std::size_t n, std::size_t rows, const char* name, const
   return static_cast<int>(n);
 }
 
-// A view of the arrays (no copy). Checks the row counts (checked_rows()); the values are checked
-// by napose::validate().
+// A view of the arrays (no copy). Checks that the row counts agree and fit in an int; the values
+// are checked by napose::validate().
 inline Correspondences make_correspondences(const ObjectPoints& object_points,
                                             const ImagePoints& image_points,
                                             const std::optional<Weights>& weights) {
@@ -71,7 +74,7 @@ inline Correspondences make_correspondences(const ObjectPoints& object_points,
   return c;
 }
 
-// The same for object points with the bearings of their sight rays (an (n, 3) array like them).
+// The same for object points and bearings ((n, 3), any non-zero length).
 inline BearingCorrespondences make_bearing_correspondences(const ObjectPoints& object_points,
                                                            const ObjectPoints& bearings,
                                                            const std::optional<Weights>& weights) {
