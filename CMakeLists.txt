@@ -43,6 +43,11 @@ target_include_directories(napose INTERFACE
 target_link_libraries(napose INTERFACE Eigen3::Eigen)
 target_compile_features(napose INTERFACE cxx_std_17)
 
+# cmake --install: the headers and the CMake package napose (not part of the Python wheel).
+if(NOT SKBUILD)
+  include(cmake/install.cmake)
+endif()
+
 # The Python extension napose._core (built by scikit-build-core, see pyproject.toml).
 if(SKBUILD)
   execute_process(

@@ -25,6 +25,20 @@ fi
 
 status=0
 .venv/bin/ctest --test-dir build/cpp --output-on-failure --no-tests=error --parallel 2 || status=1
+
+# The C++ library on its own: `cmake --install` into a prefix inside build/, then examples/cpp built
+# against that prefix alone with find_package(napose) (Eigen from the venv's cmeel-eigen) and run.
+install_prefix="$PWD/build/cpp-install"
+rm -rf "$install_prefix"
+.venv/bin/cmake --install build/cpp --prefix "$install_prefix"
+eigen_prefix="$(.venv/bin/python -c 'import os, sysconfig; print(os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix"))')"
+.venv/bin/cmake -S examples/cpp -B build/example-cpp -G Ninja \
+  -DCMAKE_MAKE_PROGRAM="$PWD/.venv/bin/ninja" \
+  -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_PREFIX_PATH="$install_prefix;$eigen_prefix"
+.venv/bin/cmake --build build/example-cpp
+build/example-cpp/solve_pose || { echo "test.sh: examples/cpp/solve_pose failed" >&2; status=1; }
+
 .venv/bin/python -m pytest tests/python -q || status=1
 
 if [ "$status" -ne 0 ]; then

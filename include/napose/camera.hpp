@@ -524,18 +524,22 @@ inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
   if (!pixel.allFinite()) return UnprojectStatus::kOutOfRange;
   const double yd = (pixel(1) - c.cy) / c.fy;
   const Eigen::Vector2d m((pixel(0) - c.cx - c.skew * yd) / c.fx, yd);
+  if (!m.allFinite()) return UnprojectStatus::kOutOfRange;  // overflowed: beyond any valid range
   const Eigen::Matrix2d K2 = c.K2();
 
   switch (c.model) {
     case Camera::Model::kPinhole: {
-      *bearing = Eigen::Vector3d(m(0), m(1), 1.0).normalized();
+      *bearing = Eigen::Vector3d(m(0), m(1), 1.0).stableNormalized();
       return UnprojectStatus::kOk;
     }
     case Camera::Model::kRadialTangential: {
-      const double rho = m.norm();
+      const double rho = std::hypot(m(0), m(1));  // finite where m.norm() would overflow
       Eigen::Vector2d x = m;
       if (rho > 0.0) x *= camera_detail::radial_inverse(c, rho) / rho;
-      while (!camera_detail::radtan_in_range(c, x)) x *= 0.5;  // reaches the origin's neighbourhood
+      // Into the valid disc: halving a finite x reaches the origin's neighbourhood in at most
+      // about 2100 steps.
+      for (int i = 0; i < 2200 && !camera_detail::radtan_in_range(c, x); ++i) x *= 0.5;
+      if (!camera_detail::radtan_in_range(c, x)) return UnprojectStatus::kOutOfRange;
       Eigen::Matrix2d J;
       Eigen::Vector2d error = camera_detail::radtan_distort(c, x, &J) - m;
       double residual = (K2 * error).norm();
@@ -549,7 +553,7 @@ inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
         // Converged: the residual meets the tolerance, or (far outside any image, where the
         // pixel's own rounding exceeds it) the Newton step is below the rounding of x.
         if (residual <= options.tol_px || step.norm() <= kRoundoff * x.norm()) {
-          *bearing = Eigen::Vector3d(x(0), x(1), 1.0).normalized();
+          *bearing = Eigen::Vector3d(x(0), x(1), 1.0).stableNormalized();
           return UnprojectStatus::kOk;
         }
         if (iteration == options.max_iterations) break;

@@ -198,16 +198,24 @@ PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& 
       }
       result.emplace(r);
       double sum_w = 0.0, sum_sq = 0.0;
+      int num_outside = 0;
       for (int i = 0; i < c.n; ++i) {
         const double w = c.w(i);
         if (w == 0.0) continue;
         const Eigen::Vector3d X = r.R * c.p(i) + r.t;
         const Eigen::Map<const Eigen::Vector2d> pixel(c.image_points + 2 * i);
-        sum_sq += in_valid_range(camera, X) ? w * (project(camera, X) - pixel).squaredNorm()
-                                            : std::numeric_limits<double>::infinity();
+        if (in_valid_range(camera, X)) {
+          sum_sq += w * (project(camera, X) - pixel).squaredNorm();
+        } else {
+          sum_sq = std::numeric_limits<double>::infinity();
+          ++num_outside;
+        }
         sum_w += w;
       }
       result->reprojection_rms = std::sqrt(sum_sq / sum_w);
+      // A point the camera cannot see at this pose (outside the model's valid range) has no
+      // pixel: as a point behind a pinhole camera, the pose is not a success.
+      if (num_outside > 0 && result->status == Status::kOk) result->status = Status::kBehindCamera;
     }
   }
   if (failed_row >= 0)

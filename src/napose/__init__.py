@@ -73,7 +73,8 @@ def solve(
             or a ``napose.Camera`` (with distortion: radial-tangential pixels are undistorted and
             solved in the normalized plane, fisheye pixels as bearings; ``reprojection_rms`` is
             then measured through the camera model, in pixels; a pixel the camera cannot
-            unproject raises ValueError naming its row).
+            unproject raises ValueError naming its row; a pose that puts a point outside the
+            model's valid range has status "behind_camera").
         weights: optional (n,) non-negative weights, not all zero (default: all ones).
         method: one of ``napose.METHODS``: "auto", "affine", "perspective", "affine+iter",
             "perspective+iter", "lhm".

@@ -1,0 +1,656 @@
+"""Fuzzing the public Python functions with hypothesis.
+
+Every call either raises ValueError whose message starts with the name of the bad argument
+("<argument>: <problem>"), raises TypeError for an argument of the wrong Python type (nanobind's
+"incompatible function arguments", which prints the signature and the types it was given), or
+returns a result that is honest: a pose claimed successful has a finite rotation (orthonormal to
+1e-9, det +1) and translation, every point of positive weight in front of the camera, and the
+reprojection_rms that its pose really has on the data (recomputed here).
+
+The inputs: random shapes, dtypes (float32, int, bool, object, complex, str), NaN / Inf, coordinates
+scaled by 1e-12 .. 1e12, duplicate, collinear, coplanar and identical points, all points behind the
+camera, zero, tiny and huge weights, singular and malformed K, distortion at the models' limits.
+
+TARGETS is the table of what is fuzzed, one entry per public function (or way of calling it): a
+strategy drawing a Case and a check of what the call returned. A new function is one more entry.
+
+The number of examples per target is NAPOSE_FUZZ_EXAMPLES (default 120, the CI run); with
+NAPOSE_FUZZ_SEED set, hypothesis draws from that seed instead of deterministically.
+NAPOSE_FUZZ_REPORT names a JSON file that receives the counts per target (scripts/fuzz_long.py).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+from hypothesis import given, seed, settings
+from hypothesis import strategies as st
+
+import napose
+import scenes
+
+EXAMPLES = int(os.environ.get("NAPOSE_FUZZ_EXAMPLES", "120"))
+SEED = os.environ.get("NAPOSE_FUZZ_SEED")
+REPORT = os.environ.get("NAPOSE_FUZZ_REPORT")
+
+ORTHONORMAL_TOL = 1e-9
+# The reported reprojection_rms and the one recomputed here agree to this relative tolerance, plus
+# an absolute one of RMS_ATOL times the size of the image coordinates (rounding of the projection).
+RMS_RTOL = 1e-6
+RMS_ATOL = 1e-9
+
+
+@dataclass
+class Case:
+    """One call: the arguments, and what the check needs to know about them."""
+
+    args: tuple
+    kwargs: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Target:
+    name: str
+    cases: st.SearchStrategy  # of Case
+    call: Callable[[Case], object]
+    check: Callable[[Case, object], None]  # of a call that returned
+    arguments: tuple[str, ...]  # the names a ValueError may start with
+
+
+STATS: dict[str, dict[str, float]] = {}
+
+
+def _stats(name: str) -> dict[str, float]:
+    return STATS.setdefault(name, {"calls": 0, "returned": 0, "success": 0, "value_error": 0,
+                                   "type_error": 0, "max_call_seconds": 0.0})
+
+
+# ----------------------------------------------------------------------------------------------
+# Numbers and arrays
+# ----------------------------------------------------------------------------------------------
+
+SCALES = (1.0, 1.0, 1.0, 1e-12, 1e-6, 1e6, 1e12)
+NASTY = (np.nan, np.inf, -np.inf, 0.0, -0.0, 1e300, -1e300, 1e-300, 5e-324)
+
+rng_seeds = st.integers(0, 2**32 - 1)
+
+
+def _rng(draw) -> np.random.Generator:
+    return np.random.default_rng(draw(rng_seeds))
+
+
+@st.composite
+def nasty_floats(draw, width: float = 1.0):
+    """A float that is usually ordinary (|x| ~ width), often extreme, sometimes NaN / Inf."""
+    return draw(st.one_of(
+        st.floats(-width, width, allow_nan=False),
+        st.sampled_from(NASTY),
+        st.floats(allow_nan=True, allow_infinity=True),
+    ))
+
+
+@st.composite
+def corrupt(draw, array: np.ndarray) -> np.ndarray:
+    """array with one entry replaced by NaN, Inf or an extreme value, sometimes."""
+    if array.size == 0 or not draw(st.booleans()):
+        return array
+    array = np.array(array, dtype=np.float64)
+    array.flat[draw(st.integers(0, array.size - 1))] = draw(st.sampled_from(NASTY))
+    return array
+
+
+@st.composite
+def reshape_or_retype(draw, array: np.ndarray):
+    """array as given (mostly), or in another dtype, container, memory layout or shape."""
+    how = draw(st.sampled_from(
+        ["same"] * 8 + ["float32", "int", "bool", "object", "complex", "str", "list", "fortran",
+                       "strided", "drop_column", "extra_axis", "transposed", "drop_row",
+                       "scalar"]))
+    a = np.asarray(array)
+    if how == "float32":
+        with np.errstate(over="ignore"):
+            return a.astype(np.float32)
+    if how == "int":
+        with np.errstate(invalid="ignore"):
+            return np.nan_to_num(a, nan=0.0, posinf=1e9, neginf=-1e9).clip(-1e9, 1e9).astype(np.int64)
+    if how == "bool":
+        return a != 0
+    if how == "object":
+        return a.astype(object)
+    if how == "complex":
+        return a.astype(np.complex128)
+    if how == "str":
+        return a.astype(str)
+    if how == "list":
+        return a.tolist()
+    if how == "fortran":
+        return np.asfortranarray(a)
+    if how == "strided":
+        return np.repeat(a, 2, axis=0)[::2]
+    if how == "drop_column" and a.ndim == 2 and a.shape[1] > 0:
+        return a[:, :-1]
+    if how == "extra_axis":
+        return a[..., None]
+    if how == "transposed":
+        return a.T
+    if how == "drop_row" and len(a) > 0:
+        return a[:-1]
+    if how == "scalar":
+        return 1.0
+    return a
+
+
+# ----------------------------------------------------------------------------------------------
+# Scenes: object points with their camera-frame points under a known pose
+# ----------------------------------------------------------------------------------------------
+
+GEOMETRY_KINDS = ("scene", "scene", "scene", "noisy", "planar", "collinear", "identical",
+                  "duplicates", "behind", "random", "few")
+
+
+@st.composite
+def geometries(draw):
+    """(object_points (n, 3), X_cam (n, 3), kind): the camera-frame points X_cam = R p + t of a
+    pose, or (kind "random") unrelated random points."""
+    rng = _rng(draw)
+    kind = draw(st.sampled_from(GEOMETRY_KINDS))
+    n = draw(st.integers(0, 5)) if kind == "few" else draw(st.integers(4, 30))
+    if kind == "random":
+        p = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-3, 3)
+        X = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-3, 3)
+        return p, X, kind
+    distance = draw(st.sampled_from(scenes.DISTANCES))
+    fov = draw(st.sampled_from(scenes.FIELDS_OF_VIEW))
+    scene = scenes.make_scene(rng, max(n, 1), distance=distance, fov=fov)
+    p = scene.object_points[:n]
+    R, t = scene.R, scene.t
+    if kind == "planar":
+        p = p.copy()
+        p[:, 2] = 0.0
+    elif kind == "collinear":
+        p = np.outer(rng.uniform(-1, 1, n), rng.normal(size=3)) + rng.normal(size=3)
+    elif kind == "identical":
+        p = np.tile(p[:1], (n, 1))
+    elif kind == "duplicates" and n > 0:
+        p = p[rng.integers(0, max(1, n // 2), n)]
+    X = scenes.camera_points(R, t, p)
+    if kind == "behind":
+        # The pose that maps the object behind the camera: X_cam -> (x, y, -z) reflected through
+        # the camera centre, i.e. -X_cam, whose images equal X_cam's but with negative depth.
+        X = -X
+    if kind == "noisy":
+        X = X + rng.normal(0.0, 1e-3, size=X.shape) * np.abs(X[:, 2:3])
+    scale = draw(st.sampled_from(SCALES))
+    return p * scale, X * scale, kind
+
+
+@st.composite
+def weights(draw, n: int):
+    kind = draw(st.sampled_from(["none"] * 4 + ["ones", "uniform", "some_zero", "huge", "tiny",
+                                                  "spread", "all_zero", "negative", "nasty",
+                                                  "wrong_length"]))
+    rng = _rng(draw)
+    if kind == "none":
+        return None
+    w = {"ones": np.ones(n), "uniform": rng.uniform(0.1, 3.0, n),
+         "some_zero": rng.uniform(0.1, 3.0, n) * (rng.uniform(size=n) < 0.7),
+         "huge": np.full(n, 1e12), "tiny": np.full(n, 1e-12),
+         "spread": 10.0 ** rng.uniform(-150, 150, n), "all_zero": np.zeros(n),
+         "negative": -rng.uniform(0.1, 1.0, n), "wrong_length": np.ones(n + 1)}.get(kind)
+    if w is None:  # nasty
+        w = np.ones(n)
+        if n:
+            w[rng.integers(0, n)] = draw(st.sampled_from(NASTY))
+    return w
+
+
+def _method_kwargs(bearings: bool):
+    methods = [m for m in napose.METHODS if not (bearings and m == "lhm")]
+    return st.fixed_dictionaries({}, optional={
+        "method": st.one_of(st.sampled_from(methods), st.sampled_from(["lhm", "bogus", "", "AUTO"])),
+        "tol": st.one_of(st.none(), st.sampled_from([1e-14, 1e-10, 1e-3, 0.5, 0.0, -1.0, np.nan,
+                                                     np.inf])),
+        "max_iterations": st.sampled_from([1, 2, 5, 100, 0, -3]),
+    })
+
+
+# ----------------------------------------------------------------------------------------------
+# Cameras
+# ----------------------------------------------------------------------------------------------
+
+# Distortion coefficients: ordinary, at the limits of the model (strong barrel distortion whose
+# valid range ends inside the image, rational denominators that vanish, tangential terms that fold
+# the plane), and extreme.
+DIST_VALUES = (0.0, 0.1, -0.1, -0.3, 0.5, -1.0, 2.0, -5.0, 1e-6, -1e-6, 1e3, -1e3, 1e6, -1e6,
+               1e12, -1e12)
+
+
+@st.composite
+def distortions(draw, model: str):
+    size = {"pinhole": 0, "fisheye": 4}.get(model)
+    if size is None:
+        size = draw(st.sampled_from([4, 5, 8]))
+    return [draw(st.one_of(st.sampled_from(DIST_VALUES), st.floats(-2.0, 2.0)))
+            for _ in range(size)]
+
+
+@st.composite
+def valid_cameras(draw, models=("pinhole", "radtan", "fisheye")):
+    model = draw(st.sampled_from(models))
+    f = 10.0 ** draw(st.floats(-3, 6))
+    camera = napose.Camera(f, f * draw(st.floats(0.5, 2.0)), draw(st.floats(-1e3, 1e3)),
+                           draw(st.floats(-1e3, 1e3)),
+                           draw(st.sampled_from([0.0, 0.0, 1.5, -20.0])),
+                           dist=draw(distortions(model)) if model != "pinhole" else None,
+                           model=model)
+    return camera
+
+
+def _intrinsics_case(draw):
+    """What solve() gets as K: None, a (3, 3) matrix (valid, singular or malformed) or a Camera."""
+    kind = draw(st.sampled_from(["none", "none", "K", "K", "K_extreme", "K_bad", "camera"]))
+    if kind == "none":
+        return None
+    if kind == "camera":
+        return draw(valid_cameras())
+    f = 10.0 ** (draw(st.floats(-12, 12)) if kind == "K_extreme" else draw(st.floats(1, 4)))
+    K = np.array([[f, draw(st.sampled_from([0.0, 2.5])), draw(st.floats(-1e3, 1e3))],
+                  [0.0, f * draw(st.floats(0.5, 2.0)), draw(st.floats(-1e3, 1e3))],
+                  [0.0, 0.0, 1.0]])
+    if kind == "K_bad":
+        i, j = draw(st.sampled_from([(0, 0), (1, 1), (1, 0), (2, 0), (2, 1), (2, 2), (0, 2)]))
+        K[i, j] = draw(st.sampled_from([0.0, -1.0, np.nan, np.inf, 2.0, 1e-300]))
+        return draw(reshape_or_retype(K))
+    return K
+
+
+def _pixels(K, X: np.ndarray) -> np.ndarray:
+    """The images of camera-frame points X under K (None: normalized coordinates), or, for a
+    Camera, its pixels (points it cannot project get the principal point)."""
+    with np.errstate(all="ignore"):
+        if isinstance(K, napose.Camera):
+            if len(X) == 0 or not np.isfinite(X).all():
+                return np.zeros((len(X), 2))
+            pixels, ok = K.project(X, return_mask=True)
+            pixels[~ok] = (K.cx, K.cy)
+            return pixels
+        d = X[:, :2] / X[:, 2:3]
+        if K is None or np.asarray(K).shape != (3, 3):
+            return d
+        K = np.asarray(K, dtype=np.float64) if np.asarray(K).dtype.kind in "iuf" else np.eye(3)
+        return d @ K[:2, :2].T + K[:2, 2]
+
+
+# ----------------------------------------------------------------------------------------------
+# Honesty of a returned pose
+# ----------------------------------------------------------------------------------------------
+
+
+def _float64(value) -> np.ndarray:
+    return np.asarray(value, dtype=np.float64)
+
+
+def check_rotation(R, t) -> None:
+    R, t = np.asarray(R), np.asarray(t)
+    assert R.shape == (3, 3) and t.shape == (3,)
+    assert np.isfinite(R).all() and np.isfinite(t).all(), (R, t)
+    assert np.abs(R @ R.T - np.eye(3)).max() < ORTHONORMAL_TOL, R
+    assert abs(np.linalg.det(R) - 1.0) < ORTHONORMAL_TOL, R
+
+
+def check_result_fields(result, kwargs: dict) -> None:
+    assert isinstance(result, napose.PoseResult)
+    assert result.status in napose.STATUSES
+    assert result.success == (result.status == "ok")
+    assert result.method == kwargs.get("method", "auto")
+    assert 0 <= result.iterations <= result.total_iterations
+    for alternative in result.alternatives:
+        check_rotation(alternative.R, alternative.t)
+        assert alternative.status in ("ok", "behind_camera")
+
+
+def _weights_of(case: Case, n: int) -> np.ndarray:
+    w = case.kwargs.get("weights")
+    return np.ones(n) if w is None else _float64(w)
+
+
+def check_rms(reported: float, recomputed: float, size: float) -> None:
+    assert np.isfinite(reported) and reported >= 0.0, reported
+    tol = RMS_RTOL * recomputed + RMS_ATOL * max(1.0, size)
+    assert abs(reported - recomputed) <= tol, (reported, recomputed)
+
+
+def check_solve(case: Case, result) -> None:
+    check_result_fields(result, case.kwargs)
+    if not result.success:
+        return
+    check_rotation(result.R, result.t)
+    p, image = _float64(case.args[0]), _float64(case.args[1])
+    K = case.args[2]
+    w = _weights_of(case, len(p))
+    used = w > 0
+    X = p[used] @ np.asarray(result.R).T + np.asarray(result.t)
+    w, image = w[used], image[used]
+    assert np.isfinite(result.cost) and result.cost >= 0.0
+    if isinstance(K, napose.Camera) and K.model == "fisheye":
+        # Solved on bearings: in front means along the sight ray (b . X > 0).
+        bearings = K.unproject(image)
+        assert ((bearings * X).sum(axis=1) > 0.0).all(), "success with a point behind"
+    else:
+        assert (X[:, 2] > 0.0).all(), "success with a point behind the camera"
+    if isinstance(K, napose.Camera):
+        projected, ok = K.project(X, return_mask=True)
+        assert ok.all(), "success with a point outside the camera's valid range"
+    else:
+        with np.errstate(all="ignore"):
+            projected = _pixels(K, X)
+    with np.errstate(all="ignore"):
+        errors = np.sum((projected - image) ** 2, axis=1)
+        rms = float(np.sqrt(np.sum(w * errors) / np.sum(w)))
+    check_rms(result.reprojection_rms, rms, float(np.abs(image).max()))
+
+
+def check_solve_bearings(case: Case, result) -> None:
+    check_result_fields(result, case.kwargs)
+    if not result.success:
+        return
+    check_rotation(result.R, result.t)
+    p, b = _float64(case.args[0]), _float64(case.args[1])
+    w = _weights_of(case, len(p))
+    used = w > 0
+    X = p[used] @ np.asarray(result.R).T + np.asarray(result.t)
+    b = b[used] / np.abs(b[used]).max(axis=1, keepdims=True)
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    along = (b * X).sum(axis=1)
+    assert (along > 0.0).all(), "success with a point behind the camera"
+    with np.errstate(all="ignore"):
+        angle = np.arctan2(np.linalg.norm(np.cross(b, X), axis=1), along)
+        rms = float(np.sqrt(np.sum(w[used] * angle**2) / np.sum(w[used])))
+    check_rms(result.reprojection_rms, rms, 1.0)
+
+
+# ----------------------------------------------------------------------------------------------
+# Cases per target
+# ----------------------------------------------------------------------------------------------
+
+
+@st.composite
+def solve_cases(draw):
+    p, X, _ = draw(geometries())
+    K = _intrinsics_case(draw)
+    image = _pixels(K, X)
+    object_points = draw(reshape_or_retype(draw(corrupt(p))))
+    image_points = draw(reshape_or_retype(draw(corrupt(image))))
+    kwargs = draw(_method_kwargs(bearings=isinstance(K, napose.Camera) and K.model == "fisheye"))
+    w = draw(weights(len(p)))
+    if w is not None:
+        kwargs["weights"] = draw(reshape_or_retype(w))
+    return Case((object_points, image_points, K), kwargs)
+
+
+@st.composite
+def solve_bearings_cases(draw):
+    p, X, _ = draw(geometries())
+    rng = _rng(draw)
+    # Bearings of any length (1e-12 .. 1e12), or unit ones, or pointing away (behind).
+    lengths = 10.0 ** rng.uniform(-12, 12, size=(len(X), 1)) if draw(st.booleans()) else 1.0
+    with np.errstate(all="ignore"):
+        b = X / np.linalg.norm(X, axis=1, keepdims=True) * lengths
+    if draw(st.booleans()) and len(b):
+        b[rng.integers(0, len(b))] = 0.0 if draw(st.booleans()) else -b[0]
+    bearings = draw(reshape_or_retype(draw(corrupt(b))))
+    object_points = draw(reshape_or_retype(draw(corrupt(p))))
+    kwargs = draw(_method_kwargs(bearings=True))
+    w = draw(weights(len(p)))
+    if w is not None:
+        kwargs["weights"] = draw(reshape_or_retype(w))
+    return Case((object_points, bearings), kwargs)
+
+
+CAMERA_ARGUMENTS = ("fx", "fy", "cx", "cy", "skew", "dist", "model", "K")
+
+
+@st.composite
+def camera_cases(draw):
+    model = draw(st.one_of(st.sampled_from(["pinhole", "radtan", "fisheye"]),
+                           st.sampled_from(["", "opencv", "Fisheye"])))
+    if draw(st.booleans()):
+        dist = draw(distortions(draw(st.sampled_from(["pinhole", "radtan", "fisheye"]))))
+    else:
+        dist = draw(st.lists(nasty_floats(), max_size=9))
+    dist = None if not dist and draw(st.booleans()) else dist
+    if dist is not None and draw(st.integers(0, 4)) == 0:
+        dist = draw(reshape_or_retype(np.asarray(dist, dtype=np.float64)))
+    values = [draw(st.one_of(st.floats(1.0, 1e4), nasty_floats(1e3))) for _ in range(5)]
+    if draw(st.booleans()):
+        return Case(tuple(values), {"dist": dist, "model": model})
+    K = np.array([[values[0], values[4], values[2]], [0.0, values[1], values[3]], [0.0, 0.0, 1.0]])
+    return Case((draw(reshape_or_retype(K)),), {"dist": dist, "model": model, "from_K": True})
+
+
+def call_camera(case: Case):
+    kwargs = dict(case.kwargs)
+    if kwargs.pop("from_K", False):
+        return napose.Camera.from_K(*case.args, **kwargs)
+    return napose.Camera(*case.args, **kwargs)
+
+
+def check_camera(case: Case, camera) -> None:
+    assert isinstance(camera, napose.Camera)
+    assert camera.model == case.kwargs["model"]
+    assert camera.fx > 0.0 and camera.fy > 0.0
+    assert 0.0 < camera.max_angle <= np.pi
+    dist = case.kwargs["dist"]
+    expected = np.zeros(0) if dist is None else _float64(dist).ravel()
+    assert np.array_equal(camera.dist, expected)
+    if not case.kwargs.get("from_K"):
+        assert (camera.fx, camera.fy, camera.cx, camera.cy, camera.skew) == case.args
+    again = pickle.loads(pickle.dumps(camera))
+    assert repr(again) == repr(camera) and again.max_angle == camera.max_angle
+
+
+@st.composite
+def project_cases(draw):
+    camera = draw(valid_cameras())
+    rng = _rng(draw)
+    n = draw(st.integers(0, 20))
+    # Directions at every angle from the optical axis (0 .. pi), of lengths 1e-12 .. 1e12.
+    angle = rng.uniform(0.0, np.pi, n) * draw(st.sampled_from([1.0, 0.5, 0.1, 1e-6]))
+    azimuth = rng.uniform(0.0, 2.0 * np.pi, n)
+    X = np.column_stack([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth),
+                         np.cos(angle)]) * 10.0 ** rng.uniform(-12, 12, (n, 1))
+    if n and draw(st.booleans()):
+        X[rng.integers(0, n)] = 0.0
+    points = draw(reshape_or_retype(draw(corrupt(X))))
+    return Case((camera, points), {"return_mask": draw(st.booleans())})
+
+
+def call_project(case: Case):
+    camera, points = case.args
+    return camera.project(points, **case.kwargs)
+
+
+def _unprojection_residual(camera, bearings: np.ndarray, pixels: np.ndarray) -> np.ndarray:
+    if len(bearings) == 0:
+        return np.zeros(0)
+    with np.errstate(over="ignore"):
+        return np.linalg.norm(camera.project(bearings) - pixels, axis=1)
+
+
+# |project(unproject(pixel)) - pixel| <= UNPROJECT_TOL_PX, plus the rounding of pixels far from the
+# principal point (unproject() stops at the rounding of its iterate there).
+UNPROJECT_TOL_PX = 1e-9
+
+
+def _unprojection_tol(camera, pixels: np.ndarray) -> np.ndarray:
+    with np.errstate(over="ignore"):
+        offset = np.linalg.norm(pixels - (camera.cx, camera.cy), axis=1)
+    return UNPROJECT_TOL_PX * (1.0 + offset)
+
+
+def check_project(case: Case, returned) -> None:
+    camera, points = case.args
+    X = _float64(points)
+    if case.kwargs["return_mask"]:
+        pixels, ok = returned
+        assert ok.shape == (len(X),) and ok.dtype == bool
+        assert np.isnan(pixels[~ok]).all()
+    else:
+        pixels, ok = returned, np.ones(len(X), dtype=bool)
+    assert pixels.shape == (len(X), 2)
+    # Inside the valid range a pixel is finite, unless the model itself overflows there
+    # (coefficients of 1e12 on a far off-axis point): then it is not finite either way.
+    good = ok & np.isfinite(pixels).all(axis=1)
+    bearings, unprojected = camera.unproject(pixels[good], return_mask=True)
+    assert np.allclose(np.linalg.norm(bearings[unprojected], axis=1), 1.0, atol=1e-12)
+    residual = _unprojection_residual(camera, bearings[unprojected], pixels[good][unprojected])
+    assert (residual <= _unprojection_tol(camera, pixels[good][unprojected])).all(), residual
+
+
+@st.composite
+def unproject_cases(draw):
+    camera = draw(valid_cameras())
+    rng = _rng(draw)
+    n = draw(st.integers(0, 20))
+    spread = 10.0 ** draw(st.floats(-6, 12))
+    pixels = np.array([camera.cx, camera.cy]) + rng.normal(size=(n, 2)) * spread
+    pixels = draw(reshape_or_retype(draw(corrupt(pixels))))
+    return Case((camera, pixels), {"return_mask": draw(st.booleans())})
+
+
+def call_unproject(case: Case):
+    camera, pixels = case.args
+    return camera.unproject(pixels, **case.kwargs)
+
+
+def check_unproject(case: Case, returned) -> None:
+    camera, pixels = case.args
+    pixels = _float64(pixels)
+    if case.kwargs["return_mask"]:
+        bearings, ok = returned
+        assert ok.dtype == bool and ok.shape == (len(pixels),)
+        assert np.isnan(bearings[~ok]).all()
+    else:
+        bearings, ok = returned, np.ones(len(pixels), dtype=bool)
+    assert bearings.shape == (len(pixels), 3)
+    assert np.allclose(np.linalg.norm(bearings[ok], axis=1), 1.0, atol=1e-12)
+    residual = _unprojection_residual(camera, bearings[ok], pixels[ok])
+    assert (residual <= _unprojection_tol(camera, pixels[ok])).all(), residual
+
+
+TARGETS = [
+    Target("solve", solve_cases(), lambda c: napose.solve(*c.args, **c.kwargs), check_solve,
+           ("object_points", "image_points", "K", "weights", "method", "tol", "max_iterations")),
+    Target("solve_bearings", solve_bearings_cases(),
+           lambda c: napose.solve_bearings(*c.args, **c.kwargs), check_solve_bearings,
+           ("object_points", "bearings", "weights", "method", "tol", "max_iterations")),
+    Target("Camera", camera_cases(), call_camera, check_camera, CAMERA_ARGUMENTS),
+    Target("Camera.project", project_cases(), call_project, check_project, ("points_cam",)),
+    Target("Camera.unproject", unproject_cases(), call_unproject, check_unproject, ("pixels",)),
+]
+
+
+def fuzz_call(target: Target, case: Case) -> None:
+    """Calls the target once and checks what it did."""
+    stats = _stats(target.name)
+    stats["calls"] += 1
+    start = time.perf_counter()
+    try:
+        returned = target.call(case)
+    except ValueError as error:
+        stats["value_error"] += 1
+        message = str(error)
+        assert message.split(":", 1)[0] in target.arguments, message
+        assert len(message.split(":", 1)) == 2 and message.split(":", 1)[1].strip(), message
+        return
+    except TypeError as error:
+        stats["type_error"] += 1
+        assert "incompatible function arguments" in str(error), error
+        return
+    finally:
+        stats["max_call_seconds"] = max(stats["max_call_seconds"], time.perf_counter() - start)
+    stats["returned"] += 1
+    stats["success"] += bool(getattr(returned, "success", False))
+    target.check(case, returned)
+
+
+def _fuzz_settings(test):
+    test = settings(max_examples=EXAMPLES, database=None,
+                    derandomize=SEED is None)(test)
+    return seed(int(SEED))(test) if SEED is not None else test
+
+
+@pytest.mark.parametrize("target", TARGETS, ids=[t.name for t in TARGETS])
+def test_fuzz(target: Target):
+    @_fuzz_settings
+    @given(target.cases)
+    def run(case: Case):
+        fuzz_call(target, case)
+
+    run()
+    # The suite reaches both outcomes (if every call failed validation, it tested little).
+    stats = STATS[target.name]
+    assert stats["returned"] > 0 and stats["value_error"] > 0, stats
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report():
+    yield
+    if REPORT:
+        with open(REPORT, "w") as f:
+            json.dump(STATS, f, indent=2)
+
+
+
+# ----------------------------------------------------------------------------------------------
+# Regressions: cases the fuzzing found
+# ----------------------------------------------------------------------------------------------
+
+
+def test_unproject_far_pixel_is_a_unit_bearing():
+    # |(u, v, 1)| overflowed: unproject() returned the zero vector with status ok.
+    camera = napose.Camera(1.0, 1.0, 0.0, 0.0)
+    bearings = camera.unproject(np.array([[1e300, -0.13], [-3e200, 4e200]]))
+    assert np.allclose(np.linalg.norm(bearings, axis=1), 1.0, atol=1e-15)
+    assert np.allclose(bearings[:, :2] / np.linalg.norm(bearings[:, :2], axis=1)[:, None],
+                       [[1.0, 0.0], [-0.6, 0.8]])
+
+
+def test_radtan_unproject_far_pixel_ends():
+    # m.norm() overflowed to inf, the radial start became NaN and the loop that brings it into
+    # the valid range never ended (a hang). Far pixels now unproject, or, where the squared
+    # radius itself overflows, are out of range.
+    camera = napose.Camera(1.0, 1.0, 0.0, 0.0, dist=[0.0, 0.0, 0.0, 0.0], model="radtan")
+    bearing = camera.unproject(np.array([[1e150, -0.13]]))
+    assert np.allclose(bearing, [[1.0, -0.13e-150, 1e-150]], rtol=1e-12, atol=0.0)
+    bearings, ok = camera.unproject(np.array([[1e300, -0.13], [-3e200, 4e200]]), return_mask=True)
+    assert not ok.any() and np.isnan(bearings).all()
+    tiny_focal = napose.Camera(1e-3, 1e-3, 0.0, 0.0, dist=[0.0, 0.0, 0.0, 0.0], model="radtan")
+    with pytest.raises(ValueError, match=r"pixels: outside the radial-tangential .* \(row 0\)"):
+        tiny_focal.unproject(np.array([[1e308, 0.0]]))
+
+
+def test_camera_pose_outside_the_valid_range_is_not_a_success():
+    # Inconsistent pixels of a fisheye camera whose valid range ends short of 90 degrees: the best
+    # pose puts a point where the model projects nothing, which solve() reported as 'ok' with an
+    # infinite reprojection_rms.
+    camera = napose.Camera(1.0, 1.0, 0.0, 0.0, dist=[0.0, 0.0, 0.0, -0.3], model="fisheye")
+    object_points = np.array([[-1.96523856, -0.06116936, -3.42597397],
+                              [4.07911908, -0.35752949, 0.8763988],
+                              [-0.03766943, 1.70853849, 0.56112998],
+                              [-3.01058386, 1.43789195, -0.96271552]])
+    pixels = np.array([[0.0, 0.0], [0.43060096, -0.65085357], [0.11387472, 0.07658078],
+                       [-0.23124078, 0.47923382]])
+    result = napose.solve(object_points, pixels, camera)
+    X = object_points @ np.asarray(result.R).T + result.t
+    _, ok = camera.project(X, return_mask=True)
+    assert not ok.all()  # the case still reaches the path it is about
+    assert result.status == "behind_camera" and not result.success
+    assert result.reprojection_rms == np.inf
