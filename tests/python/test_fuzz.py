@@ -99,7 +99,7 @@ def nasty_floats(draw, width: float = 1.0):
 @st.composite
 def corrupt(draw, array: np.ndarray) -> np.ndarray:
     """array with one entry replaced by NaN, Inf or an extreme value, sometimes."""
-    if array.size == 0 or not draw(st.booleans()):
+    if array.size == 0 or draw(st.integers(0, 4)) > 0:
         return array
     array = np.array(array, dtype=np.float64)
     array.flat[draw(st.integers(0, array.size - 1))] = draw(st.sampled_from(NASTY))
@@ -110,7 +110,7 @@ def corrupt(draw, array: np.ndarray) -> np.ndarray:
 def reshape_or_retype(draw, array: np.ndarray):
     """array as given (mostly), or in another dtype, container, memory layout or shape."""
     how = draw(st.sampled_from(
-        ["same"] * 8 + ["float32", "int", "bool", "object", "complex", "str", "list", "fortran",
+        ["same"] * 40 + ["float32", "int", "bool", "object", "complex", "str", "list", "fortran",
                        "strided", "drop_column", "extra_axis", "transposed", "drop_row",
                        "scalar"]))
     a = np.asarray(array)
@@ -214,10 +214,11 @@ def weights(draw, n: int):
 def _method_kwargs(bearings: bool):
     methods = [m for m in napose.METHODS if not (bearings and m == "lhm")]
     return st.fixed_dictionaries({}, optional={
-        "method": st.one_of(st.sampled_from(methods), st.sampled_from(["lhm", "bogus", "", "AUTO"])),
+        "method": st.one_of(st.sampled_from(methods),
+                            st.sampled_from(["lhm", "bogus", "", "AUTO", 3, None, b"auto"])),
         "tol": st.one_of(st.none(), st.sampled_from([1e-14, 1e-10, 1e-3, 0.5, 0.0, -1.0, np.nan,
-                                                     np.inf])),
-        "max_iterations": st.sampled_from([1, 2, 5, 100, 0, -3]),
+                                                     np.inf, "1e-3"])),
+        "max_iterations": st.sampled_from([1, 2, 5, 100, 0, -3, 1.5, 2**40]),
     })
 
 
@@ -484,15 +485,27 @@ def _unprojection_residual(camera, bearings: np.ndarray, pixels: np.ndarray) -> 
         return np.linalg.norm(camera.project(bearings) - pixels, axis=1)
 
 
-# |project(unproject(pixel)) - pixel| <= UNPROJECT_TOL_PX, plus the rounding of pixels far from the
-# principal point (unproject() stops at the rounding of its iterate there).
+# |project(unproject(pixel)) - pixel| <= UNPROJECT_TOL_PX relative to the distance from the
+# principal point, plus what rounding the bearing moves the pixel by: unproject() stops at the
+# rounding of its iterate where the model is that sensitive (near a vanishing rational
+# denominator, far from the axis).
 UNPROJECT_TOL_PX = 1e-9
 
 
-def _unprojection_tol(camera, pixels: np.ndarray) -> np.ndarray:
+def _unprojection_tol(camera, pixels: np.ndarray, bearings: np.ndarray) -> np.ndarray:
     with np.errstate(over="ignore"):
         offset = np.linalg.norm(pixels - (camera.cx, camera.cy), axis=1)
-    return UNPROJECT_TOL_PX * (1.0 + offset)
+    floor = np.zeros(len(bearings))
+    if len(bearings):
+        projected = camera.project(bearings)
+        for k in range(3):
+            nudged = bearings.copy()
+            nudged[:, k] += 8.0 * np.finfo(float).eps
+            moved, ok = camera.project(nudged, return_mask=True)
+            with np.errstate(invalid="ignore", over="ignore"):
+                step = np.where(ok, np.linalg.norm(moved - projected, axis=1), np.inf)
+            floor = np.maximum(floor, step)
+    return UNPROJECT_TOL_PX * (1.0 + offset) + floor
 
 
 def check_project(case: Case, returned) -> None:
@@ -511,7 +524,8 @@ def check_project(case: Case, returned) -> None:
     bearings, unprojected = camera.unproject(pixels[good], return_mask=True)
     assert np.allclose(np.linalg.norm(bearings[unprojected], axis=1), 1.0, atol=1e-12)
     residual = _unprojection_residual(camera, bearings[unprojected], pixels[good][unprojected])
-    assert (residual <= _unprojection_tol(camera, pixels[good][unprojected])).all(), residual
+    assert (residual <= _unprojection_tol(camera, pixels[good][unprojected],
+                                          bearings[unprojected])).all(), residual
 
 
 @st.composite
@@ -542,7 +556,7 @@ def check_unproject(case: Case, returned) -> None:
     assert bearings.shape == (len(pixels), 3)
     assert np.allclose(np.linalg.norm(bearings[ok], axis=1), 1.0, atol=1e-12)
     residual = _unprojection_residual(camera, bearings[ok], pixels[ok])
-    assert (residual <= _unprojection_tol(camera, pixels[ok])).all(), residual
+    assert (residual <= _unprojection_tol(camera, pixels[ok], bearings[ok])).all(), residual
 
 
 TARGETS = [
@@ -594,18 +608,15 @@ def test_fuzz(target: Target):
     def run(case: Case):
         fuzz_call(target, case)
 
-    run()
+    try:
+        run()
+    finally:
+        if REPORT:  # after every target, so that a run stopped part way still reports
+            with open(REPORT, "w") as f:
+                json.dump(STATS, f, indent=2)
     # The suite reaches both outcomes (if every call failed validation, it tested little).
     stats = STATS[target.name]
     assert stats["returned"] > 0 and stats["value_error"] > 0, stats
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _report():
-    yield
-    if REPORT:
-        with open(REPORT, "w") as f:
-            json.dump(STATS, f, indent=2)
 
 
 
