@@ -343,7 +343,8 @@ inline Eigen::Vector2d fisheye_distort(const Camera& c, const Eigen::Vector3d& X
 }  // namespace camera_detail
 
 // Builds a camera, checking its parameters: fx, fy > 0, every value finite, and as many
-// coefficients as the model takes (pinhole: none; radtan: 4, 5 or 8; fisheye: 4). On success the
+// coefficients as the model takes (pinhole: none; radtan: 4, 5 or 8; fisheye: 4), leaving the model
+// a valid range that is not empty. On success the
 // camera is written (with its valid range) and nullopt returned; otherwise the error names the
 // argument ("fx", "fy", "cx", "cy", "skew" or "dist") and *camera is left alone.
 inline std::optional<InputError> make_camera(Camera::Model model, double fx, double fy, double cx,
@@ -442,6 +443,12 @@ inline std::optional<InputError> make_camera(Camera::Model model, double fx, dou
     c.max_theta = std::fmin(kPi, std::sqrt(s));
     c.max_theta_d = camera_detail::fisheye_theta_d(c, c.max_theta);
   }
+  // Coefficients so extreme (|p1|, |p2| of 1e300) that the model folds at the axis itself.
+  if (!(c.max_r2 > 0.0 && c.max_theta > 0.0))
+    return InputError{"dist",
+                      "the coefficients leave the model no valid range (it folds at the optical "
+                      "axis)",
+                      -1};
   *camera = c;
   return std::nullopt;
 }

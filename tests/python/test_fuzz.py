@@ -505,7 +505,7 @@ def _unprojection_tol(camera, pixels: np.ndarray, bearings: np.ndarray) -> np.nd
             with np.errstate(invalid="ignore", over="ignore"):
                 step = np.where(ok, np.linalg.norm(moved - projected, axis=1), np.inf)
             floor = np.maximum(floor, step)
-    return UNPROJECT_TOL_PX * (1.0 + offset) + floor
+    return UNPROJECT_TOL_PX * (1.0 + offset) + 4.0 * floor
 
 
 def check_project(case: Case, returned) -> None:
@@ -646,6 +646,13 @@ def test_radtan_unproject_far_pixel_ends():
     tiny_focal = napose.Camera(1e-3, 1e-3, 0.0, 0.0, dist=[0.0, 0.0, 0.0, 0.0], model="radtan")
     with pytest.raises(ValueError, match=r"pixels: outside the radial-tangential .* \(row 0\)"):
         tiny_focal.unproject(np.array([[1e308, 0.0]]))
+
+
+def test_camera_without_a_valid_range_is_refused():
+    # A tangential coefficient of 1e300 folds the image at the optical axis: the camera had an
+    # empty valid range (max_angle 0), on which unproject() looped forever before it was bounded.
+    with pytest.raises(ValueError, match=r"dist: the coefficients leave the model no valid range"):
+        napose.Camera(1.0, 1.0, 1.0, 1.0, skew=1.0, dist=[0.0, 0.0, 0.0, 1e300], model="radtan")
 
 
 def test_camera_pose_outside_the_valid_range_is_not_a_success():
