@@ -161,6 +161,10 @@ PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& 
       }
       result.emplace(r);
       result->reprojection_rms = camera_reprojection_rms(camera, c, r.R, r.t);
+      // A point the camera cannot see at this pose (outside the model's valid range: an infinite
+      // RMS) has no pixel: as a point behind a pinhole camera, the pose is not a success.
+      if (!std::isfinite(result->reprojection_rms) && result->status == Status::kOk)
+        result->status = Status::kBehindCamera;
     }
   }
   if (failed_row >= 0)
