@@ -236,10 +236,10 @@ def _robust_arguments(object_points, points, name, weights, confidence, min_tria
             raise ValueError(f"{name}: must be an integer, got {value!r}")
     if not 0 <= seed < 2**64:
         raise ValueError(f"seed: must lie in [0, 2**64), got {seed}")
-    if not isinstance(refine, (bool, np.bool_)):
-        raise ValueError(f"refine: must be True or False, got {refine!r}")
+    if not (isinstance(refine, (bool, np.bool_)) or (isinstance(refine, str) and refine == "ml")):
+        raise ValueError(f"refine: must be True, False or 'ml', got {refine!r}")
     return (object_points, points, weights, float(confidence), int(min_trials), int(max_trials),
-            int(min_inliers), int(seed), bool(refine))
+            int(min_inliers), int(seed), refine is True or refine == "ml")
 
 
 def estimate(
@@ -254,8 +254,8 @@ def estimate(
     min_inliers: int = 6,
     seed: int = 0,
     weights=None,
-    refine: bool = True,
-) -> RobustResult:
+    refine: bool | str = True,
+) -> RobustResult | RefineResult:
     """Camera pose from 2D-3D correspondences with outliers (wrong matches): LO-MSAC.
 
     Hypotheses come from 3 points at a time (P3P, Lambda Twist), are scored with MSAC's truncated
@@ -281,7 +281,11 @@ def estimate(
         seed: the sampler's seed, an integer in [0, 2**64).
         weights: optional (n,) non-negative weights: points of weight 0 are never sampled nor
             inliers; the others weigh in the solves on the inliers.
-        refine: the final refinement on the inliers (else the best locally optimized pose).
+        refine: True: the final refinement on the inliers (else the best locally optimized
+            pose); "ml": that, then ``napose.refine()`` (maximum likelihood in pixels, squared
+            loss, with the covariance) on the inliers, returning its ``RefineResult``, whose
+            ``start`` is the ``RobustResult`` (``inlier_mask``, ``num_trials``). An estimate that
+            did not succeed is returned as it is.
 
     Returns:
         A ``RobustResult``: the ``PoseResult`` fields (cost and reprojection_rms over the inliers,
@@ -303,15 +307,27 @@ def estimate(
     object_points, image_points, weights, *options = _robust_arguments(
         object_points, image_points, "image_points", weights, confidence, min_trials, max_trials,
         min_inliers, seed, refine)
-    if isinstance(camera_or_K, Camera):
-        if camera_or_K.model != "pinhole":
-            return _core.estimate_camera(object_points, image_points, camera_or_K, weights,
-                                         float(max_error_px), *options)
-        camera_or_K = camera_or_K.K
-    if camera_or_K is None:
-        raise ValueError("camera_or_K: a (3, 3) intrinsic matrix or a napose.Camera is required")
-    K = _as_float64(camera_or_K, "K", (3, 3))
-    return _core.estimate(object_points, image_points, K, weights, float(max_error_px), *options)
+    camera = camera_or_K
+    if isinstance(camera_or_K, Camera) and camera_or_K.model != "pinhole":
+        result = _core.estimate_camera(object_points, image_points, camera_or_K, weights,
+                                       float(max_error_px), *options)
+    else:
+        if isinstance(camera_or_K, Camera):
+            camera_or_K = camera_or_K.K
+        if camera_or_K is None:
+            raise ValueError("camera_or_K: a (3, 3) intrinsic matrix or a napose.Camera is required")
+        K = _as_float64(camera_or_K, "K", (3, 3))
+        result = _core.estimate(object_points, image_points, K, weights, float(max_error_px),
+                                *options)
+        if not isinstance(camera, Camera):
+            camera = Camera.from_K(K)
+    if refine != "ml" or not result.success:
+        return result
+    inlier_weights = np.asarray(result.inlier_mask, dtype=np.float64)
+    if weights is not None:
+        inlier_weights *= weights
+    return _core.refine(object_points, image_points, camera, result.R, result.t, inlier_weights,
+                        start=result)
 
 
 def estimate_bearings(
@@ -325,8 +341,8 @@ def estimate_bearings(
     min_inliers: int = 6,
     seed: int = 0,
     weights=None,
-    refine: bool = True,
-) -> RobustResult:
+    refine: bool | str = True,
+) -> RobustResult | RefineResult:
     """``estimate()`` on object points and the bearings of their sight rays (any central camera).
 
     The error of a point is the chord ``|X_i / |X_i| - b_i|`` between the unit vectors, which is
@@ -334,12 +350,21 @@ def estimate_bearings(
     ``max_error_rad`` (radians, > 0) and ``b_i . X_i > 0``. For a camera of focal length f pixels,
     ``max_error_rad = max_error_px / f`` matches a pixel threshold at the image centre. Bearings
     may have any non-zero length. The other arguments, the result (reprojection_rms in radians)
-    and the errors are those of ``estimate()``.
+    and the errors are those of ``estimate()``; refine="ml" finishes with
+    ``napose.refine_bearings()`` on the inliers.
     """
     object_points, bearings, weights, *options = _robust_arguments(
         object_points, bearings, "bearings", weights, confidence, min_trials, max_trials,
         min_inliers, seed, refine)
-    return _core.estimate_bearings(object_points, bearings, weights, float(max_error_rad), *options)
+    result = _core.estimate_bearings(object_points, bearings, weights, float(max_error_rad),
+                                     *options)
+    if refine != "ml" or not result.success:
+        return result
+    inlier_weights = np.asarray(result.inlier_mask, dtype=np.float64)
+    if weights is not None:
+        inlier_weights *= weights
+    return _core.refine_bearings(object_points, bearings, result.R, result.t, inlier_weights,
+                                 start=result)
 
 
 

@@ -176,6 +176,31 @@ def test_refine_false_returns_the_locally_optimized_pose(rng):
     assert r.success and rotation_angle(r.R, R) < np.radians(0.5)
 
 
+def test_refine_ml_is_the_maximum_likelihood_pose_on_the_inliers(rng):
+    """refine="ml": napose.refine() on the inliers of the estimate, with the covariance; its pixel
+    cost over those inliers is no higher than the estimate's, and the estimate (mask, trials) is
+    its start."""
+    for planar in (False, True):
+        p, pixels, R, _, _ = pixel_scene(rng, n=200, outlier_ratio=0.5, planar=planar)
+        robust = napose.estimate(p, pixels, K)
+        ml = napose.estimate(p, pixels, K, refine="ml")
+        assert isinstance(ml, napose.RefineResult) and ml.success
+        assert isinstance(ml.start, napose.RobustResult)
+        np.testing.assert_array_equal(ml.start.inlier_mask, robust.inlier_mask)
+        mask = robust.inlier_mask
+
+        def cost(R_, t_):
+            X = p[mask] @ np.asarray(R_).T + t_
+            return np.sum(((X @ K.T)[:, :2] / X[:, 2:] - pixels[mask]) ** 2)
+
+        assert cost(ml.R, ml.t) <= cost(robust.R, robust.t) * (1 + 1e-12)
+        assert rotation_angle(ml.R, R) < np.radians(0.5)
+        assert ml.dof == 2 * int(mask.sum()) - 6
+        assert np.isfinite(ml.covariance).all()
+    with pytest.raises(ValueError, match="^refine:"):
+        napose.estimate(p, pixels, K, refine="yes")
+
+
 @pytest.mark.parametrize("model", ["radtan", "fisheye"])
 def test_camera_with_distortion(rng, model):
     if model == "radtan":

@@ -322,6 +322,15 @@ def _weights_of(case: Case, n: int) -> np.ndarray:
     return np.ones(n) if w is None else _float64(w)
 
 
+def _posed(case: Case, result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(w, X, second) over the points of positive weight: their weights, their camera-frame points
+    at the result's pose and the rows of the call's second array (image points or bearings)."""
+    p, second = _float64(case.args[0]), _float64(case.args[1])
+    w = _weights_of(case, len(p))
+    used = w > 0
+    return w[used], p[used] @ np.asarray(result.R).T + np.asarray(result.t), second[used]
+
+
 def check_rms(reported: float, recomputed: float, size: float) -> None:
     assert np.isfinite(reported) and reported >= 0.0, reported
     tol = RMS_RTOL * recomputed + RMS_ATOL * max(1.0, size)
@@ -333,12 +342,8 @@ def check_solve(case: Case, result) -> None:
     if not result.success:
         return
     check_rotation(result.R, result.t)
-    p, image = _float64(case.args[0]), _float64(case.args[1])
     K = case.args[2]
-    w = _weights_of(case, len(p))
-    used = w > 0
-    X = p[used] @ np.asarray(result.R).T + np.asarray(result.t)
-    w, image = w[used], image[used]
+    w, X, image = _posed(case, result)
     assert np.isfinite(result.cost) and result.cost >= 0.0
     if isinstance(K, napose.Camera) and K.model == "fisheye":
         # Solved on bearings: in front means along the sight ray (b . X > 0).
@@ -363,17 +368,14 @@ def check_solve_bearings(case: Case, result) -> None:
     if not result.success:
         return
     check_rotation(result.R, result.t)
-    p, b = _float64(case.args[0]), _float64(case.args[1])
-    w = _weights_of(case, len(p))
-    used = w > 0
-    X = p[used] @ np.asarray(result.R).T + np.asarray(result.t)
-    b = b[used] / np.abs(b[used]).max(axis=1, keepdims=True)
+    w, X, b = _posed(case, result)
+    b = b / np.abs(b).max(axis=1, keepdims=True)
     b /= np.linalg.norm(b, axis=1, keepdims=True)
     along = (b * X).sum(axis=1)
     assert (along > 0.0).all(), "success with a point behind the camera"
     with np.errstate(all="ignore"):
         angle = np.arctan2(np.linalg.norm(np.cross(b, X), axis=1), along)
-        rms = float(np.sqrt(np.sum(w[used] * angle**2) / np.sum(w[used])))
+        rms = float(np.sqrt(np.sum(w * angle**2) / np.sum(w)))
     check_rms(result.reprojection_rms, rms, 1.0)
 
 
@@ -413,6 +415,124 @@ def solve_bearings_cases(draw):
     if w is not None:
         kwargs["weights"] = draw(reshape_or_retype(w))
     return Case((object_points, bearings), kwargs)
+
+
+def _with_gross_errors(draw, image: np.ndarray) -> np.ndarray:
+    """image with a random fraction of its rows moved far (outliers), before any corruption."""
+    rng = _rng(draw)
+    image = image.copy()
+    if len(image) and draw(st.booleans()):
+        moved = rng.uniform(size=len(image)) < draw(st.sampled_from([0.25, 0.5, 0.9, 1.0]))
+        image[moved] += rng.normal(0.0, 1.0, size=(int(moved.sum()), 2)) * (
+            np.abs(image).max() + 1.0)
+    return image
+
+
+@st.composite
+def estimate_cases(draw):
+    p, X, _ = draw(geometries())
+    K = _intrinsics_case(draw)
+    image = _with_gross_errors(draw, _pixels(K, X))
+    object_points = draw(reshape_or_retype(draw(corrupt(p))))
+    image_points = draw(reshape_or_retype(draw(corrupt(image))))
+    kwargs = draw(st.fixed_dictionaries({}, optional={
+        "max_error_px": st.sampled_from([4.0, 1.0, 1e-9, 1e9, 0.0, -1.0, np.nan, np.inf]),
+        "confidence": st.sampled_from([0.9999, 0.5, 0.0, 1.0, 1.5, np.nan]),
+        "min_trials": st.sampled_from([1, 20, 0, -1, 2.5]),
+        "max_trials": st.sampled_from([1, 100, 10000, 0]),
+        "min_inliers": st.sampled_from([3, 6, 2, 10**6]),
+        "seed": st.sampled_from([0, 1, 2**63, -1, 2**64]),
+        "refine": st.sampled_from([True, False, "yes"]),
+    }))
+    w = draw(weights(len(p)))
+    if w is not None:
+        kwargs["weights"] = draw(reshape_or_retype(w))
+    return Case((object_points, image_points, K), kwargs)
+
+
+def check_estimate(case: Case, result) -> None:
+    assert isinstance(result, napose.RobustResult)
+    assert result.status in napose.STATUSES
+    assert result.success == (result.status == "ok")
+    mask = np.asarray(result.inlier_mask)
+    p, image = _float64(case.args[0]), _float64(case.args[1])
+    assert mask.shape == (len(p),) and mask.dtype == bool
+    assert result.num_inliers == int(mask.sum())
+    assert result.num_trials >= 0
+    if not result.success:
+        return
+    check_rotation(result.R, result.t)
+    assert result.num_inliers >= case.kwargs.get("min_inliers", 6)
+    w = _weights_of(case, len(p))
+    assert (w[mask] > 0).all(), "an inlier of weight 0"
+    X = p[mask] @ np.asarray(result.R).T + np.asarray(result.t)
+    K = case.args[2]
+    if isinstance(K, napose.Camera) and K.model == "fisheye":
+        assert ((K.unproject(image[mask]) * X).sum(axis=1) > 0.0).all(), "an inlier behind"
+    else:
+        assert (X[:, 2] > 0.0).all(), "an inlier behind the camera"
+    if isinstance(K, napose.Camera):
+        return  # errors are first order through the camera's Jacobian (napose.estimate)
+    with np.errstate(all="ignore"):
+        errors = np.linalg.norm(_pixels(K, X) - image[mask], axis=1)
+    # The final refinement may move inliers a little beyond the threshold it selected them with.
+    assert np.isfinite(errors).all()
+
+
+@st.composite
+def refine_cases(draw):
+    p, X, _ = draw(geometries())
+    rng = _rng(draw)
+    camera = draw(st.one_of(valid_cameras(), st.just(None)))
+    K = scenes.make_K() if camera is None else camera
+    image = _with_gross_errors(draw, _pixels(K, X))
+    if len(p) >= 3 and np.isfinite(p).all() and np.isfinite(X).all():
+        # The pose of the scene, recovered from p and X (Kabsch), perturbed.
+        pc, Xc = p - p.mean(axis=0), X - X.mean(axis=0)
+        U, _, Vt = np.linalg.svd(Xc.T @ pc)
+        R = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+        R = scenes.exp_so3(rng.normal(0.0, draw(st.sampled_from([0.0, 1e-3, 0.1])), 3)) @ R
+        t = X.mean(axis=0) - R @ p.mean(axis=0)
+    else:
+        R, t = np.eye(3), np.zeros(3)
+    R = draw(st.sampled_from([R, R, R, 2.0 * R, R[::-1]]))
+    t = draw(corrupt(t))
+    kwargs = draw(st.fixed_dictionaries({}, optional={
+        "loss": st.sampled_from(list(napose.LOSSES) + ["bogus", 3]),
+        "loss_scale_px": st.sampled_from([1.0, 1e-9, 1e9, 0.0, -1.0, np.nan]),
+        "max_iterations": st.sampled_from([1, 100, 0, -1]),
+        "sigma_px": st.sampled_from([None, 1.0, 1e-12, 0.0, -1.0, np.inf]),
+    }))
+    w = draw(weights(len(p)))
+    if w is not None:
+        kwargs["weights"] = draw(reshape_or_retype(w))
+    object_points = draw(reshape_or_retype(draw(corrupt(p))))
+    image_points = draw(reshape_or_retype(draw(corrupt(image))))
+    return Case((object_points, image_points, K, R, t), kwargs)
+
+
+def check_refine(case: Case, result) -> None:
+    assert isinstance(result, napose.RefineResult)
+    assert result.status in napose.STATUSES
+    assert result.success == (result.status == "ok")
+    if not result.success:
+        return
+    check_rotation(result.R, result.t)
+    w, X, image = _posed(case, result)
+    camera = case.args[2]
+    if isinstance(camera, napose.Camera):
+        projected, ok = camera.project(X, return_mask=True)
+        assert ok.all(), "success with a point outside the camera's valid range"
+    else:
+        assert (X[:, 2] > 0.0).all(), "success with a point behind the camera"
+        projected = _pixels(camera, X)
+    with np.errstate(all="ignore"):
+        rms = float(np.sqrt(np.sum(w * np.sum((projected - image) ** 2, axis=1)) / np.sum(w)))
+    check_rms(result.reprojection_rms, rms, float(np.abs(image).max()))
+    cov = np.asarray(result.covariance)
+    assert cov.shape == (6, 6)
+    if np.isfinite(cov).all():
+        assert np.allclose(cov, cov.T, rtol=1e-9, atol=1e-300)
 
 
 CAMERA_ARGUMENTS = ("fx", "fy", "cx", "cy", "skew", "dist", "model", "K")
@@ -568,6 +688,13 @@ TARGETS = [
     Target("Camera", camera_cases(), call_camera, check_camera, CAMERA_ARGUMENTS),
     Target("Camera.project", project_cases(), call_project, check_project, ("points_cam",)),
     Target("Camera.unproject", unproject_cases(), call_unproject, check_unproject, ("pixels",)),
+    Target("estimate", estimate_cases(), lambda c: napose.estimate(*c.args, **c.kwargs),
+           check_estimate,
+           ("object_points", "image_points", "camera_or_K", "K", "weights", "max_error_px",
+            "confidence", "min_trials", "max_trials", "min_inliers", "seed", "refine")),
+    Target("refine", refine_cases(), lambda c: napose.refine(*c.args, **c.kwargs), check_refine,
+           ("object_points", "image_points", "camera_or_K", "K", "R", "t", "weights", "loss",
+            "loss_scale_px", "max_iterations", "sigma_px")),
 ]
 
 

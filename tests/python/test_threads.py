@@ -26,7 +26,7 @@ NUM_THREADS = 8
 PROBLEMS_PER_THREAD = 6
 ROUNDS = 3  # each thread solves its problems this many times
 
-Call = Callable[[], napose.PoseResult]
+Call = Callable[[], object]
 
 
 def _scene(i: int, n: int = 12, **kwargs) -> scenes.Scene:
@@ -82,25 +82,61 @@ def _solve_bearings(i: int) -> Call:
                                          method=method)
 
 
+def _with_outliers(i: int):
+    """The i-th scene in pixels with a quarter of its 40 points moved by 20 to 100 px."""
+    scene = _scene(i, n=40)
+    K = scenes.make_K()
+    pixels = scenes.to_pixels(scene.image_points, K)
+    rng = np.random.default_rng(3000 + i)
+    moved = rng.choice(scene.n, size=scene.n // 4, replace=False)
+    pixels[moved] += rng.uniform(20.0, 100.0, size=(len(moved), 2)) * rng.choice([-1, 1], (len(moved), 2))
+    return scene, K, pixels
+
+
+def _estimate(i: int) -> Call:
+    scene, K, pixels = _with_outliers(i)
+    return lambda: napose.estimate(scene.object_points, pixels, K, seed=i)
+
+
+def _refine(i: int) -> Call:
+    scene, K, pixels = _with_outliers(i)
+    loss = napose.LOSSES[i % len(napose.LOSSES)]
+    return lambda: napose.refine(scene.object_points, pixels, K, scene.R, scene.t, loss=loss,
+                                 loss_scale_px=2.0)
+
+
+def _solve_ml(i: int) -> Call:
+    scene = _scene(i, n=20)
+    K = scenes.make_K()
+    pixels = scenes.to_pixels(scene.image_points, K)
+    return lambda: napose.solve(scene.object_points, pixels, K, refine="ml")
+
+
 CALLS: dict[str, Callable[[int], Call]] = {
     "solve(K)": _solve_K,
     "solve(normalized)": _solve_normalized,
     "solve(planar)": _solve_planar,
     "solve(Camera)": _solve_camera,
     "solve_bearings": _solve_bearings,
+    "estimate": _estimate,
+    "refine": _refine,
+    "solve(refine='ml')": _solve_ml,
 }
 
 
-def fingerprint(result: napose.PoseResult) -> bytes:
-    """Every field of the result, as bytes: equal fingerprints are bit-identical results."""
-    parts = [
-        np.asarray(result.R).tobytes(), np.asarray(result.t).tobytes(),
-        np.asarray(result.rvec).tobytes(),
-        np.array([result.cost, result.reprojection_rms]).tobytes(),
-        repr((result.status, result.method, result.iterations, result.total_iterations,
-              result.ambiguous, len(result.alternatives))).encode(),
-    ]
-    parts += [fingerprint(alternative) for alternative in result.alternatives]
+_FIELDS = ("R", "t", "rvec", "cost", "reprojection_rms", "covariance", "camera_center_covariance",
+           "sigma", "inlier_mask")
+_LABELS = ("status", "method", "iterations", "total_iterations", "ambiguous", "num_inliers",
+           "num_trials", "dof", "loss")
+
+
+def fingerprint(result) -> bytes:
+    """Every field of the result (PoseResult, RobustResult or RefineResult), as bytes: equal
+    fingerprints are bit-identical results."""
+    parts = [np.asarray(getattr(result, name)).tobytes() for name in _FIELDS
+             if hasattr(result, name)]
+    parts.append(repr([getattr(result, name, None) for name in _LABELS]).encode())
+    parts += [fingerprint(alternative) for alternative in getattr(result, "alternatives", ())]
     return b"|".join(parts)
 
 
