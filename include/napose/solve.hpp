@@ -23,10 +23,10 @@
 // bearings.
 #pragma once
 
-#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
@@ -156,8 +156,9 @@ Candidate best_refined(const View& c, const PerspectiveSystem& sys,
     order[k] = k;
     start_cost[k] = sys.cost(starts[k]);
   }
-  std::sort(order.begin(), order.begin() + num_starts,
-            [&](int a, int b) { return start_cost[a] < start_cost[b]; });
+  for (int k = 1; k < num_starts; ++k)  // insertion sort: at most 11 starts
+    for (int j = k; j > 0 && start_cost[order[j]] < start_cost[order[j - 1]]; --j)
+      std::swap(order[j], order[j - 1]);
   Candidate best;
   std::array<Eigen::Matrix3d, N> minima;  // where the starts refined so far ended
   int num_minima = 0;
