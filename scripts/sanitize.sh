@@ -48,7 +48,22 @@ if [ "$part" = python ] || [ "$part" = all ]; then
   # on PYTHONPATH: the tests import this napose, not the one in .venv.
   site=build/sanitize-python/site
   rm -rf "$site"
-  .venv/bin/python -m pip install --quiet --no-build-isolation --no-deps --target "$site" \
+  libasan="$(${CXX:-c++} -print-file-name=libasan.so)"
+  libstdcxx="$(${CXX:-c++} -print-file-name=libstdc++.so)"
+  for lib in "$libasan" "$libstdcxx"; do
+    if [ ! -f "$lib" ]; then
+      echo "sanitize.sh: $lib not found (${CXX:-c++} -print-file-name)" >&2
+      exit 1
+    fi
+  done
+  # libstdc++ is preloaded after the runtime, or ASan cannot find the __cxa_throw it intercepts
+  # (python itself does not link libstdc++) and aborts at the first C++ exception.
+  preload="$libasan:$libstdcxx"
+  # The build imports the instrumented module to generate its stubs: the runtime goes first there
+  # too. The interpreter itself is not instrumented: its allocations at exit are no leaks of
+  # napose's, so leak detection is off in this part (the C++ run above keeps it on).
+  export ASAN_OPTIONS="halt_on_error=1:detect_leaks=0"
+  LD_PRELOAD="$preload" .venv/bin/python -m pip install --quiet --no-build-isolation --no-deps --target "$site" \
     -C build-dir=build/sanitize-python/build \
     -C cmake.build-type=RelWithDebInfo \
     -C "cmake.define.CMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g" \
@@ -56,13 +71,6 @@ if [ "$part" = python ] || [ "$part" = all ]; then
     -C "cmake.define.CMAKE_SHARED_LINKER_FLAGS=-fsanitize=address,undefined" \
     -C "cmake.define.CMAKE_MODULE_LINKER_FLAGS=-fsanitize=address,undefined" \
     .
-  libasan="$(${CXX:-c++} -print-file-name=libasan.so)"
-  if [ ! -f "$libasan" ]; then
-    echo "sanitize.sh: libasan.so not found (${CXX:-c++} -print-file-name=libasan.so)" >&2
-    exit 1
-  fi
-  # The interpreter itself is not instrumented: its allocations at exit are no leaks of napose's,
-  # so leak detection is off here (the C++ run above keeps it on).
-  ASAN_OPTIONS="halt_on_error=1:detect_leaks=0" LD_PRELOAD="$libasan" PYTHONPATH="$site" \
+  LD_PRELOAD="$preload" PYTHONPATH="$site" \
     .venv/bin/python -m pytest tests/python -q -p no:cacheprovider
 fi
