@@ -112,6 +112,13 @@ def _solve_ml(i: int) -> Call:
     return lambda: napose.solve(scene.object_points, pixels, K, refine="ml")
 
 
+def _solve_batch(i: int) -> Call:
+    problems = [_scene(4 * i + k, n=8 + k) for k in range(4)]
+    K = scenes.make_K()
+    pixels = [scenes.to_pixels(s.image_points, K) for s in problems]
+    return lambda: napose.solve_batch([s.object_points for s in problems], pixels, K, threads=2)
+
+
 CALLS: dict[str, Callable[[int], Call]] = {
     "solve(K)": _solve_K,
     "solve(normalized)": _solve_normalized,
@@ -121,18 +128,19 @@ CALLS: dict[str, Callable[[int], Call]] = {
     "estimate": _estimate,
     "refine": _refine,
     "solve(refine='ml')": _solve_ml,
+    "solve_batch": _solve_batch,
 }
 
 
 _FIELDS = ("R", "t", "rvec", "cost", "reprojection_rms", "covariance", "camera_center_covariance",
-           "sigma", "inlier_mask")
+           "sigma", "inlier_mask", "success", "status", "iterations")
 _LABELS = ("status", "method", "iterations", "total_iterations", "ambiguous", "num_inliers",
            "num_trials", "dof", "loss")
 
 
 def fingerprint(result) -> bytes:
-    """Every field of the result (PoseResult, RobustResult or RefineResult), as bytes: equal
-    fingerprints are bit-identical results."""
+    """Every field of the result (PoseResult, RobustResult, RefineResult or BatchResult), as
+    bytes: equal fingerprints are bit-identical results."""
     parts = [np.asarray(getattr(result, name)).tobytes() for name in _FIELDS
              if hasattr(result, name)]
     parts.append(repr([getattr(result, name, None) for name in _LABELS]).encode())
