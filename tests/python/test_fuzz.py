@@ -331,10 +331,19 @@ def _posed(case: Case, result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return w[used], p[used] @ np.asarray(result.R).T + np.asarray(result.t), second[used]
 
 
-def check_rms(reported: float, recomputed: float, size: float) -> None:
+def check_rms(reported: float, recomputed: float, size: float, conditioning: float = 1.0) -> None:
+    """conditioning: that of the map from normalized coordinates to pixels (cond(K)); napose
+    solves through K^-1, so its rounding grows with it (relative eps cond(K))."""
     assert np.isfinite(reported) and reported >= 0.0, reported
-    tol = RMS_RTOL * recomputed + RMS_ATOL * max(1.0, size)
+    rtol = max(RMS_RTOL, 1e-15 * conditioning)
+    tol = rtol * recomputed + RMS_ATOL * max(1.0, size)
     assert abs(reported - recomputed) <= tol, (reported, recomputed)
+
+
+def _conditioning(K) -> float:
+    if K is None or isinstance(K, napose.Camera):
+        K = np.eye(3) if K is None else np.asarray(K.K)
+    return float(np.linalg.cond(_float64(K)))
 
 
 def check_solve(case: Case, result) -> None:
@@ -360,7 +369,7 @@ def check_solve(case: Case, result) -> None:
     with np.errstate(all="ignore"):
         errors = np.sum((projected - image) ** 2, axis=1)
         rms = float(np.sqrt(np.sum(w * errors) / np.sum(w)))
-    check_rms(result.reprojection_rms, rms, float(np.abs(image).max()))
+    check_rms(result.reprojection_rms, rms, float(np.abs(image).max()), _conditioning(K))
 
 
 def check_solve_bearings(case: Case, result) -> None:
@@ -799,3 +808,15 @@ def test_camera_pose_outside_the_valid_range_is_not_a_success():
     assert not ok.all()  # the case still reaches the path it is about
     assert result.status == "behind_camera" and not result.success
     assert result.reprojection_rms == np.inf
+
+
+def test_reprojection_rms_with_an_ill_conditioned_K():
+    # fx = fy = 1e-9 with a skew of 2.5 (cond(K) ~ 3e9): the reported RMS differs from the one
+    # recomputed in pixels by 1.8e-6 relative, rounding through K^-1 that the check now allows for.
+    p = np.array([[0.2450484, -0.74973012, -0.26526729], [0.46337975, 0.08732819, 0.00532736],
+                  [0.53306051, -0.28460314, 0.36915987], [-2.10324764, 1.40113893, -0.06712213]])
+    d = np.array([[-0.09615601, 1.8110335], [0.00899112, 1.8110335], [0.06703458, 1.8110335],
+                  [0.07372469, 1.8110335]], dtype=np.float32)
+    K = np.array([[1e-9, 2.5, 0.0], [0.0, 1e-9, 1.81103352], [0.0, 0.0, 1.0]])
+    case = Case((p, d, K))
+    fuzz_call(TARGETS[0], case)
