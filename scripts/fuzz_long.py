@@ -20,7 +20,10 @@ import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-TARGETS = ("solve", "solve_bearings", "Camera", "Camera.project", "Camera.unproject")
+sys.path.insert(0, str(ROOT / "tests" / "python"))
+from test_fuzz import TARGETS as _FUZZ_TARGETS  # noqa: E402  (the suite's own table)
+
+TARGETS = tuple(target.name for target in _FUZZ_TARGETS)
 
 
 def machine() -> str:
