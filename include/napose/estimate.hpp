@@ -364,6 +364,7 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
   result.num_trials = trials;
   if (!std::isfinite(best.score) || best.num_inliers < 3) {
     result.pose.status = Status::kDegenerate;
+    result.num_inliers = best.num_inliers;  // as the mask marks them
     return result;
   }
   if (options.refine) refine_on_inliers(problem, T2, inlier_mask, weights, &best);

@@ -302,6 +302,11 @@ MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matr
     result.cost = result.reprojection_rms = std::numeric_limits<double>::infinity();
     return result;
   }
+  if (!std::isfinite(current.cost)) {  // the residuals overflow (pixels near the double range)
+    result.status = Status::kDegenerate;
+    result.cost = result.reprojection_rms = std::numeric_limits<double>::infinity();
+    return result;
+  }
   const auto record_fit = [&result, &current]() {
     result.cost = current.cost;
     result.reprojection_rms = std::sqrt(current.sum_w_sq / current.sum_w);

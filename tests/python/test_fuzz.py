@@ -820,3 +820,14 @@ def test_reprojection_rms_with_an_ill_conditioned_K():
     K = np.array([[1e-9, 2.5, 0.0], [0.0, 1e-9, 1.81103352], [0.0, 0.0, 1.0]])
     case = Case((p, d, K))
     fuzz_call(TARGETS[0], case)
+
+
+def test_refine_of_overflowing_pixels_is_no_success():
+    # A pixel of 1e300 overflowed the squared residual: refine() reported success with an infinite
+    # reprojection_rms. It is now "degenerate".
+    p = np.array([[0.2450484, -0.74973012, -0.26526729], [0.46337975, 0.08732819, 0.00532736],
+                  [0.53306051, -0.28460314, 0.36915987], [-2.10324764, 1.40113893, -0.06712213]])
+    pixels = np.array([[1e300, 201.0], [378.2, 233.8], [356.5, 251.9], [315.6, 254.0]])
+    K = np.array([[800.0, 2.5, 352.0], [0.0, 780.0, 231.0], [0.0, 0.0, 1.0]])
+    result = napose.refine(p, pixels, K, np.eye(3), np.array([0.0, 0.0, 10.0]))
+    assert not result.success and result.status == "degenerate"
