@@ -96,6 +96,15 @@ def main(argv: list[str] | None = None) -> int:
     speed.configure(speed_parser)
     speed_parser.set_defaults(run=speed.run)
 
+    from napose.bench import overhead
+
+    overhead_parser = benches.add_parser(
+        "overhead", help="the cost of a call through Python on top of the C++ solve; solve_batch",
+        description=overhead.__doc__,
+    )
+    overhead.configure(overhead_parser)
+    overhead_parser.set_defaults(run=overhead.run)
+
     from napose.bench import robust
 
     robust_parser = benches.add_parser(

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import napose
+from napose.bench import command_line
 from napose.demo import _K, random_scene, rotation_error_deg
 
 SIZES = (6, 10, 20, 50, 100, 1000, 10000)
@@ -305,9 +306,7 @@ def run(args: argparse.Namespace) -> int:
     tables = _tables(results, ratios, batch)
     _print_tables(tables)
     report = {
-        "command": "napose bench speed " + " ".join(
-            f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}"
-            for k, v in vars(args).items() if k not in ("command", "run", "suite") and v != ""),
+        "command": command_line(args),
         "machine": {"platform": platform.platform(), "processor": platform.processor(),
                     "cpu_count": os.cpu_count()},
         "versions": versions(),
