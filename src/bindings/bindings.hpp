@@ -45,9 +45,10 @@ void register_estimate(nb::module_& m);
 }
 
 // The number of rows n of object_points, checked against the rows of the second array (named
-// `name`) and of the weights, and to fit in an int.
-inline int checked_rows(std::size_t n, std::size_t rows, const char* name,
-                        const std::optional<Weights>& weights) {
+// `name`) and of the weights (a std::optional<Weights> or a pointer to an InputArray: anything
+// that tests false when absent and has ->shape(0)), and to fit in an int.
+template <class WeightsArray>
+int checked_rows(std::size_t n, std::size_t rows, const char* name, const WeightsArray& weights) {
   if (rows != n)
     throw nb::value_error((std::string(name) + ": has " + std::to_string(rows) +
                            " rows but object_points has " + std::to_string(n))
@@ -61,11 +62,11 @@ inline int checked_rows(std::size_t n, std::size_t rows, const char* name,
   return static_cast<int>(n);
 }
 
-// A view of the arrays (no copy). Checks that the row counts agree and fit in an int; the values
-// are checked by napose::validate().
-inline Correspondences make_correspondences(const ObjectPoints& object_points,
-                                            const ImagePoints& image_points,
-                                            const std::optional<Weights>& weights) {
+// A view of the arrays (no copy): nb::ndarray arguments or InputArrays (input_array.hpp). Checks
+// that the row counts agree and fit in an int; the values are checked by napose::validate().
+template <class Points3, class Points2, class WeightsArray>
+Correspondences make_correspondences(const Points3& object_points, const Points2& image_points,
+                                     const WeightsArray& weights) {
   Correspondences c;
   c.n = checked_rows(object_points.shape(0), image_points.shape(0), "image_points", weights);
   c.object_points = object_points.data();
@@ -75,9 +76,10 @@ inline Correspondences make_correspondences(const ObjectPoints& object_points,
 }
 
 // The same for object points and bearings ((n, 3), any non-zero length).
-inline BearingCorrespondences make_bearing_correspondences(const ObjectPoints& object_points,
-                                                           const ObjectPoints& bearings,
-                                                           const std::optional<Weights>& weights) {
+template <class Points3, class WeightsArray>
+BearingCorrespondences make_bearing_correspondences(const Points3& object_points,
+                                                    const Points3& bearings,
+                                                    const WeightsArray& weights) {
   BearingCorrespondences c;
   c.n = checked_rows(object_points.shape(0), bearings.shape(0), "bearings", weights);
   c.object_points = object_points.data();

@@ -16,6 +16,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "bindings.hpp"
+#include "input_array.hpp"
 #include "pose_result.hpp"
 #include "napose/camera.hpp"
 #include "napose/pose.hpp"
@@ -92,11 +93,30 @@ SolveOptions make_options(std::string_view method, std::optional<double> tol,
   return options;
 }
 
-PyPoseResult solve(const ObjectPoints& object_points, const ImagePoints& image_points,
-                   const std::optional<Intrinsics>& K, const std::optional<Weights>& weights,
-                   std::string_view method, std::optional<double> tol, int max_iterations) {
+// The weights argument, absent when None.
+class OptionalWeights {
+ public:
+  explicit OptionalWeights(nb::handle weights) {
+    if (!weights.is_none()) array_.emplace(weights, "weights", -1, 0);
+  }
+  const InputArray* get() const { return array_ ? &*array_ : nullptr; }
+
+ private:
+  std::optional<InputArray> array_;
+};
+
+// The arrays are taken as Python objects and read in place by InputArray (input_array.hpp), in
+// the order napose.solve() documents them: object_points, image_points, weights, K.
+PyPoseResult solve(nb::handle object_points_arg, nb::handle image_points_arg, nb::handle K_arg,
+                   nb::handle weights_arg, std::string_view method, std::optional<double> tol,
+                   int max_iterations) {
+  const InputArray object_points(object_points_arg, "object_points", -1, 3);
+  const InputArray image_points(image_points_arg, "image_points", -1, 2);
+  const OptionalWeights weights(weights_arg);
+  std::optional<InputArray> K;
+  if (!K_arg.is_none()) K.emplace(K_arg, "K", 3, 3);
   const SolveOptions options = make_options(method, tol, max_iterations);
-  Correspondences c = make_correspondences(object_points, image_points, weights);
+  Correspondences c = make_correspondences(object_points, image_points, weights.get());
   if (K) {
     const Eigen::Matrix3d intrinsics =
         Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K->data());
@@ -176,11 +196,15 @@ PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& 
 }
 
 // Object points with the bearings of their sight rays, read in place (no copy).
-PyPoseResult solve_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
-                            const std::optional<Weights>& weights, std::string_view method,
+PyPoseResult solve_bearings(nb::handle object_points_arg, nb::handle bearings_arg,
+                            nb::handle weights_arg, std::string_view method,
                             std::optional<double> tol, int max_iterations) {
+  const InputArray object_points(object_points_arg, "object_points", -1, 3);
+  const InputArray bearings(bearings_arg, "bearings", -1, 3);
+  const OptionalWeights weights(weights_arg);
   const SolveOptions options = make_options(method, tol, max_iterations, true);
-  const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
+  const BearingCorrespondences c =
+      make_bearing_correspondences(object_points, bearings, weights.get());
 
   std::optional<InputError> error;
   std::optional<PyPoseResult> result;
@@ -265,18 +289,19 @@ void register_solve(nb::module_& m) {
       .def("__repr__", &repr);
 
   m.def("solve", &solve, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("K") = nb::none(), nb::arg("weights") = nb::none(), nb::arg("method") = "auto",
-        nb::arg("tol") = nb::none(), nb::arg("max_iterations") = 100,
-        "Pose from float64 C-contiguous arrays, read in place; see napose.solve().");
+        nb::arg("K").none() = nb::none(), nb::arg("weights").none() = nb::none(),
+        nb::arg("method") = "auto", nb::arg("tol") = nb::none(), nb::arg("max_iterations") = 100,
+        "Pose from arrays (C-contiguous float64 ones read in place, others converted by "
+        "napose._as_float64); see napose.solve().");
   m.def("solve_camera", &solve_camera, nb::arg("object_points"), nb::arg("image_points"),
         nb::arg("camera"), nb::arg("weights") = nb::none(), nb::arg("method") = "auto",
         nb::arg("tol") = nb::none(), nb::arg("max_iterations") = 100,
         "Pose from pixels of a napose.Camera (with distortion); see napose.solve().");
   m.def("solve_bearings", &solve_bearings, nb::arg("object_points"), nb::arg("bearings"),
-        nb::arg("weights") = nb::none(), nb::arg("method") = "auto", nb::arg("tol") = nb::none(),
-        nb::arg("max_iterations") = 100,
-        "Pose from object points and bearings, float64 C-contiguous arrays read in place; see "
-        "napose.solve_bearings().");
+        nb::arg("weights").none() = nb::none(), nb::arg("method") = "auto",
+        nb::arg("tol") = nb::none(), nb::arg("max_iterations") = 100,
+        "Pose from object points and bearings (C-contiguous float64 arrays read in place, others "
+        "converted by napose._as_float64); see napose.solve_bearings().");
 }
 
 }  // namespace napose::bindings

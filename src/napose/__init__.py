@@ -45,9 +45,12 @@ _REAL_KINDS = "iuf"
 
 
 def _as_float64(value, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """``value`` as a C-contiguous float64 array of the given shape (a leading None: any length).
+    """``value`` as a C-contiguous float64 array of the given shape (a leading None: any length),
+    or a ValueError naming the argument.
 
-    Returns the input itself when it already is such an array (no copy).
+    Returns the input itself when it already is such an array (no copy). The C++ functions that
+    take arrays as Python objects read such arrays directly and call this for anything else
+    (src/bindings/input_array.hpp).
     """
     if type(value) is np.ndarray:
         array = value
@@ -127,6 +130,8 @@ def solve(
     Arrays that are already C-contiguous float64 are read in place, without a copy; the solve
     itself runs with the GIL released.
     """
+    if refine is None and (K is None or type(K) is np.ndarray):  # the common call: all in C++
+        return _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
     _check_refine(refine)
     object_points = _as_float64(object_points, "object_points", (None, 3))
     image_points = _as_float64(image_points, "image_points", (None, 2))
@@ -209,14 +214,14 @@ def solve_bearings(
     Arrays that are already C-contiguous float64 are read in place, without a copy; the solve
     itself runs with the GIL released.
     """
+    if refine is None:  # all of it in C++
+        return _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
     _check_refine(refine)
     object_points = _as_float64(object_points, "object_points", (None, 3))
     bearings = _as_float64(bearings, "bearings", (None, 3))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
     result = _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
-    if refine is None:
-        return result
     return _core.refine_bearings(object_points, bearings, result.R, result.t, weights,
                                  start=result)
 

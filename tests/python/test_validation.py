@@ -210,6 +210,56 @@ def test_non_contiguous_and_list_input(rng):
     assert scenes.rotation_angle(res32.R, ref.R) < 1e-4
 
 
+class _Subclass(np.ndarray):
+    pass
+
+
+def test_buffers_and_array_variants_give_the_float64_answer(rng):
+    """C++ reads C-contiguous float64 buffers in place and hands everything else to
+    napose._as_float64: read-only arrays, memoryviews, array.array, big-endian and subclassed
+    arrays all give the answer of plain float64 arrays."""
+    import array
+
+    scene = scenes.make_scene(rng, 15, distance="near", fov="wide", noise=1e-3, weights=True)
+    K = scenes.make_K()
+    pix = scenes.to_pixels(scene.image_points, K)
+    ref = napose.solve(scene.object_points, pix, K, weights=scene.weights)
+    frozen = [a.copy() for a in (scene.object_points, pix, K)]
+    for a in frozen:
+        a.flags.writeable = False
+    variants = [
+        (*frozen, scene.weights),
+        (memoryview(scene.object_points), memoryview(pix), memoryview(K),
+         array.array("d", scene.weights)),
+        (scene.object_points.astype(">f8"), pix.astype(">f8"), K.astype(">f8"),
+         scene.weights.astype(">f8")),
+        tuple(a.view(_Subclass) for a in (scene.object_points, pix, K, scene.weights)),
+    ]
+    for obj, img, K_variant, w in variants:
+        res = napose.solve(obj, img, K_variant, weights=w)
+        np.testing.assert_array_equal(res.R, ref.R)
+        np.testing.assert_array_equal(res.t, ref.t)
+    bearings = np.column_stack([scene.image_points, np.ones(15)])
+    ref_b = napose.solve_bearings(scene.object_points, bearings)
+    res_b = napose.solve_bearings(memoryview(scene.object_points), bearings.tolist())
+    np.testing.assert_array_equal(res_b.R, ref_b.R)
+
+
+@pytest.mark.parametrize("convert", [np.asarray, lambda a: a.tolist(), memoryview],
+                         ids=["float64", "list", "memoryview"])
+def test_shape_errors_are_the_same_on_every_path(convert):
+    """The same message whether the array is read in place by C++ or converted first."""
+    obj, pix, K, _, _ = _valid()
+    with pytest.raises(ValueError, match=re.escape("object_points: expected shape (n, 3), got (10, 2)")):
+        napose.solve(convert(np.ascontiguousarray(obj[:, :2])), pix, K)
+    with pytest.raises(ValueError, match=re.escape("K: expected shape (3, 3), got (3, 4)")):
+        napose.solve(obj, pix, convert(np.zeros((3, 4))))
+    with pytest.raises(ValueError, match=re.escape("weights: expected shape (n,), got (10, 1)")):
+        napose.solve(obj, pix, K, weights=convert(np.ones((10, 1))))
+    with pytest.raises(ValueError, match=re.escape("bearings: expected shape (n, 3), got (10, 2)")):
+        napose.solve_bearings(obj, convert(np.ascontiguousarray(pix)))
+
+
 def test_inputs_not_modified(rng):
     scene = scenes.make_scene(rng, 12, distance="near", fov="wide", noise=1e-3, weights=True)
     K = scenes.make_K()
