@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <optional>
 #include <string>
@@ -14,6 +15,10 @@
 #include "napose/correspondences.hpp"
 #include "napose/pose.hpp"
 #include "napose/validate.hpp"
+
+namespace napose {
+struct RobustOptions;  // napose/estimate.hpp
+}  // namespace napose
 
 namespace napose::bindings {
 
@@ -36,6 +41,11 @@ void register_refine(nb::module_& m);
 // the argument (register_solve.cpp).
 Method parse_method(std::string_view name, bool bearings = false);
 void register_estimate(nb::module_& m);
+
+// The options of napose.estimate(), or a ValueError naming the one out of range
+// (register_estimate.cpp); the threshold is max_error_rad when `angular`, else max_error_px.
+RobustOptions make_robust_options(double max_error, bool angular, double confidence, int min_trials,
+                                  int max_trials, int min_inliers, std::uint64_t seed, bool refine);
 
 // "<argument>: <problem> (row i)" as a ValueError.
 [[noreturn]] inline void raise_input_error(const InputError& error) {

@@ -18,6 +18,20 @@
 
 namespace napose::bindings {
 
+RobustOptions make_robust_options(double max_error, bool angular, double confidence, int min_trials,
+                                  int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
+  RobustOptions o;
+  (angular ? o.max_error_rad : o.max_error_px) = max_error;
+  o.confidence = confidence;
+  o.min_trials = min_trials;
+  o.max_trials = max_trials;
+  o.min_inliers = min_inliers;
+  o.seed = seed;
+  o.refine = refine;
+  if (const auto error = validate(o, angular)) raise_input_error(*error);
+  return o;
+}
+
 namespace {
 
 using Mask = nb::ndarray<nb::numpy, const bool, nb::ndim<1>, nb::c_contig>;
@@ -42,20 +56,6 @@ struct MaskBuffer {
     array = Mask(reinterpret_cast<const bool*>(data), {n}, owner);
   }
 };
-
-RobustOptions make_options(double max_error, bool angular, double confidence, int min_trials,
-                           int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
-  RobustOptions o;
-  (angular ? o.max_error_rad : o.max_error_px) = max_error;
-  o.confidence = confidence;
-  o.min_trials = min_trials;
-  o.max_trials = max_trials;
-  o.min_inliers = min_inliers;
-  o.seed = seed;
-  o.refine = refine;
-  if (const auto error = validate(o, angular)) raise_input_error(*error);
-  return o;
-}
 
 void require_three(int n) {
   if (n < 3)
@@ -84,7 +84,7 @@ PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& im
                         const std::optional<Weights>& weights, double max_error_px, double confidence,
                         int min_trials, int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
   const RobustOptions options =
-      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
+      make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
   Correspondences c = make_correspondences(object_points, image_points, weights);
   const Eigen::Matrix3d intrinsics = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K.data());
   if (const auto error = validate_intrinsics(intrinsics)) raise_input_error(*error);
@@ -102,7 +102,7 @@ PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoi
                                double max_error_px, double confidence, int min_trials, int max_trials,
                                int min_inliers, std::uint64_t seed, bool refine) {
   const RobustOptions options =
-      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
+      make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
   Correspondences c = make_correspondences(object_points, image_points, weights);
   require_three(c.n);
   if (const auto error = validate(c)) raise_input_error(*error);
@@ -152,7 +152,7 @@ PyRobustResult estimate_bearings(const ObjectPoints& object_points, const Object
                                  const std::optional<Weights>& weights, double max_error_rad, double confidence,
                                  int min_trials, int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
   const RobustOptions options =
-      make_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed, refine);
+      make_robust_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed, refine);
   const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
   return validated_estimate(c, [&](const BearingCorrespondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
     return napose::estimate(view, nullptr, options, ws, mask);

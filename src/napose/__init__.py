@@ -17,7 +17,8 @@ import numpy as np
 
 from napose import _core
 from napose._core import LOSSES, METHODS, STATUSES, Camera, PoseResult, RefineResult, RobustResult
-from napose.batch import BatchResult, solve_batch
+from napose._options import check_robust_integers
+from napose.batch import BatchResult, EstimateBatchResult, estimate_batch, solve_batch
 
 __version__ = _version("napose")
 
@@ -27,11 +28,13 @@ __all__ = [
     "STATUSES",
     "BatchResult",
     "Camera",
+    "EstimateBatchResult",
     "PoseResult",
     "RefineResult",
     "RobustResult",
     "__version__",
     "estimate",
+    "estimate_batch",
     "estimate_bearings",
     "refine",
     "refine_bearings",
@@ -235,12 +238,7 @@ def _robust_arguments(object_points, points, name, weights, confidence, min_tria
     points = _as_float64(points, name, (None, 2 if name == "image_points" else 3))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
-    for name, value in (("min_trials", min_trials), ("max_trials", max_trials),
-                        ("min_inliers", min_inliers), ("seed", seed)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ValueError(f"{name}: must be an integer, got {value!r}")
-    if not 0 <= seed < 2**64:
-        raise ValueError(f"seed: must lie in [0, 2**64), got {seed}")
+    check_robust_integers(min_trials, max_trials, min_inliers, seed)
     if not (isinstance(refine, (bool, np.bool_)) or (isinstance(refine, str) and refine == "ml")):
         raise ValueError(f"refine: must be True, False or 'ml', got {refine!r}")
     return (object_points, points, weights, float(confidence), int(min_trials), int(max_trials),

@@ -1,4 +1,5 @@
-"""``napose.solve_batch``: many independent poses in one call, solved in C++ on a pool of threads."""
+"""``napose.solve_batch`` and ``napose.estimate_batch``: many independent poses in one call, solved in
+C++ on a pool of threads."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import numpy as np
 
 from napose import _core
 from napose._core import STATUSES, Camera
+from napose._options import check_robust_integers
 
 _STATUS_NAMES = np.array(STATUSES)
 
@@ -89,6 +91,28 @@ def _intrinsics(camera_or_K) -> np.ndarray | None:
     return np.ascontiguousarray(K, dtype=np.float64)
 
 
+def _packed(object_points, image_points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Both point sets as rows, and the problems' offsets (checked to agree)."""
+    rows_3d, offsets = _stack(object_points, "object_points", 3)
+    rows_2d, offsets_2d = _stack(image_points, "image_points", 2)
+    if len(offsets) != len(offsets_2d):
+        raise ValueError(f"image_points: has {len(offsets_2d) - 1} problems but object_points has "
+                         f"{len(offsets) - 1}")
+    mismatch = np.flatnonzero(offsets != offsets_2d)
+    if mismatch.size:
+        b = int(mismatch[0]) - 1
+        raise ValueError(f"image_points[{b}]: has {offsets_2d[b + 1] - offsets_2d[b]} rows but "
+                         f"object_points[{b}] has {offsets[b + 1] - offsets[b]}")
+    return rows_3d, rows_2d, offsets
+
+
+def _threads(threads) -> int:
+    """The threads argument for C++: 0 for None (the hardware concurrency)."""
+    if threads is not None and not (isinstance(threads, (int, np.integer)) and threads >= 1):
+        raise ValueError(f"threads: must be an integer >= 1 or None (got {threads!r})")
+    return 0 if threads is None else int(threads)
+
+
 def solve_batch(object_points, image_points, camera_or_K=None, *, method: str = "auto",
                 threads: int | None = None) -> BatchResult:
     """Camera poses of B independent problems, each as ``napose.solve(object_points[b],
@@ -115,19 +139,74 @@ def solve_batch(object_points, image_points, camera_or_K=None, *, method: str = 
             number of problems or of rows in the two point sets, NaN / Inf, a bad K, an unknown
             method, threads < 1.
     """
-    rows_3d, offsets = _stack(object_points, "object_points", 3)
-    rows_2d, offsets_2d = _stack(image_points, "image_points", 2)
-    if len(offsets) != len(offsets_2d):
-        raise ValueError(f"image_points: has {len(offsets_2d) - 1} problems but object_points has "
-                         f"{len(offsets) - 1}")
-    mismatch = np.flatnonzero(offsets != offsets_2d)
-    if mismatch.size:
-        b = int(mismatch[0]) - 1
-        raise ValueError(f"image_points[{b}]: has {offsets_2d[b + 1] - offsets_2d[b]} rows but "
-                         f"object_points[{b}] has {offsets[b + 1] - offsets[b]}")
-    if threads is not None and not (isinstance(threads, (int, np.integer)) and threads >= 1):
-        raise ValueError(f"threads: must be an integer >= 1 or None (got {threads!r})")
+    rows_3d, rows_2d, offsets = _packed(object_points, image_points)
+    threads = _threads(threads)
     R, t, success, status, iterations, cost = _core.solve_batch(
-        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), method, 0 if threads is None else int(threads))
+        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), method, threads)
     return BatchResult(R=R, t=t, success=success, status=_STATUS_NAMES[status],
                        iterations=iterations, cost=cost)
+
+
+@dataclass(frozen=True)
+class EstimateBatchResult(BatchResult):
+    """The robust poses of a batch of B problems (``napose.estimate_batch``): the ``BatchResult``
+    arrays (cost over each problem's inliers), and:
+
+    Attributes:
+        num_inliers: (B,) int32, the inliers of each pose.
+        num_trials: (B,) int32, the minimal samples drawn for each problem.
+        inlier_mask: (N,) bool, read-only, the inlier masks of the problems one after the other
+            (N points in all): True for the inliers of each problem's pose.
+        offsets: (B + 1,) int64: problem b's points are ``offsets[b]:offsets[b + 1]``.
+    """
+
+    num_inliers: np.ndarray
+    num_trials: np.ndarray
+    inlier_mask: np.ndarray
+    offsets: np.ndarray
+
+    def inliers(self, b: int) -> np.ndarray:
+        """Problem b's inlier mask (n_b,): a view of ``inlier_mask``."""
+        return self.inlier_mask[self.offsets[b]:self.offsets[b + 1]]
+
+
+def estimate_batch(object_points, image_points, camera_or_K, *, max_error_px: float = 4.0,
+                   confidence: float = 0.9999, min_trials: int = 20, max_trials: int = 10000,
+                   min_inliers: int = 6, seed: int = 0, refine: bool = True,
+                   threads: int | None = None) -> EstimateBatchResult:
+    """Robust poses of B independent problems with outliers, each as ``napose.estimate(
+    object_points[b], image_points[b], K[b], ...)`` with the same options would find it (bit for
+    bit, the same seed for every problem), in C++ on ``threads`` threads with the GIL released.
+
+    Args:
+        object_points, image_points: as for ``solve_batch`` (pixels), at least 3 points a problem.
+        camera_or_K: one (3, 3) intrinsic matrix or pinhole ``napose.Camera`` for every problem,
+            or B of them ((B, 3, 3) array or a list).
+        max_error_px, confidence, min_trials, max_trials, min_inliers, seed: as for
+            ``napose.estimate()``.
+        refine: True or False, as for ``napose.estimate()`` ("ml" is not offered: call
+            ``napose.refine()`` on the problems that need it).
+        threads: worker threads (>= 1); None for the machine's hardware concurrency.
+
+    Returns:
+        An ``EstimateBatchResult``: R (B, 3, 3), t (B, 3), success, status, iterations, cost,
+        num_inliers, num_trials (B,), inlier_mask (N,) and offsets (B + 1,);
+        ``result.inliers(b)`` is problem b's mask.
+
+    Raises:
+        ValueError: as ``solve_batch`` for the data (naming the problem and row), fewer than 3
+            points in a problem, and the options' errors of ``napose.estimate()``.
+    """
+    if camera_or_K is None:
+        raise ValueError("camera_or_K: (3, 3) intrinsic matrices or napose.Cameras are required")
+    rows_3d, rows_2d, offsets = _packed(object_points, image_points)
+    threads = _threads(threads)
+    check_robust_integers(min_trials, max_trials, min_inliers, seed)
+    if not isinstance(refine, (bool, np.bool_)):
+        raise ValueError(f"refine: must be True or False, got {refine!r}")
+    (R, t, success, status, iterations, cost), num_inliers, num_trials, mask = _core.estimate_batch(
+        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), float(max_error_px), float(confidence),
+        int(min_trials), int(max_trials), int(min_inliers), int(seed), bool(refine), threads)
+    return EstimateBatchResult(R=R, t=t, success=success, status=_STATUS_NAMES[status],
+                               iterations=iterations, cost=cost, num_inliers=num_inliers,
+                               num_trials=num_trials, inlier_mask=mask, offsets=offsets)

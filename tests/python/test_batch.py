@@ -1,5 +1,5 @@
-"""napose.solve_batch: the same poses as napose.solve one by one (bit for bit), on any number of
-threads, and clear errors naming the problem."""
+"""napose.solve_batch and napose.estimate_batch: the same poses as napose.solve and napose.estimate
+one by one (bit for bit), on any number of threads, and clear errors naming the problem."""
 
 from __future__ import annotations
 
@@ -112,3 +112,92 @@ def test_batch_validation(rng):
     # Too few points is a status, not an error.
     few = napose.solve_batch(object_points[:1] + [object_points[1][:2]], image_points[:1] + [image_points[1][:2]])
     assert list(few.status) == ["ok", "too_few_points"]
+
+
+# ----------------------------------------------------------------------------------------------
+# estimate_batch
+# ----------------------------------------------------------------------------------------------
+
+
+def _outlier_problems(rng, sizes, K, outlier_ratio=0.3):
+    """Scenes of the given sizes in pixels, a fraction of the pixels replaced by uniform ones."""
+    object_points, image_points = _problems(rng, sizes, K)
+    for d in image_points:
+        outliers = rng.random(len(d)) < outlier_ratio
+        d[outliers] = rng.uniform((0.0, 0.0), (640.0, 480.0), size=(int(outliers.sum()), 2))
+    return object_points, image_points
+
+
+def _assert_same_estimate(batch: napose.EstimateBatchResult, b: int, single: napose.RobustResult):
+    _assert_same(batch, b, single)
+    assert batch.num_inliers[b] == single.num_inliers
+    assert batch.num_trials[b] == single.num_trials
+    np.testing.assert_array_equal(batch.inliers(b), single.inlier_mask)
+
+
+@pytest.mark.parametrize("refine", [True, False])
+def test_estimate_batch_equals_estimate_one_by_one(rng, refine):
+    K = make_K()
+    sizes = [int(n) for n in rng.integers(3, 60, size=60)]
+    sizes[:2] = [3, 4]
+    object_points, image_points = _outlier_problems(rng, sizes, K)
+    batch = napose.estimate_batch(object_points, image_points, K, seed=7, max_error_px=3.0,
+                                  refine=refine, threads=2)
+    assert len(batch) == len(sizes) and batch.inlier_mask.shape == (sum(sizes),)
+    assert not batch.inlier_mask.flags.writeable
+    for b in range(len(sizes)):
+        single = napose.estimate(object_points[b], image_points[b], K, seed=7, max_error_px=3.0,
+                                 refine=refine)
+        _assert_same_estimate(batch, b, single)
+    assert batch.success.sum() > len(sizes) // 2
+
+
+def test_estimate_batch_threads_and_per_problem_K(rng):
+    B, n = 200, 30
+    Ks = np.stack([make_K(fx=700.0 + b) for b in range(B)])
+    object_points, image_points = [], []
+    for b in range(B):
+        p, d = _outlier_problems(rng, [n], Ks[b])
+        object_points.append(p[0])
+        image_points.append(d[0])
+    P, D = np.stack(object_points), np.stack(image_points)
+    one = napose.estimate_batch(P, D, Ks, threads=1)
+    for threads in (2, 3, None):
+        other = napose.estimate_batch(P, D, Ks, threads=threads)
+        for field in ("R", "t", "status", "cost", "num_inliers", "num_trials", "inlier_mask"):
+            np.testing.assert_array_equal(getattr(other, field), getattr(one, field))
+    for b in (0, 77, B - 1):
+        _assert_same_estimate(one, b, napose.estimate(P[b], D[b], Ks[b]))
+    cameras = [napose.Camera.from_K(K) for K in Ks[:5]]
+    from_cameras = napose.estimate_batch(P[:5], D[:5], cameras)
+    np.testing.assert_array_equal(from_cameras.R, one.R[:5])
+
+
+def test_estimate_batch_empty():
+    batch = napose.estimate_batch(np.zeros((0, 6, 3)), np.zeros((0, 6, 2)), make_K())
+    assert len(batch) == 0 and batch.inlier_mask.shape == (0,)
+
+
+def test_estimate_batch_validation(rng):
+    K = make_K()
+    object_points, image_points = _outlier_problems(rng, [8, 9, 10], K)
+    with pytest.raises(ValueError, match=r"object_points\[1\]: at least 3 points are needed"):
+        napose.estimate_batch([object_points[0], object_points[1][:2]],
+                              [image_points[0], image_points[1][:2]], K)
+    bad = [d.copy() for d in image_points]
+    bad[2][4, 0] = np.nan
+    with pytest.raises(ValueError, match=r"image_points\[2\]: contains NaN or Inf \(row 4\)"):
+        napose.estimate_batch(object_points, bad, K)
+    with pytest.raises(ValueError, match=r"image_points\[1\]: has 8 rows but object_points\[1\] has 9"):
+        napose.estimate_batch(object_points, [image_points[0], image_points[1][:8], image_points[2]], K)
+    with pytest.raises(ValueError, match="camera_or_K: .* required"):
+        napose.estimate_batch(object_points, image_points, None)
+    bad_K = np.stack([K] * 3)
+    bad_K[1, 2, 2] = 2.0
+    with pytest.raises(ValueError, match=r"K\[1\]: "):
+        napose.estimate_batch(object_points, image_points, bad_K)
+    for option, value in (("max_error_px", 0.0), ("confidence", 1.0), ("min_trials", 0),
+                          ("max_trials", 5), ("min_inliers", 2), ("min_trials", 2.5),
+                          ("seed", -1), ("refine", "ml"), ("threads", 0)):
+        with pytest.raises(ValueError, match=option):
+            napose.estimate_batch(object_points, image_points, K, **{option: value})

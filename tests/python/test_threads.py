@@ -119,6 +119,13 @@ def _solve_batch(i: int) -> Call:
     return lambda: napose.solve_batch([s.object_points for s in problems], pixels, K, threads=2)
 
 
+def _estimate_batch(i: int) -> Call:
+    problems = [_with_outliers(3 * i + k) for k in range(3)]
+    return lambda: napose.estimate_batch([scene.object_points for scene, _, _ in problems],
+                                         [pixels for _, _, pixels in problems], problems[0][1],
+                                         seed=i, threads=2)
+
+
 CALLS: dict[str, Callable[[int], Call]] = {
     "solve(K)": _solve_K,
     "solve(normalized)": _solve_normalized,
@@ -129,6 +136,7 @@ CALLS: dict[str, Callable[[int], Call]] = {
     "refine": _refine,
     "solve(refine='ml')": _solve_ml,
     "solve_batch": _solve_batch,
+    "estimate_batch": _estimate_batch,
 }
 
 
