@@ -322,10 +322,10 @@ def estimate(
         K = _as_float64(camera_or_K, "K", (3, 3))
         result = _core.estimate(object_points, image_points, K, weights, float(max_error_px),
                                 *options)
-        if not isinstance(camera, Camera):
-            camera = Camera.from_K(K)
     if refine != "ml" or not result.success:
         return result
+    if not isinstance(camera, Camera):
+        camera = Camera.from_K(K)
     inlier_weights = np.asarray(result.inlier_mask, dtype=np.float64)
     if weights is not None:
         inlier_weights *= weights

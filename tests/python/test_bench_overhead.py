@@ -15,7 +15,7 @@ def test_bench_overhead_report(tmp_path, capsys):
     assert code == 0
     report = json.loads(out.read_text())
     assert report["command"].startswith("napose bench overhead --points 10 --methods affine+iter")
-    assert set(report["overhead_us"]) == {"affine+iter"}
+    assert set(report["overhead_us"]) == {"affine+iter", "estimate"}
     assert {"napose.solve", "napose.solve_bearings", "napose.solve_batch, per pose"} <= set(report["noop_us"])
     assert [(row["method"], row["threads"]) for row in report["batch"]] == [("affine+iter", 1),
                                                                            ("affine+iter", 2)]

@@ -5,12 +5,13 @@ camera with f = 800 px, 1 px noise) are solved by ``napose.solve(p, pixels, K, m
 call at a time and by ``napose.solve_batch(P, D, K, method=..., threads=1)`` (on the problems
 repeated to 4000), which runs the same C++ validation and solve per problem on the calling thread
 with nothing per problem in Python; the difference of the two times per pose is the cost of the
-call. Then the calls on 3 points
-(status 'too_few_points': C++ checks the input and returns at once), whose time is the call's cost
-alone; reading a result's fields; and solve_batch's throughput (poses per second, wall-clock) on
-1 and 2 threads. Times are the median over rounds of the CPU time of this thread per call (the
-rounds of the calls interleaved, so that the load of a shared machine falls on all alike). A
-benchmark, not a test.
+call (the same for napose.estimate against napose.estimate_batch, with one sample each). Then the
+calls on 3 points (status 'too_few_points': C++ checks the input and returns at once), whose time
+is the call's cost alone, with that of the loop making the calls (measured on an empty function);
+reading a result's fields; and solve_batch's throughput (poses per second, wall-clock, and the
+process's CPU time per pose) on 1 and 2 threads. Times are the median over rounds of the CPU time
+of this thread per call (the rounds of the calls interleaved, so that the load of a shared machine
+falls on all alike). A benchmark, not a test.
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ from napose.demo import _K, random_scene
 
 _NOISE_PX = 1.0
 _BATCH_POSES = 4000
+_ONE_TRIAL = {"min_trials": 1, "max_trials": 1, "refine": False}
+_ESTIMATE = "napose.estimate, max_trials=1"
+_ESTIMATE_BATCH = "napose.estimate_batch, max_trials=1"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -78,12 +82,20 @@ def _batch(P: np.ndarray, D: np.ndarray, **options) -> tuple[Callable[[], object
 
 
 def _calls(P: np.ndarray, D: np.ndarray, methods: list[str]) -> dict[str, tuple[Callable, int]]:
-    """napose.solve one by one and solve_batch on one thread, per method."""
+    """napose.solve one by one and solve_batch on one thread, per method; napose.estimate and
+    estimate_batch on one thread, with one sample (the call's cost does not depend on it)."""
     calls = {}
     for method in methods:
         calls[f"napose.solve, {method}"] = (_loop(napose.solve, P, D, K=_K, method=method), len(P))
         calls[f"napose.solve_batch, {method}, per pose"] = _batch(P, D, method=method)
+    calls[_ESTIMATE] = (_loop(napose.estimate, P, D, camera_or_K=_K, **_ONE_TRIAL), len(P))
+    calls[f"{_ESTIMATE_BATCH}, per pose"] = (
+        lambda: napose.estimate_batch(P, D, _K, threads=1, **_ONE_TRIAL), len(P))
     return calls
+
+
+def _empty(*_args, **_options) -> None:
+    """What the loop of the calls costs by itself."""
 
 
 def _noop_calls(P: np.ndarray, D: np.ndarray) -> dict[str, tuple[Callable, int]]:
@@ -91,6 +103,7 @@ def _noop_calls(P: np.ndarray, D: np.ndarray) -> dict[str, tuple[Callable, int]]
     B = len(P)
     bearings = np.concatenate([D, np.ones(D.shape[:2] + (1,))], axis=2)
     return {
+        "an empty function, the same loop": (_loop(_empty, P, D, K=_K), B),
         "napose.solve": (_loop(napose.solve, P, D, K=_K), B),
         "napose.solve, no K": (_loop(napose.solve, P, D), B),
         "napose.solve_bearings": (_loop(napose.solve_bearings, P, bearings), B),
@@ -112,16 +125,19 @@ def _field_calls(result: napose.PoseResult, count: int) -> dict[str, tuple[Calla
 
 def _throughput(P: np.ndarray, D: np.ndarray, method: str, repeats: int = 5) -> list[dict]:
     """solve_batch's poses per second (median wall-clock time of `repeats` calls) on 1 and 2
-    threads."""
+    threads, and the CPU time of the process per pose (all threads: what the threads add to the
+    work, also when a loaded machine gives them no free core)."""
     rows = []
     for threads in (1, 2):
-        seconds = []
+        seconds, cpu_seconds = [], []
         for _ in range(repeats):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             napose.solve_batch(P, D, _K, method=method, threads=threads)
             seconds.append(time.perf_counter() - start)
+            cpu_seconds.append(time.process_time() - start_cpu)
         rows.append({"method": method, "threads": threads,
-                     "poses_per_second": len(P) / float(np.median(seconds))})
+                     "poses_per_second": len(P) / float(np.median(seconds)),
+                     "cpu_us_per_pose": float(np.median(cpu_seconds)) / len(P) * 1e6})
     return rows
 
 
@@ -144,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
     solve_us = _median_us(_calls(P, D, args.methods), args.rounds)
     overhead_us = {method: solve_us[f"napose.solve, {method}"]
                    - solve_us[f"napose.solve_batch, {method}, per pose"] for method in args.methods}
+    overhead_us["estimate"] = solve_us[_ESTIMATE] - solve_us[f"{_ESTIMATE_BATCH}, per pose"]
     noop_us = _median_us(_noop_calls(P[:, :3].copy(), D[:, :3].copy()), args.rounds)
     field_us = _median_us(_field_calls(napose.solve(P[0], D[0], _K), args.problems), args.rounds)
     Pb, Db = _stack([random_scene(rng, args.points, _NOISE_PX) for _ in range(args.batch_size)])
@@ -154,9 +171,10 @@ def run(args: argparse.Namespace) -> int:
            + [(f"call overhead, {method}", f"{us:.3f}") for method, us in overhead_us.items()])
     _print("3 points (too_few_points): median CPU us per call", [(k, f"{v:.3f}") for k, v in noop_us.items()])
     _print("reading a PoseResult: median CPU us per read", [(k, f"{v:.3f}") for k, v in field_us.items()])
-    _print(f"napose.solve_batch, n = {args.points}, {args.batch_size} problems: poses / s (wall-clock)",
-           [(f"{row['method']}, {row['threads']} thread(s)", f"{row['poses_per_second']:,.0f}")
-            for row in throughput])
+    _print(f"napose.solve_batch, n = {args.points}, {args.batch_size} problems: poses / s "
+           "(wall-clock), process CPU us per pose",
+           [(f"{row['method']}, {row['threads']} thread(s)",
+             f"{row['poses_per_second']:>10,.0f}  {row['cpu_us_per_pose']:.3f}") for row in throughput])
     if args.json:
         report = {
             "command": command_line(args),
