@@ -17,7 +17,8 @@ import numpy as np
 
 from napose import _core
 from napose._core import LOSSES, METHODS, STATUSES, Camera, PoseResult, RefineResult, RobustResult
-from napose.batch import BatchResult, solve_batch
+from napose._options import check_robust_integers
+from napose.batch import BatchResult, EstimateBatchResult, estimate_batch, solve_batch
 
 __version__ = _version("napose")
 
@@ -27,11 +28,13 @@ __all__ = [
     "STATUSES",
     "BatchResult",
     "Camera",
+    "EstimateBatchResult",
     "PoseResult",
     "RefineResult",
     "RobustResult",
     "__version__",
     "estimate",
+    "estimate_batch",
     "estimate_bearings",
     "refine",
     "refine_bearings",
@@ -45,9 +48,12 @@ _REAL_KINDS = "iuf"
 
 
 def _as_float64(value, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """``value`` as a C-contiguous float64 array of the given shape (a leading None: any length).
+    """``value`` as a C-contiguous float64 array of the given shape (a leading None: any length),
+    or a ValueError naming the argument.
 
-    Returns the input itself when it already is such an array (no copy).
+    Returns the input itself when it already is such an array (no copy). The C++ functions that
+    take arrays as Python objects read such arrays directly and call this for anything else
+    (src/bindings/input_array.hpp).
     """
     if type(value) is np.ndarray:
         array = value
@@ -127,6 +133,8 @@ def solve(
     Arrays that are already C-contiguous float64 are read in place, without a copy; the solve
     itself runs with the GIL released.
     """
+    if refine is None and (K is None or type(K) is np.ndarray):  # the common call: all in C++
+        return _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
     _check_refine(refine)
     object_points = _as_float64(object_points, "object_points", (None, 3))
     image_points = _as_float64(image_points, "image_points", (None, 2))
@@ -209,14 +217,14 @@ def solve_bearings(
     Arrays that are already C-contiguous float64 are read in place, without a copy; the solve
     itself runs with the GIL released.
     """
+    if refine is None:  # all of it in C++
+        return _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
     _check_refine(refine)
     object_points = _as_float64(object_points, "object_points", (None, 3))
     bearings = _as_float64(bearings, "bearings", (None, 3))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
     result = _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
-    if refine is None:
-        return result
     return _core.refine_bearings(object_points, bearings, result.R, result.t, weights,
                                  start=result)
 
@@ -230,12 +238,7 @@ def _robust_arguments(object_points, points, name, weights, confidence, min_tria
     points = _as_float64(points, name, (None, 2 if name == "image_points" else 3))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
-    for name, value in (("min_trials", min_trials), ("max_trials", max_trials),
-                        ("min_inliers", min_inliers), ("seed", seed)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ValueError(f"{name}: must be an integer, got {value!r}")
-    if not 0 <= seed < 2**64:
-        raise ValueError(f"seed: must lie in [0, 2**64), got {seed}")
+    check_robust_integers(min_trials, max_trials, min_inliers, seed)
     if not (isinstance(refine, (bool, np.bool_)) or (isinstance(refine, str) and refine == "ml")):
         raise ValueError(f"refine: must be True, False or 'ml', got {refine!r}")
     return (object_points, points, weights, float(confidence), int(min_trials), int(max_trials),
@@ -319,10 +322,10 @@ def estimate(
         K = _as_float64(camera_or_K, "K", (3, 3))
         result = _core.estimate(object_points, image_points, K, weights, float(max_error_px),
                                 *options)
-        if not isinstance(camera, Camera):
-            camera = Camera.from_K(K)
     if refine != "ml" or not result.success:
         return result
+    if not isinstance(camera, Camera):
+        camera = Camera.from_K(K)
     inlier_weights = np.asarray(result.inlier_mask, dtype=np.float64)
     if weights is not None:
         inlier_weights *= weights
