@@ -1,8 +1,9 @@
 // napose/estimate.hpp: robust pose estimation from correspondences with outliers: LO-MSAC
 // (Torr and Zisserman's MSAC score, Chum, Matas and Kittler's local optimization) with the P3P
-// minimal solver (p3p.hpp) for the hypotheses and napose's own non-minimal solver on the inliers:
-// Theorem 6 started from the hypothesis for the local optimization, solve() (kAuto: Theorem 5 or
-// its planar form, then Theorem 6, from every start) for the final refinement.
+// minimal solver (p3p.hpp) for the hypotheses, napose's own non-minimal solver on the inliers
+// (Theorem 6 started from the hypothesis) for the local optimization, and a final refinement on the
+// inliers: by default the maximum-likelihood pose (ml_refine.hpp: least squares on the reprojection
+// errors), or solve() (kAuto: Theorem 5 or its planar form, then Theorem 6, from every start).
 //
 // Score (MSAC): sum over the points of positive weight of min(e_i^2, T^2), T the threshold; the
 // hypothesis of least score wins. A point is an inlier when e_i < T and it lies in front of the
@@ -24,19 +25,40 @@
 // the score falls (at most kMaxLocalSteps times; one Theorem 6 run costs one pass over the points
 // for the moments, and its start is already near the minimum). The loop stops after
 //   k = log(1 - confidence) / log(1 - eps^3) trials, eps = inliers / points of positive weight,
-// bounded by [min_trials, max_trials]. The final refinement (options.refine) is solve() on the
-// inliers of the best pose, then Theorem 6 again while the inliers change (refine_on_inliers()).
+// bounded by [min_trials, max_trials]. The final refinement (options.final_refinement), on the
+// inliers of the best pose, repeated from the pose reached while the inlier set changes (at most
+// kMaxRefineSteps times):
+//   - kMl (default): Levenberg-Marquardt on sum_i w_i |r_i|^2 over the inliers (ml_refine.hpp,
+//     squared loss) from the best pose, r_i the residual whose norm is e_i: K2 (P2 X_i / z_i - d_i)
+//     in pixels (pinhole, exact); J_i X_i / (b_i . X_i) in pixels to first order (bearings with
+//     Jacobians); the tangent-plane residual E_i^T X_i / (b_i . X_i), radians to first order
+//     (bearings without). With Gaussian image noise this is the maximum-likelihood pose on the
+//     inliers it reports (ml_on_inliers());
+//   - kObjectSpace: solve() on the inliers, then Theorem 6 from the pose reached: the pose of
+//     least J (eq. 4 of the paper) on its inliers (refine_on_inliers());
+//   - kNone: the best locally optimized pose.
 //
-// Success: at least options.min_inliers inliers (default 6: the fewest that solve() takes on a
-// non-planar object; P3P's 3 points always fit their own hypothesis exactly, so a consensus of 3 or
-// 4 means nothing) and a pose that solve() accepted. Otherwise the status is kTooFewPoints (too few
-// inliers) or the solve's status. With many outliers spread uniformly over the image, a random
-// hypothesis gathers about n pi T^2 / (image area) chance inliers; raise min_inliers when that
-// approaches it.
+// Success: at least options.min_inliers inliers and a pose that the final refinement accepted
+// (solve()'s status; ml_refine()'s kOk). Otherwise the status is kTooFewPoints (too few inliers)
+// or the refinement's status.
+//
+// min_inliers (default 6). P3P's 3 points always fit their own hypothesis exactly, so a consensus
+// must exceed 3 plus what chance adds: a hypothesis from 3 outliers gathers about
+// lambda = (m - 3) pi T^2 / A chance inliers (A the image area the outliers spread over), the best
+// of the max_trials hypotheses of a search that finds no true pose the largest c with
+// max_trials P(Poisson(lambda) >= c) near 1, and the local optimization one or two more. Measured
+// (`napose bench robust`, docs/robust.md; outliers uniform over 640 x 480 px, T = 4 px, 100 scenes
+// per row), the share of pure-outlier scenes claimed a success with min_inliers 4 / 5 / 6:
+// n = 50: 1.00 / 0.04 / 0; n = 200: 1.00 / 0.78 / 0; n = 1000: 1.00 / 1.00 / 0.44; n = 2000:
+// 1.00 / 1.00 / 0.97; the most inliers chance gathered in those scenes: 5 (n = 50 and 200), 7
+// (n = 1000), 9 (n = 2000). No fixed value is right for every density: 6 is the smallest with no
+// false success up to lambda ~ 0.03 (n = 200 here); denser outliers need more (8 at n = 1000,
+// 10 at n = 2000 here), which users set.
 //
 // Preconditions: validate(c) and validate(options) hold; inlier_mask has room for c.n entries.
 // Memory: a RobustWorkspace holds every per-point buffer; it is sized once per call (no allocation
-// at all when it is already large enough) and nothing is allocated in the trial loop. No exceptions.
+// at all when it is already large enough); nothing is allocated in the trial loop nor in the final
+// refinement (ml_refine() and solve() work in fixed-size sums). No exceptions.
 #pragma once
 
 #include <array>
@@ -48,8 +70,10 @@
 
 #include <Eigen/Core>
 
+#include "napose/camera.hpp"
 #include "napose/correspondences.hpp"
 #include "napose/cost.hpp"
+#include "napose/ml_refine.hpp"
 #include "napose/p3p.hpp"
 #include "napose/pose.hpp"
 #include "napose/solve.hpp"
@@ -57,6 +81,18 @@
 #include "napose/validate.hpp"
 
 namespace napose {
+
+// The final refinement of estimate() (see the top of this file).
+enum class FinalRefinement : std::uint8_t { kNone = 0, kObjectSpace, kMl };
+
+constexpr const char* to_string(FinalRefinement refinement) {
+  switch (refinement) {
+    case FinalRefinement::kNone: return "none";
+    case FinalRefinement::kObjectSpace: return "object_space";
+    case FinalRefinement::kMl: return "ml";
+  }
+  return "unknown";
+}
 
 struct RobustOptions {
   double max_error_px = 4.0;     // inlier threshold in pixels (pinhole K, or bearings with Jacobians)
@@ -66,12 +102,13 @@ struct RobustOptions {
   int max_trials = 10000;        // ... and at most (>= min_trials)
   int min_inliers = 6;           // fewer inliers: no success (see the top of this file)
   std::uint64_t seed = 0;        // of the sampler: the same seed gives the same answer
-  bool refine = true;            // final refinement on the inliers (refine_on_inliers())
+  FinalRefinement final_refinement = FinalRefinement::kMl;  // on the inliers of the best pose
 };
 
 // Local optimization: Theorem 6 on the inliers, at most this many times per new best hypothesis.
 constexpr int kMaxLocalSteps = 4;
-// Final refinement: Theorem 6 again while the number of inliers changes, at most this many times.
+// Final refinement: again from the pose reached while the inlier set changes, at most this many
+// times in all.
 constexpr int kMaxRefineSteps = 4;
 
 // The threshold in use is named by `angular` (max_error_rad) or not (max_error_px); the other is not
@@ -85,12 +122,17 @@ inline std::optional<InputError> validate(const RobustOptions& o, bool angular) 
   if (o.min_trials < 1) return InputError{"min_trials", "must be >= 1", -1};
   if (o.max_trials < o.min_trials) return InputError{"max_trials", "must be >= min_trials", -1};
   if (o.min_inliers < 3) return InputError{"min_inliers", "must be >= 3", -1};
+  if (o.final_refinement != FinalRefinement::kNone && o.final_refinement != FinalRefinement::kObjectSpace &&
+      o.final_refinement != FinalRefinement::kMl)
+    return InputError{"final_refinement", "must be none, object_space or ml", -1};
   return std::nullopt;
 }
 
 struct RobustResult {
   // The pose cam_from_world; status kOk only on success (see the top of this file). cost and
-  // reprojection_rms are over the inliers (pixels for the pixel errors, radians for bearings).
+  // reprojection_rms are over the inliers (pixels for the pixel errors, radians for bearings);
+  // iterations are the final refinement's (Theorem 6 updates for kObjectSpace, Levenberg-Marquardt
+  // steps tried for kMl, 0 for kNone).
   PoseResult pose;
   int num_inliers = 0;
   int num_trials = 0;          // samples drawn, degenerate ones included
@@ -102,7 +144,7 @@ struct RobustResult {
 
 // Per-point buffers of estimate(), reused across calls.
 struct RobustWorkspace {
-  std::vector<double> points2;    // n x 2: normalized image points (pinhole)
+  std::vector<double> points2;    // n x 2: image points K2 d_i (pinhole)
   std::vector<double> bearings;   // n x 3: unit bearings (bearings)
   std::vector<double> weights;    // n: w_i times the current inlier mask
   std::vector<int> candidates;    // the points of positive weight, sampled from
@@ -147,21 +189,45 @@ class Sampler {
   std::array<std::uint64_t, 4> s_;
 };
 
-// Pinhole: normalized image points, exact pixel errors through K2.
+// Pinhole: the image points as q_i = K2 d_i (pixels less the principal point; view.normalization
+// maps them back to d_i), so that the pixel error is K2 P2 X_i / z_i - q_i, exactly, and the
+// maximum-likelihood refinement is ml_refine() through the pinhole camera (K2, no principal point).
 struct PinholeProblem {
-  Correspondences view;  // image points normalized (ws.points2), weights ws.weights, K2 kept
+  Correspondences view;  // image points q_i (ws.points2), weights ws.weights
   const double* user_weights;
-  Eigen::Matrix2d K2;
+  Camera camera;  // pinhole, fx, fy, skew of K2, cx = cy = 0
 
   Eigen::Vector3d p(int i) const { return view.p(i); }
-  Eigen::Vector3d bearing(int i) const {
-    return Eigen::Vector3d(view.image_points[2 * i], view.image_points[2 * i + 1], 1.0).normalized();
-  }
+  Eigen::Vector3d bearing(int i) const { return view.d(i).homogeneous().normalized(); }
   double squared_error(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, int i) const {
     const Eigen::Vector3d X = R * view.p(i) + t;
     if (!(X.z() > 0.0)) return std::numeric_limits<double>::infinity();
-    const Eigen::Vector2d e(X.x() / X.z() - view.image_points[2 * i], X.y() / X.z() - view.image_points[2 * i + 1]);
-    return (K2 * e).squaredNorm();
+    const Eigen::Map<const Eigen::Vector2d> q(view.image_points + 2 * i);
+    return (view.normalization.K2 * (X.head<2>() / X.z()) - q).squaredNorm();
+  }
+  // The pixel residuals K2 P2 X_i / z_i - q_i over the points of positive weight in the view.
+  MlRefineResult ml_refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
+    return napose::ml_refine(view, camera, R, t);
+  }
+};
+
+// The first-order pixel residual of a bearing through the camera's Jacobian J_i (2x3) at b_i:
+// r_i = J_i X_i / (b_i . X_i) (J_i b_i = 0, so this is J_i (X_i / (b_i . X_i) - b_i)), and
+// d r_i / dX = (J_i - r_i b_i^T) / (b_i . X_i). False when the point is not in front (b_i . X_i <= 0).
+// The Residual interface of ml_refine.hpp.
+struct JacobianPixelResidual {
+  const BearingCorrespondences& view;  // unit bearings, identity frame
+  const double* jacobians;             // n x 6 (2x3 row-major)
+
+  bool operator()(int i, const Eigen::Vector3d& X, Eigen::Vector2d* r,
+                  Eigen::Matrix<double, 2, 3>* dr_dX) const {
+    const Eigen::Map<const Eigen::Vector3d> b(view.bearings + 3 * i);
+    const double along = b.dot(X);
+    if (!(along > 0.0)) return false;
+    const Eigen::Map<const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians + 6 * i);
+    *r = J * X / along;
+    if (dr_dX) *dr_dX = (J - *r * b.transpose()) / along;
+    return r->allFinite();
   }
 };
 
@@ -181,6 +247,13 @@ struct BearingProblem {
     if (!jacobians) return 2.0 - 2.0 * along / std::sqrt(X2);
     const Eigen::Map<const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians + 6 * i);
     return (J * X).squaredNorm() / X2;
+  }
+  // The first-order pixel residuals (with Jacobians), else the tangent-plane residuals
+  // (ml_refine.hpp), over the points of positive weight in the view.
+  MlRefineResult ml_refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
+    if (jacobians)
+      return ml_detail::refine(view, JacobianPixelResidual{view, jacobians}, R, t, MlRefineOptions{});
+    return napose::ml_refine(view, R, t);
   }
 };
 
@@ -203,18 +276,21 @@ double score(const Problem& problem, const Eigen::Matrix3d& R, const Eigen::Vect
 }
 
 // Writes the inlier mask of (R, t) and the weights w_i mask_i into the problem's view; returns the
-// inlier count.
+// inlier count, and in *changed (if given) whether the mask differs from the one it overwrote.
 template <class Problem>
 int mark_inliers(const Problem& problem, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, double T2,
-                 std::uint8_t* mask, double* weights) {
+                 std::uint8_t* mask, double* weights, bool* changed = nullptr) {
   int count = 0;
+  bool differs = false;
   for (int i = 0; i < problem.view.n; ++i) {
     const double w = user_weight(problem, i);
     const bool inlier = w > 0.0 && problem.squared_error(R, t, i) < T2;
+    differs |= mask[i] != static_cast<std::uint8_t>(inlier);
     mask[i] = inlier;
     weights[i] = inlier ? w : 0.0;
     count += inlier;
   }
+  if (changed) *changed = differs;
   return count;
 }
 
@@ -223,8 +299,8 @@ struct Best {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   double score = std::numeric_limits<double>::infinity();
   int num_inliers = 0;
-  Status status = Status::kOk;  // of the final solve() (kOk for P3P and the local optimization)
-  int iterations = 0;           // the final solve()'s Theorem 6 updates
+  Status status = Status::kOk;  // of the final refinement (kOk for P3P and the local optimization)
+  int iterations = 0;           // the final refinement's (RobustResult::pose)
   int total_iterations = 0;
 };
 
@@ -280,10 +356,9 @@ bool improve_locally(const Problem& problem, double T2, std::uint8_t* mask, doub
   return true;
 }
 
-// The final refinement: solve() (kAuto: every start, so no local minimum near the hypothesis is
-// taken for the best) on the inliers of the best pose, then, while the number of inliers changes,
-// Theorem 6 on the new inliers from the pose reached. It is one function so that another
-// refinement (maximum likelihood) can take its place.
+// The kObjectSpace final refinement: solve() (kAuto: every start, so no local minimum near the
+// hypothesis is taken for the best) on the inliers of the best pose, then, while the number of
+// inliers changes, Theorem 6 on the new inliers from the pose reached.
 template <class Problem>
 void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
   const PoseResult r = napose::solve(problem.view, SolveOptions{});
@@ -300,6 +375,28 @@ void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, do
     best->score = score(problem, best->R, best->t, T2, std::numeric_limits<double>::infinity());
     best->num_inliers = mark_inliers(problem, best->R, best->t, T2, mask, weights);
     if (best->num_inliers == before || !theorem6_from(problem.view, best->R, &best->R, &best->t)) return;
+  }
+}
+
+// The kMl final refinement: the maximum-likelihood pose on the inliers of the best pose
+// (problem.ml_refine() from it), then the inliers of that pose; again from the pose reached while
+// the inlier set changes, at most kMaxRefineSteps times (after the last one the pose is the optimum
+// on the inlier set before). A refinement that ends in another status than kOk ends it with that
+// status (kNotConverged: its pose is kept; kDegenerate: the inliers do not determine the pose).
+template <class Problem>
+void ml_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
+  for (int step = 0; step < kMaxRefineSteps; ++step) {
+    const MlRefineResult r = problem.ml_refine(best->R, best->t);
+    best->iterations += r.iterations;
+    best->total_iterations = best->iterations;
+    best->status = r.status;
+    if (r.status != Status::kOk && r.status != Status::kNotConverged) return;
+    best->R = r.R;
+    best->t = r.t;
+    bool changed = false;
+    best->num_inliers = mark_inliers(problem, best->R, best->t, T2, mask, weights, &changed);
+    best->score = score(problem, best->R, best->t, T2, std::numeric_limits<double>::infinity());
+    if (!changed || r.status != Status::kOk) return;
   }
 }
 
@@ -367,7 +464,10 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
     result.num_inliers = best.num_inliers;  // as the mask marks them
     return result;
   }
-  if (options.refine) refine_on_inliers(problem, T2, inlier_mask, weights, &best);
+  if (options.final_refinement == FinalRefinement::kObjectSpace)
+    refine_on_inliers(problem, T2, inlier_mask, weights, &best);
+  else if (options.final_refinement == FinalRefinement::kMl)
+    ml_on_inliers(problem, T2, inlier_mask, weights, &best);
 
   // The pose with its cost and reprojection error over the inliers (the weights in the view).
   result.pose = detail::finish(problem.view, best.R, best.t, Method::kAuto, best.status, best.iterations);
@@ -385,15 +485,18 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
 inline RobustResult estimate(const Correspondences& c, const RobustOptions& options, RobustWorkspace* ws,
                              std::uint8_t* inlier_mask) {
   ws->resize(c.n, true);
-  for (int i = 0; i < c.n; ++i) Eigen::Map<Eigen::Vector2d>(ws->points2.data() + 2 * i) = c.d(i);
+  const Eigen::Matrix2d& K2 = c.normalization.K2;
+  for (int i = 0; i < c.n; ++i) Eigen::Map<Eigen::Vector2d>(ws->points2.data() + 2 * i) = K2 * c.d(i);
   estimate_detail::PinholeProblem problem;
   problem.view = c;
   problem.view.image_points = ws->points2.data();
   problem.view.weights = ws->weights.data();
-  problem.view.normalization.A.setIdentity();
+  problem.view.normalization.A = K2.inverse();
   problem.view.normalization.b.setZero();
   problem.user_weights = c.weights;
-  problem.K2 = c.normalization.K2;
+  problem.camera.fx = K2(0, 0);
+  problem.camera.skew = K2(0, 1);
+  problem.camera.fy = K2(1, 1);
   return estimate_detail::run(problem, options, options.max_error_px, ws, inlier_mask);
 }
 

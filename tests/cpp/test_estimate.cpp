@@ -1,6 +1,7 @@
 // LO-MSAC (estimate.hpp): the pose through 50 % outliers (general and planar objects, pixels and
-// bearings), the inlier mask, determinism, failure on pure outliers and degenerate objects, option
-// checks, and no heap allocation once the workspace is sized.
+// bearings), the inlier mask, the maximum-likelihood final refinement, determinism, failure on pure
+// outliers and degenerate objects, option checks, and no heap allocation once the workspace is
+// sized.
 #include <doctest/doctest.h>
 
 #include <cstdint>
@@ -50,6 +51,35 @@ PixelScene pixel_scene(Rng& rng, int n, double outlier_ratio, bool planar) {
 
 double degrees(double radians) { return radians * 180.0 / 3.14159265358979323846; }
 
+// sum |u_i - project(K, R p_i + t)|^2 in pixels over the points with mask_i set.
+double pixel_cost(const Scene& s, const std::vector<std::uint8_t>& mask, const Eigen::Matrix3d& R,
+                  const Eigen::Vector3d& t) {
+  const napose::Correspondences c = s.view();
+  const Eigen::Matrix2d K2 = c.normalization.K2;
+  double sum = 0.0;
+  for (int i = 0; i < c.n; ++i) {
+    if (!mask[i]) continue;
+    const Eigen::Vector3d X = R * c.p(i) + t;
+    sum += (K2 * (X.head<2>() / X.z() - c.d(i))).squaredNorm();
+  }
+  return sum;
+}
+
+// sum |E_i^T X_i / (b_i . X_i)|^2 (ml_refine.hpp's tangent-plane residuals) over the points of
+// positive weight.
+double tangent_cost(const napose::BearingCorrespondences& c, const Eigen::Matrix3d& R,
+                    const Eigen::Vector3d& t) {
+  const napose::ml_detail::BearingResidual residual{c};
+  double sum = 0.0;
+  for (int i = 0; i < c.n; ++i) {
+    if (c.w(i) == 0.0) continue;
+    Eigen::Vector2d r;
+    REQUIRE(residual(i, R * c.p(i) + t, &r, nullptr));
+    sum += r.squaredNorm();
+  }
+  return sum;
+}
+
 }  // namespace
 
 TEST_CASE("estimate: the pose through 50 % outliers, with the right inliers") {
@@ -85,6 +115,61 @@ TEST_CASE("estimate: the pose through 50 % outliers, with the right inliers") {
   }
 }
 
+TEST_CASE("estimate: the default final refinement is the maximum-likelihood pose on the inliers") {
+  Rng rng(7);
+  for (bool planar : {false, true}) {
+    for (int trial = 0; trial < 5; ++trial) {
+      const PixelScene s = pixel_scene(rng, 200, 0.5, planar);
+      napose::RobustWorkspace ws;
+      std::vector<std::uint8_t> mask(200), mask_object_space(200), mask_none(200);
+      napose::RobustOptions options;
+      CHECK(options.final_refinement == napose::FinalRefinement::kMl);
+      const napose::RobustResult ml = napose::estimate(s.scene.view(), options, &ws, mask.data());
+      options.final_refinement = napose::FinalRefinement::kObjectSpace;
+      const napose::RobustResult object_space =
+          napose::estimate(s.scene.view(), options, &ws, mask_object_space.data());
+      options.final_refinement = napose::FinalRefinement::kNone;
+      const napose::RobustResult none = napose::estimate(s.scene.view(), options, &ws, mask_none.data());
+      CAPTURE(planar);
+      CAPTURE(trial);
+      REQUIRE(ml.success());
+      REQUIRE(object_space.success());
+      REQUIRE(none.success());
+      CHECK(degrees(rotation_error(ml.pose.R, s.scene.R)) < 0.5);
+      CHECK(ml.pose.iterations > 0);
+      // On its own inliers, the ML pose has a pixel cost no higher than the other poses'.
+      const double cost = pixel_cost(s.scene, mask, ml.pose.R, ml.pose.t);
+      CHECK(cost <= pixel_cost(s.scene, mask, object_space.pose.R, object_space.pose.t) * (1.0 + 1e-12));
+      CHECK(cost <= pixel_cost(s.scene, mask, none.pose.R, none.pose.t) * (1.0 + 1e-12));
+      // ... and it is a minimum there: ml_refine() from it on those inliers does not move it.
+      napose::Correspondences inliers = s.scene.view();
+      std::vector<double> weights(mask.begin(), mask.end());
+      inliers.weights = weights.data();
+      napose::Camera camera;
+      REQUIRE_FALSE(napose::make_camera(napose::Camera::Model::kPinhole, 800.0, 800.0, 320.0, 240.0, 0.0,
+                                        nullptr, 0, &camera));
+      std::vector<double> pixels(400);
+      for (int i = 0; i < 200; ++i)
+        Eigen::Map<Eigen::Vector2d>(pixels.data() + 2 * i) =
+            800.0 * inliers.d(i) + Eigen::Vector2d(320.0, 240.0);
+      inliers.image_points = pixels.data();
+      const napose::MlRefineResult again = napose::ml_refine(inliers, camera, ml.pose.R, ml.pose.t);
+      REQUIRE(again.success());
+      CHECK(degrees(rotation_error(again.R, ml.pose.R)) < 1e-6);
+      CHECK(relative_error(again.t, ml.pose.t) < 1e-8);
+      // The mask is the inliers of the returned pose.
+      int counted = 0;
+      for (int i = 0; i < 200; ++i) {
+        const Eigen::Vector3d X = ml.pose.R * inliers.p(i) + ml.pose.t;
+        const double e = (800.0 * X.head<2>() / X.z() - 800.0 * inliers.d(i)).norm();
+        CHECK(mask[i] == static_cast<std::uint8_t>(X.z() > 0.0 && e < 4.0));
+        counted += mask[i];
+      }
+      CHECK(counted == ml.num_inliers);
+    }
+  }
+}
+
 TEST_CASE("estimate: bearings with an angular threshold") {
   Rng rng(9);
   const PixelScene s = pixel_scene(rng, 300, 0.5, false);
@@ -107,6 +192,21 @@ TEST_CASE("estimate: bearings with an angular threshold") {
   int wrong = 0;
   for (int i = 0; i < 300; ++i) wrong += s.is_outlier[i] != 1 - mask[i];
   CHECK(wrong <= 4);
+  // The default final refinement: the minimum of the tangent-plane residuals on the inliers.
+  std::vector<double> weights(mask.begin(), mask.end());
+  napose::BearingCorrespondences inliers = c;
+  inliers.weights = weights.data();
+  const napose::MlRefineResult again = napose::ml_refine(inliers, r.pose.R, r.pose.t);
+  REQUIRE(again.success());
+  CHECK(degrees(rotation_error(again.R, r.pose.R)) < 1e-6);
+  CHECK(relative_error(again.t, r.pose.t) < 1e-8);
+  options.final_refinement = napose::FinalRefinement::kObjectSpace;
+  std::vector<std::uint8_t> mask_object_space(300);
+  const napose::RobustResult object_space =
+      napose::estimate(c, nullptr, options, &ws, mask_object_space.data());
+  REQUIRE(object_space.success());
+  CHECK(tangent_cost(inliers, r.pose.R, r.pose.t) <=
+        tangent_cost(inliers, object_space.pose.R, object_space.pose.t) * (1.0 + 1e-12));
 }
 
 TEST_CASE("estimate: the same seed gives the same answer") {
@@ -199,6 +299,14 @@ TEST_CASE("estimate: options are checked") {
   o = {};
   o.min_inliers = 2;
   CHECK(std::string(napose::validate(o, false)->argument) == "min_inliers");
+  o = {};
+  o.final_refinement = static_cast<napose::FinalRefinement>(3);
+  CHECK(std::string(napose::validate(o, false)->argument) == "final_refinement");
+  for (napose::FinalRefinement f : {napose::FinalRefinement::kNone, napose::FinalRefinement::kObjectSpace,
+                                    napose::FinalRefinement::kMl}) {
+    o.final_refinement = f;
+    CHECK_FALSE(napose::validate(o, false));
+  }
 }
 
 TEST_CASE("estimate allocates nothing once its workspace is sized") {
@@ -210,6 +318,8 @@ TEST_CASE("estimate allocates nothing once its workspace is sized") {
   napose::estimate(s.scene.view(), options, &ws, mask.data());  // sizes the workspace
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     options.seed = seed;
+    options.final_refinement =
+        seed == 2u ? napose::FinalRefinement::kObjectSpace : napose::FinalRefinement::kMl;
     const long before = g_new_calls.load();
     Eigen::internal::set_is_malloc_allowed(false);
     const napose::RobustResult r = napose::estimate(s.scene.view(), options, &ws, mask.data());
