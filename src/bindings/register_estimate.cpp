@@ -4,12 +4,14 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/string_view.h>
 
 #include "bindings.hpp"
 #include "napose/camera.hpp"
@@ -43,8 +45,24 @@ struct MaskBuffer {
   }
 };
 
+constexpr FinalRefinement kFinalRefinements[] = {FinalRefinement::kNone, FinalRefinement::kObjectSpace,
+                                                FinalRefinement::kMl};
+
+FinalRefinement parse_final_refinement(std::string_view name) {
+  std::string names;
+  for (FinalRefinement refinement : kFinalRefinements) {
+    if (name == to_string(refinement)) return refinement;
+    names += names.empty() ? "" : ", ";
+    names += to_string(refinement);
+  }
+  throw nb::value_error(("final_refinement: unknown final refinement '" + std::string(name) +
+                         "' (expected one of " + names + ")")
+                            .c_str());
+}
+
 RobustOptions make_options(double max_error, bool angular, double confidence, int min_trials,
-                           int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
+                           int max_trials, int min_inliers, std::uint64_t seed,
+                           std::string_view final_refinement) {
   RobustOptions o;
   (angular ? o.max_error_rad : o.max_error_px) = max_error;
   o.confidence = confidence;
@@ -52,7 +70,7 @@ RobustOptions make_options(double max_error, bool angular, double confidence, in
   o.max_trials = max_trials;
   o.min_inliers = min_inliers;
   o.seed = seed;
-  o.refine = refine;
+  o.final_refinement = parse_final_refinement(final_refinement);
   if (const auto error = validate(o, angular)) raise_input_error(*error);
   return o;
 }
@@ -82,9 +100,11 @@ PyRobustResult validated_estimate(const View& c, const Run& run) {
 
 PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& image_points, const Intrinsics& K,
                         const std::optional<Weights>& weights, double max_error_px, double confidence,
-                        int min_trials, int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
+                        int min_trials, int max_trials, int min_inliers, std::uint64_t seed,
+                        std::string_view final_refinement) {
   const RobustOptions options =
-      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
+      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
+                   final_refinement);
   Correspondences c = make_correspondences(object_points, image_points, weights);
   const Eigen::Matrix3d intrinsics = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K.data());
   if (const auto error = validate_intrinsics(intrinsics)) raise_input_error(*error);
@@ -100,9 +120,10 @@ PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& im
 PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
                                const Camera& camera, const std::optional<Weights>& weights,
                                double max_error_px, double confidence, int min_trials, int max_trials,
-                               int min_inliers, std::uint64_t seed, bool refine) {
+                               int min_inliers, std::uint64_t seed, std::string_view final_refinement) {
   const RobustOptions options =
-      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
+      make_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
+                   final_refinement);
   Correspondences c = make_correspondences(object_points, image_points, weights);
   require_three(c.n);
   if (const auto error = validate(c)) raise_input_error(*error);
@@ -150,9 +171,11 @@ PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoi
 
 PyRobustResult estimate_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
                                  const std::optional<Weights>& weights, double max_error_rad, double confidence,
-                                 int min_trials, int max_trials, int min_inliers, std::uint64_t seed, bool refine) {
+                                 int min_trials, int max_trials, int min_inliers, std::uint64_t seed,
+                                 std::string_view final_refinement) {
   const RobustOptions options =
-      make_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed, refine);
+      make_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed,
+                   final_refinement);
   const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
   return validated_estimate(c, [&](const BearingCorrespondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
     return napose::estimate(view, nullptr, options, ws, mask);
@@ -180,15 +203,15 @@ void register_estimate(nb::module_& m) {
 
   m.def("estimate", &estimate, nb::arg("object_points"), nb::arg("image_points"), nb::arg("K"),
         nb::arg("weights").none(), nb::arg("max_error_px"), nb::arg("confidence"), nb::arg("min_trials"),
-        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("refine"),
+        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("final_refinement"),
         "Robust pose from pixels of a pinhole K; see napose.estimate().");
   m.def("estimate_camera", &estimate_camera, nb::arg("object_points"), nb::arg("image_points"),
         nb::arg("camera"), nb::arg("weights").none(), nb::arg("max_error_px"), nb::arg("confidence"),
         nb::arg("min_trials"), nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"),
-        nb::arg("refine"), "Robust pose from pixels of a napose.Camera; see napose.estimate().");
+        nb::arg("final_refinement"), "Robust pose from pixels of a napose.Camera; see napose.estimate().");
   m.def("estimate_bearings", &estimate_bearings, nb::arg("object_points"), nb::arg("bearings"),
         nb::arg("weights").none(), nb::arg("max_error_rad"), nb::arg("confidence"), nb::arg("min_trials"),
-        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("refine"),
+        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("final_refinement"),
         "Robust pose from object points and bearings; see napose.estimate_bearings().");
 }
 

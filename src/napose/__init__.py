@@ -221,6 +221,10 @@ def solve_bearings(
                                  start=result)
 
 
+# The final refinements of estimate() in C++ (RobustOptions::final_refinement), by refine= name.
+_FINAL_REFINEMENTS = ("ml", "object_space", "none")
+
+
 def _robust_arguments(object_points, points, name, weights, confidence, min_trials, max_trials,
                       min_inliers, seed, refine) -> tuple:
     """The arrays (object points, image points or bearings, weights) and the options of
@@ -236,10 +240,15 @@ def _robust_arguments(object_points, points, name, weights, confidence, min_tria
             raise ValueError(f"{name}: must be an integer, got {value!r}")
     if not 0 <= seed < 2**64:
         raise ValueError(f"seed: must lie in [0, 2**64), got {seed}")
-    if not (isinstance(refine, (bool, np.bool_)) or (isinstance(refine, str) and refine == "ml")):
-        raise ValueError(f"refine: must be True, False or 'ml', got {refine!r}")
+    if isinstance(refine, (bool, np.bool_)):
+        final_refinement = "ml" if refine else "none"
+    elif isinstance(refine, str) and refine in _FINAL_REFINEMENTS:
+        final_refinement = refine
+    else:
+        raise ValueError("refine: must be True, False, 'ml', 'object_space' or 'none', got "
+                         f"{refine!r}")
     return (object_points, points, weights, float(confidence), int(min_trials), int(max_trials),
-            int(min_inliers), int(seed), refine is True or refine == "ml")
+            int(min_inliers), int(seed), final_refinement)
 
 
 def estimate(
@@ -260,9 +269,11 @@ def estimate(
 
     Hypotheses come from 3 points at a time (P3P, Lambda Twist), are scored with MSAC's truncated
     quadratic ``sum min(e_i^2, max_error_px^2)`` of the reprojection errors e_i in pixels, and each
-    new best is locally optimized by ``solve()`` on its inliers; the loop stops adaptively once the
-    inlier ratio eps gives ``1 - (1 - eps^3)^k >= confidence`` (within [min_trials, max_trials]).
-    The final pose is ``solve()`` on the inliers (``refine``), repeated while the inliers change.
+    new best is locally optimized by napose's solver (Theorem 6) on its inliers; the loop stops
+    adaptively once the inlier ratio eps gives ``1 - (1 - eps^3)^k >= confidence`` (within
+    [min_trials, max_trials]). The final pose (``refine``, by default) is the maximum-likelihood
+    pose on the inliers: least squares on their reprojection errors in pixels (Levenberg-Marquardt,
+    in C++), with the inliers then taken again from the refined pose, repeated while they change.
     The same seed gives the same answer.
 
     The error e_i: with a pinhole K (or a pinhole ``napose.Camera``), the exact reprojection error
@@ -277,29 +288,41 @@ def estimate(
         max_error_px: the inlier threshold in pixels (> 0).
         confidence: in (0, 1): the probability of drawing at least one all-inlier sample.
         min_trials, max_trials: bounds on the number of samples (1 <= min_trials <= max_trials).
-        min_inliers: fewer inliers than this (>= 3) is no success (default 6; see below).
+        min_inliers: fewer inliers than this (>= 3) is no success (default 6; see below and
+            docs/robust.md).
         seed: the sampler's seed, an integer in [0, 2**64).
         weights: optional (n,) non-negative weights: points of weight 0 are never sampled nor
             inliers; the others weigh in the solves on the inliers.
-        refine: True: the final refinement on the inliers (else the best locally optimized
-            pose); "ml": that, then ``napose.refine()`` (maximum likelihood in pixels, squared
-            loss, with the covariance) on the inliers, returning its ``RefineResult``, whose
-            ``start`` is the ``RobustResult`` (``inlier_mask``, ``num_trials``). An estimate that
-            did not succeed is returned as it is.
+        refine: the final refinement on the inliers. True (default): the maximum-likelihood
+            pose (above); "object_space": ``solve()`` on the inliers, the pose of least J (eq. 4
+            of the paper), repeated while the inliers change (napose 0.1's refine=True); False or
+            "none": the best locally optimized pose; "ml": the default estimate, then
+            ``napose.refine()`` (squared loss, sigma estimated) on its inliers from its pose,
+            returning that ``RefineResult`` with the pose's covariance, whose ``start`` is the
+            ``RobustResult`` (``inlier_mask``, ``num_trials``); with a pinhole K it moves the pose
+            by rounding only, with distortion it is the exact maximum-likelihood pose through the
+            camera model (the estimate's is through the camera's Jacobian at each pixel). An
+            estimate that did not succeed is returned as it is.
 
     Returns:
         A ``RobustResult``: the ``PoseResult`` fields (cost and reprojection_rms over the inliers,
         pixels) plus ``inlier_mask`` (n,) bool, ``num_inliers`` and ``num_trials``.
-        ``success`` needs at least min_inliers inliers and a pose that solve() accepted; otherwise
-        the status says why ('too_few_points' when too few inliers were found). Pure outliers give
-        ``success=False``: a random hypothesis gathers about n pi max_error_px^2 / (image area)
-        chance inliers besides its own 3, so raise min_inliers when that nears it.
+        ``success`` needs at least min_inliers inliers and a pose that the final refinement
+        accepted; otherwise the status says why ('too_few_points' when too few inliers were
+        found, 'degenerate' when they do not determine the pose, 'not_converged'). Pure outliers
+        give ``success=False`` as long as min_inliers exceeds what chance gathers: a random
+        hypothesis gathers about n pi max_error_px^2 / (image area) chance inliers besides its
+        own 3, and the best of thousands of them a few more. On pure outliers spread over a
+        640 x 480 image at 4 px, min_inliers 6 gave no false success up to n = 200 points, but
+        often one from n = 1000 on (docs/robust.md has the table): raise it for dense outliers
+        (about 10 for 2000 outliers in 640 x 480 px at 4 px).
 
     Raises:
         ValueError: invalid input or options (the message names the argument): wrong shapes,
             NaN / Inf, fewer than 3 points, negative or all-zero weights, a bad K, max_error_px
             <= 0, confidence outside (0, 1), min_trials < 1, max_trials < min_trials,
-            min_inliers < 3, a pixel the camera cannot unproject.
+            min_inliers < 3, refine other than True, False, "ml", "object_space", "none", a pixel
+            the camera cannot unproject.
 
     Arrays that are already C-contiguous float64 are read in place; the work runs with the GIL
     released.
@@ -349,9 +372,11 @@ def estimate_bearings(
     the angle between them to first order (2 sin(angle / 2)); a point is an inlier when it is below
     ``max_error_rad`` (radians, > 0) and ``b_i . X_i > 0``. For a camera of focal length f pixels,
     ``max_error_rad = max_error_px / f`` matches a pixel threshold at the image centre. Bearings
-    may have any non-zero length. The other arguments, the result (reprojection_rms in radians)
-    and the errors are those of ``estimate()``; refine="ml" finishes with
-    ``napose.refine_bearings()`` on the inliers.
+    may have any non-zero length. The default final refinement is the maximum-likelihood pose on
+    the inliers for the tangent-plane residuals of ``napose.refine_bearings()`` (angles to first
+    order). The other arguments, the result (reprojection_rms in radians) and the errors are those
+    of ``estimate()``; refine="ml" finishes with ``napose.refine_bearings()`` on the inliers (the
+    covariance).
     """
     object_points, bearings, weights, *options = _robust_arguments(
         object_points, bearings, "bearings", weights, confidence, min_trials, max_trials,

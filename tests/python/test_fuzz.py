@@ -451,7 +451,7 @@ def estimate_cases(draw):
         "max_trials": st.sampled_from([1, 100, 10000, 0]),
         "min_inliers": st.sampled_from([3, 6, 2, 10**6]),
         "seed": st.sampled_from([0, 1, 2**63, -1, 2**64]),
-        "refine": st.sampled_from([True, False, "yes"]),
+        "refine": st.sampled_from([True, False, "object_space", "none", "yes"]),
     }))
     w = draw(weights(len(p)))
     if w is not None:
