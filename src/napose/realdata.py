@@ -28,16 +28,18 @@ from pathlib import Path
 import numpy as np
 
 import napose
-from napose.datasets import chessboard, colmap, data_dir
+from napose.datasets import chessboard, colmap, data_dir, kapture
 from napose.demo import rotation_error_deg
 
 __all__ = [
     "SOLVERS",
     "Estimate",
+    "PutativeMatches",
     "ViewComparison",
     "compare_chessboard",
     "compare_colmap",
     "compare_view",
+    "colmap_putative_matches",
     "configure",
     "opencv_camera",
     "pose_uncertainty",
@@ -322,6 +324,57 @@ def compare_colmap(folder=None, *, solvers: Sequence[str] = SOLVERS) -> list[Vie
             )
         )
     return comparisons
+
+
+@dataclass(frozen=True, eq=False)
+class PutativeMatches:
+    """An image's SIFT keypoints matched to 3D points of the model: pixels (n, 2), their matched
+    object points (n, 3), and is_correct (n,): whether COLMAP's track of the keypoint agrees."""
+
+    image: colmap.Image
+    pixels: np.ndarray
+    object_points: np.ndarray
+    is_correct: np.ndarray
+
+
+def colmap_putative_matches(folder=None, ratio: float = 0.8) -> list[PutativeMatches]:
+    """For every image of the COLMAP model (by name), putative 2D-3D matches as a feature matcher
+    makes them: each SIFT keypoint's nearest descriptor among the observations of the 3D points in
+    the other images (L2, OpenCV's brute-force matcher: needs cv2), kept by Lowe's ratio test
+    (nearest < ratio * second nearest). Wrong matches among them are real outliers.
+    ``folder``: the ``maupertuis_colmap`` data (default: the packaged one), with features_sift/.
+    """
+    folder = data_dir("maupertuis_colmap") if folder is None else Path(folder)
+    model = colmap.read_model(folder / "sparse")
+    features = {im.image_id: kapture.read_features(folder / "features_sift", im.name)
+                for im in model.images.values()}
+    cv2 = chessboard.import_cv2()
+    matcher = cv2.BFMatcher(cv2.NORM_L2)
+    matches = []
+    for image in sorted(model.images.values(), key=lambda im: im.name):
+        database, ids = [], []
+        for other in model.images.values():
+            if other.image_id == image.image_id:
+                continue
+            seen = other.point3D_ids != -1
+            database.append(features[other.image_id].descriptors[seen])
+            ids.append(other.point3D_ids[seen])
+        database = np.concatenate(database).astype(np.float32)
+        ids = np.concatenate(ids)
+        query = features[image.image_id].descriptors.astype(np.float32)
+        pairs = [
+            (m[0].queryIdx, ids[m[0].trainIdx])
+            for m in matcher.knnMatch(query, database, k=2)
+            if len(m) == 2 and m[0].distance < ratio * m[1].distance
+        ]
+        keypoint, point3D = (np.array(column) for column in zip(*pairs, strict=True))
+        matches.append(PutativeMatches(
+            image=image,
+            pixels=np.ascontiguousarray(features[image.image_id].xys[keypoint]),
+            object_points=np.ascontiguousarray(model.points3D.xyz[model.points3D.rows(point3D)]),
+            is_correct=image.point3D_ids[keypoint] == point3D,
+        ))
+    return matches
 
 
 def _format(value: float | None, digits: int) -> str:

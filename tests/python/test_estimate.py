@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 import napose
-from napose.datasets import colmap, kapture
+from napose.datasets import colmap
+from napose.realdata import colmap_putative_matches
 from scenes import random_rotation, rotation_angle
 
 SCENE = Path(__file__).resolve().parents[2] / "data" / "maupertuis_colmap"
@@ -140,6 +141,8 @@ def test_bearings_threshold_is_in_radians(rng):
         ({"seed": -1}, "seed"),
         ({"seed": 1.5}, "seed"),
         ({"refine": "yes"}, "refine"),
+        ({"refine": "ML"}, "refine"),
+        ({"refine": 1}, "refine"),
     ],
 )
 def test_options_are_checked(rng, kwargs, name):
@@ -174,12 +177,80 @@ def test_refine_false_returns_the_locally_optimized_pose(rng):
     p, pixels, R, _, _ = pixel_scene(rng, n=200, outlier_ratio=0.5)
     r = napose.estimate(p, pixels, K, refine=False)
     assert r.success and rotation_angle(r.R, R) < np.radians(0.5)
+    assert r.iterations == 0
+    none = napose.estimate(p, pixels, K, refine="none")
+    np.testing.assert_array_equal(none.R, r.R)
+
+
+def _pixel_cost(p, pixels, mask, R, t):
+    X = p[mask] @ np.asarray(R).T + t
+    return np.sum(((X @ K.T)[:, :2] / X[:, 2:] - pixels[mask]) ** 2)
+
+
+@pytest.mark.parametrize("planar", [False, True], ids=["general", "planar"])
+def test_default_is_the_maximum_likelihood_pose_on_its_inliers(rng, planar):
+    """refine=True (the default): the pose minimizes the pixel reprojection error over its own
+    inliers: no higher there than the object-space refinement's or the unrefined pose's, and
+    napose.refine() from it does not move it. Its mask is the inliers of that pose."""
+    for _ in range(5):
+        p, pixels, R, _, _ = pixel_scene(rng, n=200, outlier_ratio=0.5, planar=planar)
+        ml = napose.estimate(p, pixels, K)
+        object_space = napose.estimate(p, pixels, K, refine="object_space")
+        none = napose.estimate(p, pixels, K, refine=False)
+        assert ml.success and object_space.success and none.success
+        assert rotation_angle(ml.R, R) < np.radians(0.5)
+        mask = ml.inlier_mask
+        cost = _pixel_cost(p, pixels, mask, ml.R, ml.t)
+        assert cost <= _pixel_cost(p, pixels, mask, object_space.R, object_space.t) * (1 + 1e-12)
+        assert cost <= _pixel_cost(p, pixels, mask, none.R, none.t) * (1 + 1e-12)
+        assert ml.reprojection_rms == pytest.approx(np.sqrt(cost / mask.sum()), rel=1e-9)
+        again = napose.refine(p, pixels, K, ml.R, ml.t, weights=mask.astype(float))
+        assert again.success
+        assert rotation_angle(again.R, ml.R) < 1e-9
+        assert np.linalg.norm(again.t - ml.t) < 1e-9 * np.linalg.norm(ml.t)
+        X = p @ ml.R.T + ml.t
+        error = np.linalg.norm((X @ K.T)[:, :2] / X[:, 2:] - pixels, axis=1)
+        np.testing.assert_array_equal(mask, (error < 4.0) & (X[:, 2] > 0))
+
+
+def test_bearings_default_is_the_maximum_likelihood_pose_on_its_inliers(rng):
+    p, pixels, R, _, _ = pixel_scene(rng, n=200, outlier_ratio=0.5)
+    bearings = np.column_stack([(pixels - K[:2, 2]) / 800.0, np.ones(len(pixels))])
+    r = napose.estimate_bearings(p, bearings, max_error_rad=4.0 / 800.0)
+    assert r.success and rotation_angle(r.R, R) < np.radians(0.5)
+    weights = r.inlier_mask.astype(float)
+    again = napose.refine_bearings(p, bearings, r.R, r.t, weights=weights)
+    assert again.success
+    assert rotation_angle(again.R, r.R) < 1e-9
+    assert np.linalg.norm(again.t - r.t) < 1e-9 * np.linalg.norm(r.t)
+    object_space = napose.estimate_bearings(p, bearings, max_error_rad=4.0 / 800.0,
+                                            refine="object_space")
+    assert object_space.success
+
+    def tangent_cost(R_, t_):
+        """sum tan^2 of the angles between b_i and X_i over the inliers: refine_bearings()'s
+        squared tangent-plane residuals."""
+        X = p[r.inlier_mask] @ np.asarray(R_).T + t_
+        b = bearings[r.inlier_mask] / np.linalg.norm(bearings[r.inlier_mask], axis=1)[:, None]
+        along = np.sum(b * X, axis=1)
+        return np.sum(np.sum(X**2, axis=1) / along**2 - 1.0)
+
+    assert tangent_cost(r.R, r.t) == pytest.approx(again.cost, rel=1e-6)
+    assert tangent_cost(r.R, r.t) <= tangent_cost(object_space.R, object_space.t) * (1 + 1e-12)
+
+
+def test_final_refinement_is_checked_in_the_core(rng):
+    p, pixels, _, _, _ = pixel_scene(rng, n=20, outlier_ratio=0.0)
+    with pytest.raises(ValueError, match="^final_refinement: unknown final refinement 'yes'"):
+        napose._core.estimate(p, pixels, K, None, 4.0, 0.9999, 20, 10000, 6, 0, "yes")
+    with pytest.raises(ValueError, match="^final_refinement:"):
+        napose._core.estimate_bearings(p, p, None, 4e-3, 0.9999, 20, 10000, 6, 0, "")
 
 
 def test_refine_ml_is_the_maximum_likelihood_pose_on_the_inliers(rng):
-    """refine="ml": napose.refine() on the inliers of the estimate, with the covariance; its pixel
-    cost over those inliers is no higher than the estimate's, and the estimate (mask, trials) is
-    its start."""
+    """refine="ml": napose.refine() on the inliers of the default estimate, with the covariance;
+    its pixel cost over those inliers is no higher than the estimate's (which is already their
+    minimum: the pose hardly moves), and the estimate (mask, trials) is its start."""
     for planar in (False, True):
         p, pixels, R, _, _ = pixel_scene(rng, n=200, outlier_ratio=0.5, planar=planar)
         robust = napose.estimate(p, pixels, K)
@@ -194,6 +265,7 @@ def test_refine_ml_is_the_maximum_likelihood_pose_on_the_inliers(rng):
             return np.sum(((X @ K.T)[:, :2] / X[:, 2:] - pixels[mask]) ** 2)
 
         assert cost(ml.R, ml.t) <= cost(robust.R, robust.t) * (1 + 1e-12)
+        assert rotation_angle(ml.R, robust.R) < 1e-9
         assert rotation_angle(ml.R, R) < np.radians(0.5)
         assert ml.dof == 2 * int(mask.sum()) - 6
         assert np.isfinite(ml.covariance).all()
@@ -233,54 +305,30 @@ def test_camera_with_distortion(rng, model):
 # ----------------------------------------------------------------------------------------------
 
 
-def putative_matches(model, image, features):
-    """(pixels, object points, is_correct) of the image's SIFT keypoints matched to 3D points:
-    each keypoint's nearest descriptor among the observations of the 3D points in the other
-    images, kept by the ratio test (0.8); is_correct says whether COLMAP's track agrees."""
-    database, ids = [], []
-    for other in model.images.values():
-        if other.image_id == image.image_id:
-            continue
-        seen = other.point3D_ids != -1
-        database.append(features[other.image_id].descriptors[seen])
-        ids.append(other.point3D_ids[seen])
-    database = np.concatenate(database).astype(np.float32)
-    ids = np.concatenate(ids)
-    query = features[image.image_id].descriptors.astype(np.float32)
-    pairs = [
-        (m[0].queryIdx, ids[m[0].trainIdx])
-        for m in cv2.BFMatcher(cv2.NORM_L2).knnMatch(query, database, k=2)
-        if len(m) == 2 and m[0].distance < 0.8 * m[1].distance
-    ]
-    keypoint, point3D = (np.array(column) for column in zip(*pairs, strict=True))
-    pixels = np.ascontiguousarray(features[image.image_id].xys[keypoint])
-    object_points = np.ascontiguousarray(model.points3D.xyz[model.points3D.rows(point3D)])
-    return pixels, object_points, image.point3D_ids[keypoint] == point3D
-
-
 @pytest.fixture(scope="module")
-def colmap_scene():
-    model = colmap.read_model(SCENE / "sparse")
-    folder = SCENE / "features_sift"
-    features = {im.image_id: kapture.read_features(folder, im.name) for im in model.images.values()}
-    return model, {im.image_id: putative_matches(model, im, features) for im in model.images.values()}
+def colmap_matches():
+    return colmap_putative_matches(SCENE)
 
 
-# Measured (napose.estimate, seed 0, 4 px; the matches hold 3 to 7 % wrong ones): rotation
-# differences to the bundle-adjusted poses of 0.003 to 0.009 deg over the four images, translation
-# differences of 1.2e-4 to 5.8e-4 |t|, every confirmed match an inlier, the same with 1x and 3x as
-# many random matches added (about 50 and 76 % outliers). The bounds leave a factor 5 or more.
-COLMAP_ROTATION_BOUND_DEG = 0.05
-COLMAP_TRANSLATION_BOUND = 3e-3  # relative to |t|
+# Measured (napose.estimate, seed 0, 4 px, the default maximum-likelihood final refinement; the
+# matches hold 3 to 7 % wrong ones): rotation differences to the bundle-adjusted poses of 0.0020
+# to 0.0044 deg over the four images, translation differences of 1.3e-4 to 1.9e-4 |t|, every
+# confirmed match an inlier, the same with 1x and 3x as many random matches added (about 50 and
+# 76 % outliers). refine="object_space" gave 0.0032 to 0.0090 deg and 1.2e-4 to 5.8e-4 |t|. The
+# bounds leave a factor 4.5 or more.
+COLMAP_ROTATION_BOUND_DEG = 0.02
+COLMAP_TRANSLATION_BOUND = 1e-3  # relative to |t|
 
 
 @pytest.mark.parametrize("extra_outliers", [0.0, 1.0, 3.0],
                          ids=["matches", "matches+1x-random", "matches+3x-random"])
-def test_colmap_poses_from_putative_matches(colmap_scene, extra_outliers):
-    model, matches = colmap_scene
+def test_colmap_poses_from_putative_matches(colmap_matches, extra_outliers):
+    model = colmap.read_model(SCENE / "sparse")
     rng = np.random.default_rng(1)
-    for image in model.images.values():
-        pixels, object_points, is_correct = matches[image.image_id]
+    assert len(colmap_matches) == len(model.images) == 4
+    for match in colmap_matches:
+        image, pixels, object_points, is_correct = (match.image, match.pixels,
+                                                    match.object_points, match.is_correct)
         assert 0.3 < is_correct.mean() < 1.0  # real outliers among the matches
         camera = model.camera(image)
         if extra_outliers:
@@ -303,8 +351,8 @@ def test_bench_robust_command_writes_json_and_markdown(tmp_path):
 
     json_path, markdown_path = tmp_path / "robust.json", tmp_path / "robust.md"
     code = cli.main(["bench", "robust", "--sizes", "50", "--ratios", "0.5", "--scenes", "2",
-                     "--methods", "napose", "poselib", "--json", str(json_path),
-                     "--markdown", str(markdown_path)])
+                     "--methods", "napose", "poselib", "--false-success-scenes", "2",
+                     "--json", str(json_path), "--markdown", str(markdown_path)])
     assert code == 0
     import json
 
@@ -313,4 +361,11 @@ def test_bench_robust_command_writes_json_and_markdown(tmp_path):
     assert {cell["method"] for cell in report["cells"]} == {"napose", "poselib"}
     assert len(report["cells"]) == 4  # 2 methods x (general, planar)
     assert all(cell["success_rate"] == 1.0 for cell in report["cells"] if not cell["planar"])
-    assert "| general | 50 | 50 | napose |" in markdown_path.read_text()
+    assert [(row["outlier_ratio"], row["min_inliers"]) for row in report["false_success"]] == [
+        (ratio, k) for ratio in (1.0, 0.95) for k in (4, 5, 6, 8, 10)]
+    assert all(row["true_success_rate"] == 0.0 for row in report["false_success"]
+               if row["outlier_ratio"] == 1.0)
+    markdown = markdown_path.read_text()
+    assert "| general | 50 | 50 | napose |" in markdown
+    assert "## False successes and min_inliers" in markdown
+    assert "| 50 | 100 | 6 |" in markdown

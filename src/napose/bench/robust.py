@@ -8,9 +8,16 @@ at least 20). A call succeeds when it returns a pose within 1 degree of the true
 accuracy columns are medians over the successes; the time is the median wall time of one call
 (Python call included) on one core.
 
-The peers: OpenCV's classic RANSAC (solvePnPRansac with SOLVEPNP_EPNP, and with its default
-SOLVEPNP_ITERATIVE), OpenCV's USAC (flags USAC_DEFAULT and USAC_MAGSAC) and PoseLib's
-estimate_absolute_pose (LO-RANSAC with P3P and nonlinear refinement).
+napose is napose.estimate with its defaults (min_inliers 6; refine=True: LO-MSAC, then the
+maximum-likelihood pose on the inliers). The peers: OpenCV's classic RANSAC (solvePnPRansac with
+SOLVEPNP_EPNP, and with its default SOLVEPNP_ITERATIVE), OpenCV's USAC (flags USAC_DEFAULT and
+USAC_MAGSAC) and PoseLib's estimate_absolute_pose (LO-RANSAC with P3P and nonlinear refinement).
+
+False successes (napose's min_inliers): on scenes of pure outliers and of 95 % outliers, the
+same generator and threshold, how often napose.estimate claims success with a wrong pose
+(rotation error >= 1 degree) for min_inliers 4, 5, 6, 8 and 10. One estimate per scene with
+min_inliers = 3 gives every row: min_inliers only decides success once the pose and its inliers
+are found.
 """
 
 from __future__ import annotations
@@ -39,6 +46,8 @@ MAX_ITERATIONS = 10000
 MIN_ITERATIONS = 20
 MIN_INLIERS = 6  # napose.estimate's default
 SUCCESS_DEG = 1.0
+FALSE_SUCCESS_RATIOS = (1.0, 0.95)
+FALSE_SUCCESS_MIN_INLIERS = (4, 5, 6, 8, 10)
 RATIOS = (0.0, 0.25, 0.5, 0.75, 0.9)
 SIZES = (50, 200, 1000, 2000)
 METHODS = ("napose", "opencv-epnp", "opencv-iterative", "opencv-usac-default",
@@ -66,17 +75,21 @@ def _rotation(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(angle) / angle * W + (1.0 - np.cos(angle)) / angle**2 * (W @ W)
 
 
-def run_method(method: str, p: np.ndarray, pixels: np.ndarray, seed: int):
-    """(R, t) of one method on one scene, or None when it returns no pose."""
+def run_method(method: str, p: np.ndarray, pixels: np.ndarray, seed: int, intrinsics=K,
+               image_size=IMAGE_SIZE):
+    """(R, t) of one method on one scene (pixels of the pinhole ``intrinsics``, an image of
+    ``image_size``), or None when it returns no pose."""
     if method == "napose":
-        r = napose.estimate(p, pixels, K, max_error_px=THRESHOLD_PX, confidence=CONFIDENCE,
-                            min_trials=MIN_ITERATIONS, max_trials=MAX_ITERATIONS, seed=seed)
+        r = napose.estimate(p, pixels, intrinsics, max_error_px=THRESHOLD_PX,
+                            confidence=CONFIDENCE, min_trials=MIN_ITERATIONS,
+                            max_trials=MAX_ITERATIONS, seed=seed)
         return (r.R, r.t) if r.success else None
     if method == "poselib":
         import poselib
 
-        camera = {"model": "PINHOLE", "width": IMAGE_SIZE[0], "height": IMAGE_SIZE[1],
-                  "params": [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]}
+        camera = {"model": "PINHOLE", "width": image_size[0], "height": image_size[1],
+                  "params": [intrinsics[0, 0], intrinsics[1, 1], intrinsics[0, 2],
+                             intrinsics[1, 2]]}
         options = {"max_reproj_error": THRESHOLD_PX, "success_prob": CONFIDENCE,
                    "max_iterations": MAX_ITERATIONS, "min_iterations": MIN_ITERATIONS,
                    "seed": seed}
@@ -90,8 +103,8 @@ def run_method(method: str, p: np.ndarray, pixels: np.ndarray, seed: int):
              "opencv-usac-default": cv2.USAC_DEFAULT, "opencv-usac-magsac": cv2.USAC_MAGSAC}[method]
     try:
         ok, rvec, tvec, _ = cv2.solvePnPRansac(
-            p, pixels, K, None, iterationsCount=MAX_ITERATIONS, reprojectionError=THRESHOLD_PX,
-            confidence=CONFIDENCE, flags=flags)
+            p, pixels, intrinsics, None, iterationsCount=MAX_ITERATIONS,
+            reprojectionError=THRESHOLD_PX, confidence=CONFIDENCE, flags=flags)
     except cv2.error:
         return None
     if not ok:
@@ -121,6 +134,115 @@ def _cell(method: str, n: int, ratio: float, planar: bool, scenes: int, seed: in
         "median_translation_rel": statistics.median(translation) if translation else None,
         "median_time_ms": 1e3 * statistics.median(times),
     }
+
+
+def false_successes(n: int, ratio: float, scenes: int, seed: int) -> list[dict]:
+    """For each min_inliers in FALSE_SUCCESS_MIN_INLIERS: the share of scenes where napose claims
+    success with a wrong pose (false), with the right one (true), and the largest inlier count."""
+    rng = np.random.default_rng([seed, n, int(ratio * 100), 2])
+    found = []  # (num_inliers, pose accepted, rotation error) per scene
+    for k in range(scenes):
+        p, pixels, R, _ = make_scene(rng, n, ratio, planar=False)
+        r = napose.estimate(p, pixels, K, max_error_px=THRESHOLD_PX, confidence=CONFIDENCE,
+                            min_trials=MIN_ITERATIONS, max_trials=MAX_ITERATIONS, min_inliers=3,
+                            seed=seed + k)
+        found.append((r.num_inliers, r.success, rotation_error_deg(r.R, R)))
+    rows = []
+    for min_inliers in FALSE_SUCCESS_MIN_INLIERS:
+        claimed = [(count >= min_inliers and ok, error) for count, ok, error in found]
+        rows.append({
+            "n": n, "outlier_ratio": ratio, "min_inliers": min_inliers, "scenes": scenes,
+            "false_success_rate": sum(c and e >= SUCCESS_DEG for c, e in claimed) / scenes,
+            "true_success_rate": sum(c and e < SUCCESS_DEG for c, e in claimed) / scenes,
+            "max_inliers": max(count for count, _, _ in found),
+        })
+    return rows
+
+
+REAL_EXTRA_OUTLIERS = (0.0, 1.0, 3.0)
+
+
+def real_data(methods, seed: int) -> list[dict]:
+    """The COLMAP scene's putative SIFT matches (napose.realdata.colmap_putative_matches), with
+    0, 1 and 3 times as many random matches added (pixels uniform over the image, object points
+    drawn from the matched ones): per method and mix, the largest rotation and relative
+    translation difference to the bundle-adjusted poses over the images, and the median time."""
+    from napose.datasets import colmap, data_dir
+    from napose.realdata import colmap_putative_matches
+
+    matches = colmap_putative_matches()
+    model = colmap.read_model(data_dir("maupertuis_colmap") / "sparse")
+    rows = []
+    for extra in REAL_EXTRA_OUTLIERS:
+        rng = np.random.default_rng([seed, int(extra)])
+        scenes = []
+        for match in matches:
+            camera = model.camera(match.image)
+            pixels, object_points = match.pixels, match.object_points
+            m = int(extra * len(pixels))
+            pixels = np.vstack([pixels, rng.uniform((0, 0), (camera.width, camera.height), (m, 2))])
+            object_points = np.vstack([object_points,
+                                       object_points[rng.integers(0, len(object_points), m)]])
+            unconfirmed = 1.0 - np.count_nonzero(match.is_correct) / len(pixels)
+            scenes.append((match, camera, np.ascontiguousarray(object_points),
+                           np.ascontiguousarray(pixels), unconfirmed))
+        for method in methods:
+            rotation, translation, times, failures = [], [], [], 0
+            for match, camera, object_points, pixels, _ in scenes:
+                start = time.perf_counter()
+                pose = run_method(method, object_points, pixels, seed, camera.intrinsic_matrix(),
+                                  (camera.width, camera.height))
+                times.append(time.perf_counter() - start)
+                if pose is None:
+                    failures += 1
+                    continue
+                rotation.append(rotation_error_deg(pose[0], match.image.R))
+                translation.append(float(np.linalg.norm(pose[1] - match.image.t)
+                                         / np.linalg.norm(match.image.t)))
+            rows.append({
+                "method": method, "extra_outliers": extra, "images": len(scenes),
+                "outlier_ratio": float(np.mean([s[4] for s in scenes])), "failures": failures,
+                "max_rotation_deg": max(rotation) if rotation else None,
+                "max_translation_rel": max(translation) if translation else None,
+                "median_time_ms": 1e3 * statistics.median(times),
+            })
+    return rows
+
+
+REAL_HEADER = ["random matches", "unconfirmed %", "method", "no pose", "max rot. diff. deg",
+               "max rel. t diff.", "time ms"]
+
+
+def _real_rows(rows: list[dict]):
+    for row in rows:
+        yield [f"{row['extra_outliers']:g}x", f"{100 * row['outlier_ratio']:.0f}", row["method"],
+               f"{row['failures']} of {row['images']}", _format(row["max_rotation_deg"], ".4f"),
+               _format(row["max_translation_rel"], ".2e"), f"{row['median_time_ms']:.3f}"]
+
+
+FALSE_SUCCESS_HEADER = ["n", "outliers %", "min_inliers", "false success", "true success",
+                        "most inliers"]
+
+
+def _false_success_rows(rows: list[dict]):
+    for row in rows:
+        yield [str(row["n"]), f"{100 * row['outlier_ratio']:g}", str(row["min_inliers"]),
+               f"{row['false_success_rate']:.3f}", f"{row['true_success_rate']:.3f}",
+               str(row["max_inliers"])]
+
+
+def _min_inliers_lines(rows: list[dict]) -> list[str]:
+    """Per min_inliers: the largest false-success rate over the rows, and the sizes with any."""
+    lines = []
+    for min_inliers in sorted({row["min_inliers"] for row in rows}):
+        mine = [row for row in rows if row["min_inliers"] == min_inliers]
+        worst = max(row["false_success_rate"] for row in mine)
+        sizes = sorted({row["n"] for row in mine if row["false_success_rate"] > 0})
+        lines.append(f"min_inliers {min_inliers}: "
+                     + ("no false success." if not sizes else
+                        f"false successes up to {worst:.2f} of the scenes, at n = "
+                        + ", ".join(map(str, sizes)) + "."))
+    return lines
 
 
 def _verdict(cells: list[dict]) -> list[str]:
@@ -166,7 +288,8 @@ HEADER = ["object", "n", "outliers %", "method", "success", "rot. err. deg", "re
           "time ms"]
 
 
-def _markdown(cells: list[dict], command: str, machine: str, versions: dict) -> str:
+def _markdown(cells: list[dict], false_success: list[dict], real: list[dict], command: str,
+              machine: str, versions: dict, seconds: float | None) -> str:
     lines = [
         "# Robust estimation: napose.estimate against OpenCV and PoseLib",
         "",
@@ -175,7 +298,8 @@ def _markdown(cells: list[dict], command: str, machine: str, versions: dict) -> 
         f"Command: `{command}`",
         "",
         f"Machine: {machine}. Versions: "
-        + ", ".join(f"{name} {version}" for name, version in versions.items()) + ".",
+        + ", ".join(f"{name} {version}" for name, version in versions.items()) + "."
+        + ("" if seconds is None else f" Run time: {seconds / 60:.0f} min."),
         "",
         "## Verdict",
         "",
@@ -184,15 +308,16 @@ def _markdown(cells: list[dict], command: str, machine: str, versions: dict) -> 
         "## Notes",
         "",
         f"- napose reports success only with at least {MIN_INLIERS} inliers (napose.estimate's "
-        "min_inliers, so that pure outliers are no success): at n = 50 and 90 % outliers a scene "
-        "holds about 5 inliers, and napose declines there by design where the peers return a pose "
-        "fitted to 5 points.",
+        "min_inliers, so that pure outliers are no success; the false-success table below is the "
+        "evidence): at n = 50 and 90 % outliers a scene holds about 5 inliers, and napose "
+        "declines there by design where the peers return a pose fitted to 5 points; "
+        "min_inliers=5 lets napose answer there too.",
         f"- A cell holds {cells[0]['scenes']} scenes: one scene moves its success rate by "
         f"{1.0 / cells[0]['scenes']:.2f}.",
-        "- napose's final pose minimizes J (eq. 4 of the paper) on the inliers, not the reprojection "
-        "error; on small planar targets, whose rotation errors come near the 1 degree bound, a "
-        "maximum-likelihood refinement of the inliers (PoseLib's) stays under it a little more "
-        "often.",
+        "- napose's final pose is the maximum-likelihood pose on its inliers (least squares on "
+        "their reprojection errors in pixels, napose.estimate's default refine=True), as "
+        "PoseLib's is; on small planar targets the rotation errors come near the 1 degree bound, "
+        "so a success rate there measures the noise as much as the method.",
         "- Times are of single calls from Python on a machine shared with other jobs: compare the "
         "methods within a cell, not across runs.",
         "",
@@ -203,6 +328,39 @@ def _markdown(cells: list[dict], command: str, machine: str, versions: dict) -> 
         *["| " + " | ".join(row) + " |" for row in _rows(cells)],
         "",
     ]
+    if false_success:
+        lines += [
+            "## False successes and min_inliers",
+            "",
+            "Non-planar scenes of pure outliers and of 95 % outliers; a false success is a "
+            "success claimed with a rotation error of 1 degree or more, a true one a success "
+            "within it; most inliers is the largest inlier count napose found over the scenes "
+            f"({false_success[0]['scenes']} per row).",
+            "",
+            "| " + " | ".join(FALSE_SUCCESS_HEADER) + " |",
+            "|" + "|".join("---" for _ in FALSE_SUCCESS_HEADER) + "|",
+            *["| " + " | ".join(row) + " |" for row in _false_success_rows(false_success)],
+            "",
+            *[f"- {line}" for line in _min_inliers_lines(false_success)],
+            "",
+        ]
+    if real:
+        lines += [
+            "## Real data: the COLMAP scene from SIFT matches",
+            "",
+            "For each of the 4 images of data/maupertuis_colmap, putative 2D-3D matches: each SIFT "
+            "keypoint's nearest descriptor among those of the 3D points seen in the other images, "
+            "kept by Lowe's ratio test (0.8; napose.realdata.colmap_putative_matches); then 1x and "
+            "3x as many random matches added. Unconfirmed: the matches that COLMAP's tracks do not "
+            "confirm (random ones included). Each method's pose is compared with the "
+            "bundle-adjusted one (the largest difference over the images; the same 4 px threshold "
+            "in the 1919 x 1079 images).",
+            "",
+            "| " + " | ".join(REAL_HEADER) + " |",
+            "|" + "|".join("---" for _ in REAL_HEADER) + "|",
+            *["| " + " | ".join(row) + " |" for row in _real_rows(real)],
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -230,6 +388,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenes", type=int, default=20, help="scenes per cell")
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--false-success-scenes", type=int, default=100,
+                        help="scenes per row of the false-success study (0: skip it)")
+    parser.add_argument("--no-real-data", action="store_true",
+                        help="skip the COLMAP scene's SIFT matches")
     parser.add_argument("--json", type=Path, default=None, help="write every cell to this file")
     parser.add_argument("--markdown", type=Path, default=None,
                         help="write the report (verdict and table) to this file, e.g. docs/robust.md")
@@ -242,7 +404,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def _command(args: argparse.Namespace) -> str:
     """The command that reproduces these cells."""
     words = ["napose bench robust", "--sizes", *map(str, args.sizes), "--ratios",
-             *(f"{r:g}" for r in args.ratios), "--scenes", str(args.scenes), "--seed", str(args.seed)]
+             *(f"{r:g}" for r in args.ratios), "--scenes", str(args.scenes), "--seed", str(args.seed),
+             "--false-success-scenes", str(args.false_success_scenes)]
+    if args.no_real_data:
+        words.append("--no-real-data")
     if list(args.methods) != list(METHODS):
         words += ["--methods", *args.methods]
     return " ".join(words)
@@ -252,17 +417,21 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    if not all(0.0 <= r < 1.0 for r in args.ratios) or min(args.sizes) < 6 or args.scenes < 1:
-        print("napose bench robust: ratios must lie in [0, 1), sizes be >= 6, scenes >= 1",
-              file=sys.stderr)
+    if (not all(0.0 <= r < 1.0 for r in args.ratios) or min(args.sizes) < 6 or args.scenes < 1
+            or args.false_success_scenes < 0):
+        print("napose bench robust: ratios must lie in [0, 1), sizes be >= 6, scenes >= 1, "
+              "false-success scenes >= 0", file=sys.stderr)
         return 2
     console = Console(width=max(Console().width, 110))
     if args.from_json:
         saved = json.loads(args.from_json.read_text())
         cells, command, machine, versions = (saved["cells"], saved["command"], saved["machine"],
                                              saved["versions"])
+        false_success, seconds = saved.get("false_success", []), saved.get("seconds")
+        real = saved.get("real_data", [])
     else:
-        cells = []
+        start = time.perf_counter()
+        cells, false_success = [], []
         for planar in (False, True):
             for n in args.sizes:
                 for ratio in args.ratios:
@@ -270,18 +439,49 @@ def run(args: argparse.Namespace) -> int:
                         cells.append(_cell(method, n, ratio, planar, args.scenes, args.seed))
                     console.print(f"{'planar' if planar else 'general'} n={n} "
                                   f"{int(100 * ratio)} % outliers done", style="dim")
+        if args.false_success_scenes:
+            for n in args.sizes:
+                for ratio in FALSE_SUCCESS_RATIOS:
+                    false_success += false_successes(n, ratio, args.false_success_scenes,
+                                                     args.seed)
+                console.print(f"false successes n={n} done", style="dim")
+        real = [] if args.no_real_data else real_data(args.methods, args.seed)
         command, machine, versions = _command(args), args.machine, _versions()
+        seconds = time.perf_counter() - start
     table = Table(title="Robust estimation (success: rotation error < 1 deg)")
     for name in HEADER:
         table.add_column(name, justify="left" if name in ("object", "method") else "right")
     for row in _rows(cells):
         table.add_row(*row, style="bold" if row[3] == "napose" else None)
     console.print(table)
+    if false_success:
+        table = Table(title="False successes (rotation error >= 1 deg) by min_inliers")
+        for name in FALSE_SUCCESS_HEADER:
+            table.add_column(name, justify="right")
+        for row in _false_success_rows(false_success):
+            table.add_row(*row)
+        console.print(table)
+        for line in _min_inliers_lines(false_success):
+            console.print(line)
+    if real:
+        table = Table(title="The COLMAP scene from SIFT matches: differences to the "
+                            "bundle-adjusted poses (largest over the 4 images)")
+        for name in REAL_HEADER:
+            table.add_column(name, justify="left" if name == "method" else "right")
+        for row in _real_rows(real):
+            table.add_row(*row, style="bold" if row[2] == "napose" else None)
+        console.print(table)
     for line in _verdict(cells):
         console.print(line)
+    console.print(f"Command: {command}")
+    console.print(f"Machine: {machine}; run time "
+                  + ("unknown" if seconds is None else f"{seconds / 60:.1f} min"))
     if args.json:
         args.json.write_text(json.dumps({"command": command, "machine": machine,
-                                         "versions": versions, "cells": cells}, indent=1))
+                                         "versions": versions, "seconds": seconds, "cells": cells,
+                                         "false_success": false_success, "real_data": real},
+                                        indent=1))
     if args.markdown:
-        args.markdown.write_text(_markdown(cells, command, machine, versions))
+        args.markdown.write_text(_markdown(cells, false_success, real, command, machine, versions,
+                                           seconds))
     return 0
