@@ -311,7 +311,11 @@ def _markdown(cells: list[dict], false_success: list[dict], real: list[dict], co
         "min_inliers, so that pure outliers are no success; the false-success table below is the "
         "evidence): at n = 50 and 90 % outliers a scene holds about 5 inliers, and napose "
         "declines there by design where the peers return a pose fitted to 5 points; "
-        "min_inliers=5 lets napose answer there too.",
+        "min_inliers=5 lets napose answer there too, at the price of the false successes that the "
+        "table below shows for 5. No fixed min_inliers suits every density of outliers: denser "
+        "ones need a larger one (the table's n = 1000 and 2000 rows).",
+        "- napose's times include its final maximum-likelihood refinement on the inliers "
+        "(Levenberg-Marquardt in C++).",
         f"- A cell holds {cells[0]['scenes']} scenes: one scene moves its success rate by "
         f"{1.0 / cells[0]['scenes']:.2f}.",
         "- napose's final pose is the maximum-likelihood pose on its inliers (least squares on "
