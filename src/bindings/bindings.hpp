@@ -45,7 +45,8 @@ void register_estimate(nb::module_& m);
 // The options of napose.estimate(), or a ValueError naming the one out of range
 // (register_estimate.cpp); the threshold is max_error_rad when `angular`, else max_error_px.
 RobustOptions make_robust_options(double max_error, bool angular, double confidence, int min_trials,
-                                  int max_trials, int min_inliers, std::uint64_t seed, bool refine);
+                                  int max_trials, int min_inliers, std::uint64_t seed,
+                                  std::string_view final_refinement);
 
 // "<argument>: <problem> (row i)" as a ValueError.
 [[noreturn]] inline void raise_input_error(const InputError& error) {

@@ -202,15 +202,16 @@ nb::tuple solve_batch(const ObjectPoints& object_points, const ImagePoints& imag
   return out.arrays();
 }
 
-// napose.estimate() (pinhole, no weights, refine True or False) of every problem with the same
+// napose.estimate() (pinhole, no weights, any final refinement) of every problem with the same
 // options: the pose arrays, then num_inliers (B,), num_trials (B,) and the inlier masks
 // concatenated as the rows (N,).
 nb::tuple estimate_batch(const ObjectPoints& object_points, const ImagePoints& image_points,
                          const Offsets& offsets, const IntrinsicsBatch& K, double max_error_px,
                          double confidence, int min_trials, int max_trials, int min_inliers,
-                         std::uint64_t seed, bool refine, int threads) {
+                         std::uint64_t seed, std::string_view final_refinement, int threads) {
   const RobustOptions options =
-      make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, refine);
+      make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
+                          final_refinement);
   const Batch batch = make_batch(object_points, image_points, offsets, K, threads);
   const auto count = static_cast<std::size_t>(batch.B);
   const PoseArrays out(count);
@@ -243,7 +244,7 @@ void register_batch(nb::module_& m) {
   m.def("estimate_batch", &estimate_batch, nb::arg("object_points"), nb::arg("image_points"),
         nb::arg("offsets"), nb::arg("K"), nb::arg("max_error_px"), nb::arg("confidence"),
         nb::arg("min_trials"), nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"),
-        nb::arg("refine"), nb::arg("threads"),
+        nb::arg("final_refinement"), nb::arg("threads"),
         "Many robust poses from concatenated float64 arrays, on a pool of threads; see "
         "napose.estimate_batch().");
 }

@@ -14,3 +14,15 @@ def check_robust_integers(min_trials, max_trials, min_inliers, seed) -> None:
             raise ValueError(f"{name}: must be an integer, got {value!r}")
     if not 0 <= seed < 2**64:
         raise ValueError(f"seed: must lie in [0, 2**64), got {seed}")
+
+
+def final_refinement(refine, names: tuple[str, ...]) -> str:
+    """The C++ final refinement of estimate() (RobustOptions::final_refinement) that ``refine``
+    selects: True the maximum-likelihood one ("ml"), False "none", or one of ``names`` by name;
+    a ValueError otherwise."""
+    if isinstance(refine, (bool, np.bool_)):
+        return "ml" if refine else "none"
+    if isinstance(refine, str) and refine in names:
+        return refine
+    choices = ", ".join(repr(name) for name in names)
+    raise ValueError(f"refine: must be True, False, {choices}, got {refine!r}")

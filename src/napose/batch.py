@@ -9,7 +9,7 @@ import numpy as np
 
 from napose import _core
 from napose._core import STATUSES, Camera
-from napose._options import check_robust_integers
+from napose._options import check_robust_integers, final_refinement
 
 _STATUS_NAMES = np.array(STATUSES)
 
@@ -172,7 +172,7 @@ class EstimateBatchResult(BatchResult):
 
 def estimate_batch(object_points, image_points, camera_or_K, *, max_error_px: float = 4.0,
                    confidence: float = 0.9999, min_trials: int = 20, max_trials: int = 10000,
-                   min_inliers: int = 6, seed: int = 0, refine: bool = True,
+                   min_inliers: int = 6, seed: int = 0, refine: bool | str = True,
                    threads: int | None = None) -> EstimateBatchResult:
     """Robust poses of B independent problems with outliers, each as ``napose.estimate(
     object_points[b], image_points[b], K[b], ...)`` with the same options would find it (bit for
@@ -184,8 +184,9 @@ def estimate_batch(object_points, image_points, camera_or_K, *, max_error_px: fl
             or B of them ((B, 3, 3) array or a list).
         max_error_px, confidence, min_trials, max_trials, min_inliers, seed: as for
             ``napose.estimate()``.
-        refine: True or False, as for ``napose.estimate()`` ("ml" is not offered: call
-            ``napose.refine()`` on the problems that need it).
+        refine: True, False, "object_space" or "none", as for ``napose.estimate()`` ("ml",
+            which adds the covariance, is not offered: call ``napose.refine()`` on the problems
+            that need it).
         threads: worker threads (>= 1); None for the machine's hardware concurrency.
 
     Returns:
@@ -202,11 +203,10 @@ def estimate_batch(object_points, image_points, camera_or_K, *, max_error_px: fl
     rows_3d, rows_2d, offsets = _packed(object_points, image_points)
     threads = _threads(threads)
     check_robust_integers(min_trials, max_trials, min_inliers, seed)
-    if not isinstance(refine, (bool, np.bool_)):
-        raise ValueError(f"refine: must be True or False, got {refine!r}")
+    refinement = final_refinement(refine, ("object_space", "none"))
     (R, t, success, status, iterations, cost), num_inliers, num_trials, mask = _core.estimate_batch(
         rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), float(max_error_px), float(confidence),
-        int(min_trials), int(max_trials), int(min_inliers), int(seed), bool(refine), threads)
+        int(min_trials), int(max_trials), int(min_inliers), int(seed), refinement, threads)
     return EstimateBatchResult(R=R, t=t, success=success, status=_STATUS_NAMES[status],
                                iterations=iterations, cost=cost, num_inliers=num_inliers,
                                num_trials=num_trials, inlier_mask=mask, offsets=offsets)

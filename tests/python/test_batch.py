@@ -135,7 +135,7 @@ def _assert_same_estimate(batch: napose.EstimateBatchResult, b: int, single: nap
     np.testing.assert_array_equal(batch.inliers(b), single.inlier_mask)
 
 
-@pytest.mark.parametrize("refine", [True, False])
+@pytest.mark.parametrize("refine", [True, False, "object_space"])
 def test_estimate_batch_equals_estimate_one_by_one(rng, refine):
     K = make_K()
     sizes = [int(n) for n in rng.integers(3, 60, size=60)]
