@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -62,6 +63,8 @@ class Target:
     call: Callable[[Case], object]
     check: Callable[[Case, object], None]  # of a call that returned
     arguments: tuple[str, ...]  # the names a ValueError may start with
+    # A ValueError may name an argument with the index of a problem: "object_points[3]: ...".
+    indexed: bool = False
 
 
 STATS: dict[str, dict[str, float]] = {}
@@ -544,6 +547,170 @@ def check_refine(case: Case, result) -> None:
         assert np.allclose(cov, cov.T, rtol=1e-9, atol=1e-300)
 
 
+# solve_batch: B problems, as a (B, n, 3) / (B, n, 2) array or as lists of (n_b, 3) / (n_b, 2)
+# arrays, with no camera, one K or pinhole Camera for all, or one per problem.
+
+BATCH_ARGUMENTS = ("object_points", "image_points", "camera_or_K", "K", "method", "threads")
+
+
+def _batch_camera(draw):
+    """(camera_or_K, per-problem K for _pixels): how the B problems' intrinsics are passed."""
+    kind = draw(st.sampled_from(["none", "none", "one", "one", "camera", "per_problem",
+                                 "cameras", "wrong_count"]))
+    if kind == "none":
+        return kind, None
+    if kind == "one":
+        return kind, _intrinsics_case(draw)
+    if kind == "camera":
+        return kind, draw(valid_cameras(models=("pinhole", "pinhole", "pinhole", "radtan")))
+    return kind, None  # per problem: drawn with the problems
+
+
+def _batch_intrinsics(draw, kind: str, B: int):
+    """The per-problem intrinsics of the kinds "per_problem" ((B, 3, 3) array, one entry
+    sometimes bad), "cameras" (a list of B pinhole cameras, one sometimes with distortion) and
+    "wrong_count" (B + 1 matrices): (camera_or_K, [K_b])."""
+    if kind == "cameras":
+        cameras = [draw(valid_cameras(models=("pinhole",))) for _ in range(B)]
+        if B and draw(st.integers(0, 5)) == 0:
+            cameras[draw(st.integers(0, B - 1))] = draw(valid_cameras(models=("radtan", "fisheye")))
+        return cameras, cameras
+    count = B + 1 if kind == "wrong_count" else B
+    Ks = [scenes.make_K(fx=10.0 ** draw(st.floats(-3, 6)), fy=10.0 ** draw(st.floats(-3, 6)),
+                        cx=draw(st.floats(-1e3, 1e3)), cy=draw(st.floats(-1e3, 1e3)))
+          for _ in range(count)]
+    stacked = np.stack(Ks) if Ks else np.zeros((0, 3, 3))
+    if B and draw(st.integers(0, 5)) == 0:
+        stacked[draw(st.integers(0, B - 1)), draw(st.integers(0, 2)), draw(st.integers(0, 2))] = (
+            draw(st.sampled_from([0.0, -1.0, np.nan, np.inf, 2.0, 1e-300])))
+    return draw(reshape_or_retype(stacked)), Ks[:B]
+
+
+@st.composite
+def solve_batch_cases(draw):
+    B = draw(st.integers(0, 6))
+    kind, camera_or_K = _batch_camera(draw)
+    per_problem = [camera_or_K] * B
+    if kind in ("per_problem", "cameras", "wrong_count"):
+        camera_or_K, per_problem = _batch_intrinsics(draw, kind, B)
+    object_points, image_points = [], []
+    for b in range(B):
+        p, X, _ = draw(geometries())
+        object_points.append(p)
+        image_points.append(_pixels(per_problem[b], X))
+    as_array = draw(st.booleans())
+    if as_array:  # one (B, n, 3) array: every problem has n points
+        n = min((len(p) for p in object_points), default=draw(st.integers(0, 5)))
+        object_points = np.array([p[:n] for p in object_points]).reshape(B, n, 3)
+        image_points = np.array([d[:n] for d in image_points]).reshape(B, n, 2)
+    if B and draw(st.integers(0, 2)) == 0:  # one problem's data corrupted or malformed
+        b = draw(st.integers(0, B - 1))
+        if as_array:
+            object_points[b] = draw(corrupt(object_points[b]))
+            image_points[b] = draw(corrupt(image_points[b]))
+        else:
+            object_points[b] = draw(reshape_or_retype(draw(corrupt(object_points[b]))))
+            image_points[b] = draw(reshape_or_retype(draw(corrupt(image_points[b]))))
+    if as_array:
+        object_points = draw(reshape_or_retype(object_points))
+        image_points = draw(reshape_or_retype(image_points))
+    elif B and draw(st.integers(0, 9)) == 0:  # a problem missing in one of the two lists
+        image_points = image_points[:-1]
+    if not as_array and draw(st.integers(0, 4)) == 0:
+        object_points, image_points = tuple(object_points), tuple(image_points)
+    kwargs = draw(st.fixed_dictionaries({}, optional={
+        "method": st.one_of(st.sampled_from(napose.METHODS),
+                            st.sampled_from(["bogus", "", 3, None])),
+        "threads": st.sampled_from([None, 1, 2, 3, 8, np.int64(2), True, 0, -1, 1.5, "2", 2**40]),
+    }))
+    return Case((object_points, image_points, camera_or_K), kwargs)
+
+
+def _batch_problem(case: Case, b: int) -> tuple:
+    """(object_points, image_points, K) of problem b as napose.solve() takes them."""
+    object_points, image_points, camera_or_K = case.args
+    if isinstance(camera_or_K, napose.Camera):
+        K = camera_or_K
+    elif isinstance(camera_or_K, list) and camera_or_K and isinstance(camera_or_K[0], napose.Camera):
+        K = camera_or_K[b]
+    elif camera_or_K is None:
+        K = None
+    else:
+        Ks = _float64(camera_or_K)
+        K = Ks if Ks.shape == (3, 3) else Ks[0 if len(Ks) == 1 else b]
+    return object_points[b], image_points[b], K
+
+
+def call_solve_batch(case: Case):
+    try:
+        return napose.solve_batch(*case.args, **case.kwargs)
+    except ValueError as error:
+        # Bad data in problem b: solve() of problem b alone refuses it too (camera aside).
+        named = re.match(r"(object_points|image_points)\[(\d+)\]: ", str(error))
+        if named:
+            p, d, _ = _batch_problem(Case(case.args[:2] + (None,)), int(named.group(2)))
+            with pytest.raises(ValueError):
+                napose.solve(p, d)
+        raise
+
+
+def _batch_cost_tol(Kinv, pixels: np.ndarray, p: np.ndarray, R: np.ndarray, t: np.ndarray,
+                    X: np.ndarray, d: np.ndarray, cost: float) -> float:
+    """What rounding alone can make the reported J of (4) differ from the one recomputed here:
+    the normalization of the pixels (through K^-1; None: none), the camera-frame points and the
+    products."""
+    eps = np.finfo(float).eps
+    if Kinv is None:
+        delta_d = np.zeros_like(d)
+    else:
+        delta_d = 16.0 * eps * (np.abs(pixels) @ np.abs(Kinv[:2, :2]).T + np.abs(Kinv[:2, 2]))
+    delta_X = 4.0 * eps * (np.abs(p) @ np.abs(R).T + np.abs(t))
+    size_d = 1.0 + np.abs(d).sum(axis=1)
+    delta_r = (np.abs(X[:, 2]) * np.abs(delta_d).sum(axis=1) + delta_X.sum(axis=1) * size_d
+               + 4.0 * eps * np.abs(X).sum(axis=1) * size_d)
+    spread = float(np.sum(delta_r**2))
+    return RMS_RTOL * cost + 2.0 * np.sqrt(cost * spread) + spread
+
+
+def check_solve_batch(case: Case, result) -> None:
+    assert isinstance(result, napose.BatchResult)
+    B = len(case.args[0])
+    assert len(result) == B
+    assert result.R.shape == (B, 3, 3) and result.t.shape == (B, 3)
+    assert result.success.shape == result.status.shape == result.cost.shape == (B,)
+    assert result.success.dtype == bool and result.iterations.dtype == np.int32
+    method = case.kwargs.get("method", "auto")
+    for b in range(B):
+        assert result.status[b] in napose.STATUSES
+        assert result.success[b] == (result.status[b] == "ok")
+        # Identical to solve() of the problem alone, whose own result is checked as solve's is.
+        p, d, K = _batch_problem(case, b)
+        single = napose.solve(p, d, K, method=method)
+        assert (result.status[b], result.iterations[b]) == (single.status, single.iterations)
+        assert result.R[b].tobytes() == np.asarray(single.R).tobytes()
+        assert result.t[b].tobytes() == np.asarray(single.t).tobytes()
+        assert result.cost[b].tobytes() == np.float64(single.cost).tobytes()
+        check_solve(Case((p, d, K), {"method": method}), single)
+        if not result.success[b]:
+            continue
+        # The pose itself: a rotation, every point in front, and the J of (4) it really has.
+        R, t = result.R[b], result.t[b]
+        check_rotation(R, t)
+        p, pixels = _float64(p), _float64(d)
+        X = p @ R.T + t
+        assert (X[:, 2] > 0.0).all(), "success with a point behind the camera"
+        Kinv = None
+        normalized = pixels
+        if K is not None:
+            Kinv = np.linalg.inv(_float64(K.K if isinstance(K, napose.Camera) else K))
+            normalized = pixels @ Kinv[:2, :2].T + Kinv[:2, 2]
+        with np.errstate(all="ignore"):
+            cost = float(np.sum((X[:, :2] - X[:, 2:3] * normalized) ** 2))
+            tol = _batch_cost_tol(Kinv, pixels, p, R, t, X, normalized, cost)
+        assert np.isfinite(result.cost[b]) and result.cost[b] >= 0.0
+        assert abs(result.cost[b] - cost) <= tol, (result.cost[b], cost, tol)
+
+
 CAMERA_ARGUMENTS = ("fx", "fy", "cx", "cy", "skew", "dist", "model", "K")
 
 
@@ -704,6 +871,8 @@ TARGETS = [
     Target("refine", refine_cases(), lambda c: napose.refine(*c.args, **c.kwargs), check_refine,
            ("object_points", "image_points", "camera_or_K", "K", "R", "t", "weights", "loss",
             "loss_scale_px", "max_iterations", "sigma_px")),
+    Target("solve_batch", solve_batch_cases(), call_solve_batch, check_solve_batch,
+           BATCH_ARGUMENTS, indexed=True),
 ]
 
 
@@ -717,7 +886,10 @@ def fuzz_call(target: Target, case: Case) -> None:
     except ValueError as error:
         stats["value_error"] += 1
         message = str(error)
-        assert message.split(":", 1)[0] in target.arguments, message
+        name = message.split(":", 1)[0]
+        if target.indexed:
+            name = re.sub(r"\[\d+\]$", "", name)
+        assert name in target.arguments, message
         assert len(message.split(":", 1)) == 2 and message.split(":", 1)[1].strip(), message
         return
     except TypeError as error:
@@ -727,7 +899,7 @@ def fuzz_call(target: Target, case: Case) -> None:
     finally:
         stats["max_call_seconds"] = max(stats["max_call_seconds"], time.perf_counter() - start)
     stats["returned"] += 1
-    stats["success"] += bool(getattr(returned, "success", False))
+    stats["success"] += int(np.sum(getattr(returned, "success", False)))  # a batch: its poses
     target.check(case, returned)
 
 
