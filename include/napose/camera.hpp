@@ -473,7 +473,8 @@ inline double max_angle(const Camera& c) {
   return 0.0;
 }
 
-// Whether X_cam (finite, non-zero) lies in the model's valid range (see the top of this file).
+// Whether X_cam lies in the model's valid range (see the top of this file); false for a non-finite
+// or zero X_cam. Precondition: c built by make_camera().
 inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X_cam) {
   if (!X_cam.allFinite() || X_cam.isZero(0.0)) return false;
   switch (c.model) {
@@ -486,7 +487,10 @@ inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X_cam) {
   return false;
 }
 
-// The pixel of X_cam and d pixel / d X_cam (2x3). Meaningful in the valid range (in_valid_range()).
+// The pixel (u, v) of the camera-frame point X_cam (any length unit: the pixel depends on its
+// direction only) and d pixel / d X_cam (2x3, pixels per unit of X_cam), by the equations at the top
+// of this file. Preconditions: c built by make_camera(); X_cam in the valid range
+// (in_valid_range(); elsewhere the value is meaningless). No checks, no exceptions.
 inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vector3d& X_cam,
                                              Eigen::Matrix<double, 2, 3>* jacobian) {
   Eigen::Vector2d distorted;
@@ -513,6 +517,7 @@ inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vecto
                          c.fy * distorted(1) + c.cy);
 }
 
+// The pixel of X_cam alone; the preconditions of project_with_jacobian().
 inline Eigen::Vector2d project(const Camera& c, const Eigen::Vector3d& X_cam) {
   return project_with_jacobian(c, X_cam, nullptr);
 }
@@ -523,7 +528,10 @@ inline Eigen::Vector2d project(const Camera& c, const Eigen::Vector3d& X_cam) {
 // range; fisheye: in theta, safeguarded by bisection on the monotonic range), until
 // |project(bearing) - pixel| <= options.tol_px, or, for pixels so far out that their own rounding
 // exceeds tol_px, until the Newton step is below the rounding of the iterate. On any status but
-// kOk *bearing is NaN.
+// kOk *bearing is NaN. The bearing is in the camera frame (unit length, z > 0 for the pinhole and
+// radtan models, any direction within max_theta of +z for the fisheye). Precondition: c built by
+// make_camera() (its valid range set); any pixel, finite or not, is accepted (a non-finite one is
+// kOutOfRange). Every loop is bounded: it ends for every input.
 inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
                                  Eigen::Vector3d* bearing, const UnprojectOptions& options = {}) {
   constexpr double kRoundoff = 4.0 * std::numeric_limits<double>::epsilon();

@@ -36,9 +36,12 @@ constexpr double kDefaultTheorem6Tol = 1e-10;
 constexpr double kDefaultLhmTol = 1e-5;  // objpose.m's TOL
 constexpr double kLhmEpsilon = 1e-8;     // objpose.m's EPSILON: stop when the error is below it
 
+// Preconditions (solve() does not check them; the Python bindings refuse other values): tol a
+// finite number > 0 (radians for Theorem 6: the tangent of the last step; relative for LHM), or
+// <= 0 for the method's default; max_iterations >= 1.
 struct SolveOptions {
   Method method = Method::kAuto;
-  double tol = -1.0;  // < 0: the method's default (kDefaultTheorem6Tol or kDefaultLhmTol)
+  double tol = -1.0;  // <= 0: the method's default (kDefaultTheorem6Tol or kDefaultLhmTol)
   int max_iterations = 100;
 };
 
@@ -66,7 +69,9 @@ inline double ambiguous_cost_ratio(int num_points) {
   return 1.0 + kAmbiguityStatistic / (2.0 * num_points - 6.0);
 }
 
-// A pose cam_from_world: X_cam = R p_world + t.
+// A pose cam_from_world: X_cam = R p_world + t. R rotates world (object) coordinates into the
+// camera frame (+z the optical axis); t is the object's origin in the camera frame, in the length
+// unit of the object points.
 struct PoseResult {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();

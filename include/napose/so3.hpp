@@ -38,14 +38,15 @@ inline Eigen::Matrix3d rotation_from_alpha_w(double alpha, const Eigen::Vector3d
   return Eigen::AngleAxisd(std::atan2(norm_w, alpha), w / norm_w).toRotationMatrix();
 }
 
-// R = exp(hat(r)): the rotation by |r| about r / |r|.
+// R = exp(hat(r)): the rotation by the angle |r| (radians) about r / |r|; the identity for r = 0.
 inline Eigen::Matrix3d rotation_from_vector(const Eigen::Vector3d& r) {
   const double angle = r.norm();
   if (angle == 0.0) return Eigen::Matrix3d::Identity();
   return Eigen::AngleAxisd(angle, r / angle).toRotationMatrix();
 }
 
-// The rotation vector r of R (R = exp(hat(r)), |r| in [0, pi]), OpenCV's Rodrigues convention.
+// The rotation vector r of R (R = exp(hat(r)), |r| in [0, pi] radians), OpenCV's Rodrigues
+// convention. Precondition: R a rotation (finite, orthonormal, det +1).
 inline Eigen::Vector3d rotation_vector(const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(Eigen::Quaterniond(R).normalized());
   return aa.angle() * aa.axis();
