@@ -4,6 +4,7 @@ project(napose VERSION 0.1.0 LANGUAGES CXX)
 
 option(NAPOSE_BUILD_TESTS "Build the C++ doctest tests in tests/cpp (run them with ctest)" OFF)
 option(NAPOSE_BUILD_BENCHMARKS "Build the C++ benchmarks in bench/cpp (not tests)" OFF)
+option(NAPOSE_BUILD_FUZZERS "Build the libFuzzer harnesses in tests/fuzz (Clang only; scripts/fuzz_cpp.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -84,4 +85,8 @@ endif()
 
 if(NAPOSE_BUILD_BENCHMARKS)
   add_subdirectory(bench/cpp)
+endif()
+
+if(NAPOSE_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -48,12 +48,6 @@ if [[ ",$extras," == *",test,"* ]]; then
   fi
   if [ "$have_doctest" -eq 0 ]; then
     echo "bootstrap: installing Debian's doctest-dev"
-    sudo=()
-    if [ "$(id -u)" -ne 0 ]; then
-      sudo=(sudo)
-    fi
-    export DEBIAN_FRONTEND=noninteractive
-    "${sudo[@]}" apt-get update
-    "${sudo[@]}" apt-get install -y --no-install-recommends doctest-dev
+    bash scripts/apt_install.sh doctest-dev
   fi
 fi
