@@ -78,8 +78,9 @@ for target in "${targets[@]}"; do
   mkdir -p "$corpus" "$artifacts"
   start=$(date +%s)
   outcome=clean
-  "$build/tests/fuzz/$target" "${limit[@]}" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
-    -artifact_prefix="$artifacts" "$corpus" > "$log" 2>&1 || outcome="FOUND (exit $?)"
+  # Inputs up to 1 kB from the start (-len_control=0): a scene of 24 points reads about 500 bytes.
+  "$build/tests/fuzz/$target" "${limit[@]}" -max_len=1024 -len_control=0 -timeout=10 -rss_limit_mb=2048 \
+    -print_final_stats=1 -artifact_prefix="$artifacts" "$corpus" > "$log" 2>&1 || outcome="FOUND (exit $?)"
   runs="$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)"
   echo "fuzz_cpp: $target: ${runs:-?} inputs in $(($(date +%s) - start)) s, corpus $(find "$corpus" -type f | wc -l) inputs: $outcome"
   if [ "$outcome" != clean ]; then
