@@ -65,6 +65,7 @@ inline bool affine_pose(const AffineMoments& m, AffinePose* out) {
   const Eigen::FullPivLU<Eigen::Matrix3d> lu(m.P);
   if (lu.rank() < 3) return false;
   const Eigen::Matrix<double, 2, 3> A = m.DP * lu.inverse();
+  if (!A.allFinite()) return false;  // Eigen's SVD leaves its results uninitialized on such input
   const Eigen::JacobiSVD<Eigen::Matrix<double, 2, 3>> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector2d sigma = svd.singularValues();
   if (!sigma.allFinite() || !(sigma(1) > 1e-12 * sigma(0))) return false;

@@ -22,6 +22,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
@@ -52,6 +53,8 @@ Eigen::Matrix3d plane_basis(const QMoments<K>& m) {
 // The rotation whose first two columns, in the plane frame, are closest to M: R = [C, c1 x c2] B^T,
 // C = U V^T from the SVD of M.
 inline Eigen::Matrix3d rotation_from_plane_columns(const Matrix32d& M, const Eigen::Matrix3d& basis) {
+  // NaN for a non-finite M: Eigen's SVD would leave U and V uninitialized.
+  if (!M.allFinite()) return Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
   const Eigen::JacobiSVD<Matrix32d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Matrix32d C = svd.matrixU().leftCols<2>() * svd.matrixV().transpose();
   Eigen::Matrix3d R_plane;

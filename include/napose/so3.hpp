@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -22,6 +23,8 @@ inline Eigen::Matrix3d hat(const Eigen::Vector3d& w) {
 // R = U V^T from the SVD A = U S V^T; when det(U V^T) < 0 the last column of U is negated
 // (the column of the smallest singular value), which keeps R the closest matrix of det +1.
 inline Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& A) {
+  // NaN for a non-finite A: Eigen's SVD would leave U and V uninitialized.
+  if (!A.allFinite()) return Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d U = svd.matrixU();
   const Eigen::Matrix3d& V = svd.matrixV();
