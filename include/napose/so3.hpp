@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -22,6 +23,8 @@ inline Eigen::Matrix3d hat(const Eigen::Vector3d& w) {
 // R = U V^T from the SVD A = U S V^T; when det(U V^T) < 0 the last column of U is negated
 // (the column of the smallest singular value), which keeps R the closest matrix of det +1.
 inline Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& A) {
+  // NaN for a non-finite A: Eigen's SVD would leave U and V uninitialized.
+  if (!A.allFinite()) return Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d U = svd.matrixU();
   const Eigen::Matrix3d& V = svd.matrixV();
@@ -38,14 +41,15 @@ inline Eigen::Matrix3d rotation_from_alpha_w(double alpha, const Eigen::Vector3d
   return Eigen::AngleAxisd(std::atan2(norm_w, alpha), w / norm_w).toRotationMatrix();
 }
 
-// R = exp(hat(r)): the rotation by |r| about r / |r|.
+// R = exp(hat(r)): the rotation by the angle |r| (radians) about r / |r|; the identity for r = 0.
 inline Eigen::Matrix3d rotation_from_vector(const Eigen::Vector3d& r) {
   const double angle = r.norm();
   if (angle == 0.0) return Eigen::Matrix3d::Identity();
   return Eigen::AngleAxisd(angle, r / angle).toRotationMatrix();
 }
 
-// The rotation vector r of R (R = exp(hat(r)), |r| in [0, pi]), OpenCV's Rodrigues convention.
+// The rotation vector r of R (R = exp(hat(r)), |r| in [0, pi] radians), OpenCV's Rodrigues
+// convention. Precondition: R a rotation (finite, orthonormal, det +1).
 inline Eigen::Vector3d rotation_vector(const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(Eigen::Quaterniond(R).normalized());
   return aa.angle() * aa.axis();
