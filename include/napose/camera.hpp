@@ -661,6 +661,32 @@ inline std::optional<InputError> validate_points(const Camera& c, const double* 
   return std::nullopt;
 }
 
+// The first pixel of a batch that unproject() refuses: its row (-1: none) and the reason.
+struct UnprojectFailure {
+  int row = -1;
+  UnprojectStatus status = UnprojectStatus::kOk;
+};
+
+// unproject() of n pixels (row-major n x 2) into unit bearings (row-major n x 3) and, when
+// jacobians is not null, d pixel / d X_cam of project() at each bearing (row-major n x 6, one 2x3
+// block per point). Stops at the first pixel unproject() refuses (rows from it on are not written).
+// Allocates nothing.
+inline UnprojectFailure unproject_rows(const Camera& c, const double* pixels, int n, double* bearings,
+                                       double* jacobians = nullptr) {
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector3d b;
+    const UnprojectStatus status = unproject(c, Eigen::Map<const Eigen::Vector2d>(pixels + 2 * i), &b);
+    if (status != UnprojectStatus::kOk) return UnprojectFailure{i, status};
+    Eigen::Map<Eigen::Vector3d>(bearings + 3 * i) = b;
+    if (jacobians != nullptr) {
+      Eigen::Matrix<double, 2, 3> J;
+      project_with_jacobian(c, b, &J);
+      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(jacobians + 6 * i) = J;
+    }
+  }
+  return UnprojectFailure{};
+}
+
 inline std::optional<InputError> validate_pixels(const double* pixels, int n) {
   for (int i = 0; i < n; ++i)
     if (!(std::isfinite(pixels[2 * i]) && std::isfinite(pixels[2 * i + 1])))

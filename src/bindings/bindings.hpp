@@ -12,6 +12,7 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 
+#include "napose/camera.hpp"
 #include "napose/correspondences.hpp"
 #include "napose/pose.hpp"
 #include "napose/validate.hpp"
@@ -53,6 +54,13 @@ RobustOptions make_robust_options(double max_error, bool angular, double confide
   std::string message = std::string(error.argument) + ": " + error.problem;
   if (error.index >= 0) message += " (row " + std::to_string(error.index) + ")";
   throw nb::value_error(message.c_str());
+}
+
+// "image_points: cannot be unprojected by the camera (<status>) (row i)" as a ValueError.
+[[noreturn]] inline void raise_unproject_error(const UnprojectFailure& failure) {
+  throw nb::value_error(("image_points: cannot be unprojected by the camera (" +
+                         std::string(to_string(failure.status)) + ") (row " + std::to_string(failure.row) + ")")
+                            .c_str());
 }
 
 // The number of rows n of object_points, checked against the rows of the second array (named

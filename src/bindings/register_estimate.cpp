@@ -134,24 +134,12 @@ PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoi
   MaskBuffer mask(static_cast<std::size_t>(c.n));
   std::vector<double> bearings(3 * static_cast<std::size_t>(c.n));
   std::vector<double> jacobians(6 * static_cast<std::size_t>(c.n));
-  int failed_row = -1;
-  UnprojectStatus failure = UnprojectStatus::kOk;
+  UnprojectFailure failure;
   RobustResult r;
   {
     nb::gil_scoped_release release;
-    for (int i = 0; i < c.n && failed_row < 0; ++i) {
-      Eigen::Vector3d b;
-      failure = unproject(camera, Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i), &b);
-      if (failure != UnprojectStatus::kOk) {
-        failed_row = i;
-        break;
-      }
-      Eigen::Map<Eigen::Vector3d>(bearings.data() + 3 * i) = b;
-      Eigen::Matrix<double, 2, 3> J;
-      project_with_jacobian(camera, b, &J);
-      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(jacobians.data() + 6 * i) = J;
-    }
-    if (failed_row < 0) {
+    failure = unproject_rows(camera, c.image_points, c.n, bearings.data(), jacobians.data());
+    if (failure.row < 0) {
       BearingCorrespondences cb;
       cb.object_points = c.object_points;
       cb.bearings = bearings.data();
@@ -166,10 +154,7 @@ PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoi
       }
     }
   }
-  if (failed_row >= 0)
-    throw nb::value_error(("image_points: cannot be unprojected by the camera (" + std::string(to_string(failure)) +
-                           ") (row " + std::to_string(failed_row) + ")")
-                              .c_str());
+  if (failure.row >= 0) raise_unproject_error(failure);
   return PyRobustResult(r, mask.array);
 }
 

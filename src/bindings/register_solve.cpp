@@ -147,24 +147,19 @@ PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& 
   Correspondences c = make_correspondences(object_points, image_points, weights);
   std::optional<InputError> error = validate(c);
   if (error) raise_input_error(*error);
-  std::vector<double> rays(bearings ? 3 * c.n : 2 * c.n);
+  std::vector<double> rays(3 * static_cast<std::size_t>(c.n));
   std::optional<PyPoseResult> result;
-  int failed_row = -1;
-  UnprojectStatus failure = UnprojectStatus::kOk;
+  UnprojectFailure failure;
   {
     nb::gil_scoped_release release;
-    for (int i = 0; i < c.n && failed_row < 0; ++i) {
-      Eigen::Vector3d b;
-      failure = unproject(camera, Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i), &b);
-      if (failure != UnprojectStatus::kOk) {
-        failed_row = i;
-      } else if (bearings) {
-        Eigen::Map<Eigen::Vector3d>(rays.data() + 3 * i) = b;
-      } else {
-        Eigen::Map<Eigen::Vector2d>(rays.data() + 2 * i) = b.head<2>() / b.z();
-      }
-    }
-    if (failed_row < 0) {
+    failure = unproject_rows(camera, c.image_points, c.n, rays.data());
+    // Radial-tangential: the undistorted normalized points, written over the bearings in place
+    // (point i moves from 3 i to 2 i, below any bearing not yet read).
+    if (!bearings && failure.row < 0)
+      for (int i = 0; i < c.n; ++i)
+        Eigen::Map<Eigen::Vector2d>(rays.data() + 2 * i) =
+            Eigen::Vector2d(rays[3 * i], rays[3 * i + 1]) / rays[3 * i + 2];
+    if (failure.row < 0) {
       PoseResult r;
       if (bearings) {
         BearingCorrespondences cb;
@@ -187,11 +182,7 @@ PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& 
         result->status = Status::kBehindCamera;
     }
   }
-  if (failed_row >= 0)
-    throw nb::value_error(("image_points: cannot be unprojected by the camera (" +
-                           std::string(to_string(failure)) + ") (row " +
-                           std::to_string(failed_row) + ")")
-                              .c_str());
+  if (failure.row >= 0) raise_unproject_error(failure);
   return *result;
 }
 
