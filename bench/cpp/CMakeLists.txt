@@ -3,3 +3,8 @@ add_executable(napose_bench_kernels bench_kernels.cpp)
 # scene.hpp: the random scenes of the C++ tests.
 target_include_directories(napose_bench_kernels PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../../tests/cpp")
 target_link_libraries(napose_bench_kernels PRIVATE napose::napose)
+
+# Compares kAuto's results with another build's (see the comment at the top of compare_auto.cpp).
+add_executable(napose_compare_auto compare_auto.cpp)
+target_include_directories(napose_compare_auto PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../../tests/cpp")
+target_link_libraries(napose_compare_auto PRIVATE napose::napose)

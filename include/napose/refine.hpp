@@ -48,29 +48,33 @@ struct RefineResult {
   double cost = 0.0;       // vec(R)^T Omega vec(R) = min_t J(R, t)
 };
 
-// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite 4x4 matrix M by
+// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite N x N matrix M by
 // inverse iteration on M + mu I (mu = 1e-12 trace(M), so that M may be singular, as on noise-free
-// data), from e4 = [0 0 0 1]: near a fixed point of Theorem 6 the update is q ~ e4 and the ratio of
-// the two smallest eigenvalues is tiny, so one or two solves suffice. Accepted, with q of unit
-// length, when the residual |M q - (q^T M q) q| is below kInverseIterationTol trace(M); false
-// (use a full eigen-decomposition) when it is not within kInverseIterations solves, as where the
-// two smallest eigenvalues are close. The residual bounds the angle to the eigenvector by
-// residual / gap, as for a full decomposition at its rounding error.
+// data), from `start`. Accepted, with q of unit length, when the residual |M q - (q^T M q) q| is
+// below tol trace(M); false (use a full eigen-decomposition) when it is not within
+// kInverseIterations solves, as where the two smallest eigenvalues are close. The residual bounds
+// the angle to the eigenvector by residual / gap, as for a full decomposition at its rounding error.
+// Theorem 6 (4x4) starts from e4 with tol = kInverseIterationTol: near a fixed point the update is
+// q ~ e4 and the ratio of the two smallest eigenvalues is tiny, so one or two solves suffice.
 constexpr int kInverseIterations = 6;
 constexpr double kInverseIterationTol = 1e-14;
-inline bool smallest_eigenvector_by_inverse_iteration(const Eigen::Matrix4d& M, Eigen::Vector4d* q) {
+template <int N>
+bool smallest_eigenvector_by_inverse_iteration(const Eigen::Matrix<double, N, N>& M,
+                                               const Eigen::Matrix<double, N, 1>& start, double tol,
+                                               Eigen::Matrix<double, N, 1>* q) {
+  using Vector = Eigen::Matrix<double, N, 1>;
   const double trace = M.trace();
   if (!(trace > 0.0) || !std::isfinite(trace)) return false;
-  const Eigen::LLT<Eigen::Matrix4d> llt(M + 1e-12 * trace * Eigen::Matrix4d::Identity());
+  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(M + 1e-12 * trace * Eigen::Matrix<double, N, N>::Identity());
   if (llt.info() != Eigen::Success) return false;
-  Eigen::Vector4d v = Eigen::Vector4d::UnitW();
+  Vector v = start;
   for (int k = 0; k < kInverseIterations; ++k) {
     v = llt.solve(v);
     const double norm = v.norm();
     if (!(norm > 0.0) || !std::isfinite(norm)) return false;
     v /= norm;
-    const Eigen::Vector4d Mv = M * v;
-    if ((Mv - v.dot(Mv) * v).norm() <= kInverseIterationTol * trace) {
+    const Vector Mv = M * v;
+    if ((Mv - v.dot(Mv) * v).norm() <= tol * trace) {
       *q = v;
       return true;
     }
@@ -89,7 +93,7 @@ inline Eigen::Vector4d theorem6_update(const Matrix9d& omega, const Eigen::Matri
   const Eigen::Matrix<double, 9, 4> omega_L = omega.lazyProduct(L);
   const Eigen::Matrix4d omega_k = L.transpose().lazyProduct(omega_L);
   Eigen::Vector4d q;
-  if (!smallest_eigenvector_by_inverse_iteration(omega_k, &q)) {
+  if (!smallest_eigenvector_by_inverse_iteration<4>(omega_k, Eigen::Vector4d::UnitW(), kInverseIterationTol, &q)) {
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(omega_k);
     q = eig.eigenvectors().col(0);
   }

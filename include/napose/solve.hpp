@@ -32,6 +32,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "napose/affine.hpp"
+#include "napose/certificate.hpp"
 #include "napose/correspondences.hpp"
 #include "napose/cost.hpp"
 #include "napose/lhm.hpp"
@@ -121,9 +122,10 @@ struct Candidate {
   int iterations = 0;
   bool converged = false;
 
-  // Every point in front first (J is blind to the sign of depth), then the least J.
-  bool better_than(const Candidate& other) const {
-    return (in_front && !other.in_front) || (in_front == other.in_front && cost < other.cost);
+  // Every point in front first (J is blind to the sign of depth), then the least J (by more than
+  // `margin`).
+  bool better_than(const Candidate& other, double margin = 0.0) const {
+    return (in_front && !other.in_front) || (in_front == other.in_front && cost < other.cost - margin);
   }
 };
 
@@ -142,14 +144,40 @@ inline bool same_rotation(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return rotation_vector(a * b.transpose()).norm() < 1e-6;
 }
 
-// Refines every start with Theorem 6 (with `descent`, refine.hpp), starting from the one of least
-// cost, and keeps the best. A start clearly worse than a candidate with every point in front is
-// abandoned (refine.hpp), and a start close to where an earlier one ended is skipped.
+// What a search over starts has found: the best candidate, and where the refined starts ended.
+constexpr int kMaxSearchStarts = 2 * 5 + 1;  // solve_auto's starts
+struct Search {
+  Candidate best;
+  std::array<Eigen::Matrix3d, kMaxSearchStarts> minima;
+  int num_minima = 0;
+  int total_iterations = 0;
+};
+
+// Refines one start with Theorem 6 (with `descent`, refine.hpp) and keeps it if it is the best. A
+// start within kSameBasinRad of a minimum already reached is skipped (it would reach it again). With `may_abandon`, a start clearly worse than a candidate with
+// every point in front is abandoned (refine.hpp).
 constexpr double kSameBasinRad = 0.1;
+template <class View>
+void refine_start(const View& c, const PerspectiveSystem& sys, const Eigen::Matrix3d& start, double tol,
+                  int max_iterations, bool descent, bool may_abandon, Search* search) {
+  for (int j = 0; j < search->num_minima; ++j)
+    if (rotation_vector(start * search->minima[j].transpose()).norm() < kSameBasinRad) return;
+  Candidate& best = search->best;
+  const double abandon_cost =
+      may_abandon && best.in_front ? best.cost : std::numeric_limits<double>::infinity();
+  const RefineResult refined = refine_theorem6(sys, start, tol, max_iterations, abandon_cost, descent);
+  search->total_iterations += refined.iterations;
+  search->minima[search->num_minima++] = refined.R;
+  if (refined.abandoned) return;
+  if (best.in_front && !(refined.cost < best.cost)) return;  // cannot win: skip the O(n) check
+  const Candidate candidate = make_candidate(c, sys, refined);
+  if (candidate.better_than(best)) best = candidate;
+}
+
+// Refines the starts (refine_start), the one of least cost first.
 template <class View, std::size_t N>
-Candidate best_refined(const View& c, const PerspectiveSystem& sys,
-                       const std::array<Eigen::Matrix3d, N>& starts, int num_starts, double tol,
-                       int max_iterations, bool descent, int* total_iterations) {
+void best_refined(const View& c, const PerspectiveSystem& sys, const std::array<Eigen::Matrix3d, N>& starts,
+                  int num_starts, double tol, int max_iterations, bool descent, Search* search) {
   std::array<int, N> order;
   std::array<double, N> start_cost;
   for (int k = 0; k < num_starts; ++k) {
@@ -159,26 +187,8 @@ Candidate best_refined(const View& c, const PerspectiveSystem& sys,
   for (int k = 1; k < num_starts; ++k)  // insertion sort: at most 11 starts
     for (int j = k; j > 0 && start_cost[order[j]] < start_cost[order[j - 1]]; --j)
       std::swap(order[j], order[j - 1]);
-  Candidate best;
-  std::array<Eigen::Matrix3d, N> minima;  // where the starts refined so far ended
-  int num_minima = 0;
-  for (int k = 0; k < num_starts; ++k) {
-    const Eigen::Matrix3d& start = starts[order[k]];
-    // A start within kSameBasinRad of a minimum already reached would reach it again.
-    bool known_basin = false;
-    for (int j = 0; j < num_minima && !known_basin; ++j)
-      known_basin = rotation_vector(start * minima[j].transpose()).norm() < kSameBasinRad;
-    if (known_basin) continue;
-    const double abandon_cost = best.in_front ? best.cost : std::numeric_limits<double>::infinity();
-    const RefineResult refined = refine_theorem6(sys, start, tol, max_iterations, abandon_cost, descent);
-    *total_iterations += refined.iterations;
-    minima[num_minima++] = refined.R;
-    if (refined.abandoned) continue;
-    if (best.in_front && !(refined.cost < best.cost)) continue;  // cannot win: skip the O(n) check
-    const Candidate candidate = make_candidate(c, sys, refined);
-    if (candidate.better_than(best)) best = candidate;
-  }
-  return best;
+  for (int k = 0; k < num_starts; ++k)
+    refine_start(c, sys, starts[order[k]], tol, max_iterations, descent, true, search);
 }
 
 template <class View>
@@ -190,12 +200,44 @@ PoseResult finish_candidate(const View& c, const PerspectiveSystem& sys, const C
   return r;
 }
 
-// kAuto on a non-planar object: the eigenvectors of Omega's smallest eigenvalues with both signs
-// (more of them when n = 4, 5 leave Omega a larger null space) and the Theorem 4 start.
+// The best candidate is a converged stationary point with every point in front, proven to be the
+// global minimum of J (certificate.hpp): no other start can do better.
+inline bool certified(const Candidate& best, const PerspectiveSystem& sys) {
+  return best.in_front && best.converged && certified_global_minimum(sys.omega, best.R);
+}
+
+// Theorem 5's eigenvector only starts Theorem 6, whose result the certificate checks: an angle of
+// residual / gap is harmless, and a residual of 1e-8 trace(Omega) is reached in two or three solves.
+constexpr double kStartEigenTol = 1e-8;
+
+// kAuto on a non-planar object. With n >= 6 points (Omega's null space unique on exact data), first
+// Theorem 5's start (the eigenvector by inverse iteration), then Theorem 4's, both refined to the
+// end: the search stops at the first certified minimum (the usual case on near scenes). Otherwise
+// the full search, as without those two: the eigenvectors of Omega's smallest eigenvalues with both
+// signs (more of them when n = 4, 5 leave Omega a larger null space) and the Theorem 4 start, the
+// one of least cost first, abandoning those that cannot win (refine.hpp); a candidate of the first
+// two replaces its result only when better beyond the rounding of J (the abandoning is a
+// heuristic: seeded with those candidates, it gave up starts that would have won).
 // MomentsT: Moments or BearingMoments (so are the MomentsT parameters below).
 template <class View, class MomentsT>
 PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem& sys, double tol,
                       int max_iterations) {
+  Search first;
+  auto done = [&](const Search& s) { return finish_candidate(c, sys, s.best, Method::kAuto, s.total_iterations); };
+  const bool two_starts = m.num_effective >= 6;
+  Vector9d v;
+  if (two_starts && smallest_eigenvector_by_inverse_iteration<9>(sys.omega, Vector9d::Constant(1.0 / 3.0),
+                                                                 kStartEigenTol, &v)) {
+    refine_start(c, sys, rotation_from_eigenvector(v), tol, max_iterations, true, false, &first);
+    if (certified(first.best, sys)) return done(first);
+  }
+  AffinePose affine;
+  const bool have_affine = affine_pose(affine_moments(m), &affine);
+  if (two_starts && have_affine) {
+    refine_start(c, sys, affine.R, tol, max_iterations, true, false, &first);
+    if (certified(first.best, sys)) return done(first);
+  }
+
   std::array<Eigen::Matrix3d, 2 * 5 + 1> starts;
   int num_starts = 0;
   const int num_eigenvectors = m.num_effective >= 5 ? 3 : 5;
@@ -205,11 +247,12 @@ PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem&
     starts[num_starts++] = nearest_rotation(A);
     starts[num_starts++] = nearest_rotation(-A);
   }
-  AffinePose affine;
-  if (affine_pose(affine_moments(m), &affine)) starts[num_starts++] = affine.R;
-  int total_iterations = 0;
-  const Candidate best = best_refined(c, sys, starts, num_starts, tol, max_iterations, true, &total_iterations);
-  return finish_candidate(c, sys, best, Method::kAuto, total_iterations);
+  if (have_affine) starts[num_starts++] = affine.R;
+  Search search;
+  best_refined(c, sys, starts, num_starts, tol, max_iterations, true, &search);
+  search.total_iterations += first.total_iterations;
+  if (first.best.better_than(search.best, kRiseTol * sys.omega.trace())) search.best = first.best;
+  return done(search);
 }
 
 // A planar object (planar.hpp). The closed forms alone return their pose. The iterating methods
@@ -250,12 +293,28 @@ PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSyste
   if (method == Method::kPerspective)
     return finish(c, starts[0], sys.translation(starts[0]), method, Status::kOk, 0);
 
-  // kAuto refines with `descent` (refine.hpp); the paper's iterations run as printed.
+  // kAuto refines with `descent` (refine.hpp); the paper's iterations run as printed. kAuto first
+  // refines the planar Theorem 5 start with the centroid in front, and keeps it alone when its
+  // minimum is certified (certificate.hpp: no M with orthonormal columns does better); otherwise
+  // the full search, as in solve_auto.
   const bool descent = method == Method::kAuto;
-  int total_iterations = 0;
-  const Candidate best =
-      best_refined(c, sys, starts, num_starts, tol, max_iterations, descent, &total_iterations);
-  PoseResult r = finish_candidate(c, sys, best, method, total_iterations);
+  Search first;
+  if (method == Method::kAuto) {
+    refine_start(c, sys, starts[num_starts - 2], tol, max_iterations, true, false, &first);
+    const Candidate& k = first.best;
+    if (!(k.in_front && k.converged &&
+          certified_global_minimum(planar.omega, Matrix32d(k.R * planar.basis.leftCols<2>())))) {
+      Search search;
+      best_refined(c, sys, starts, num_starts, tol, max_iterations, descent, &search);
+      search.total_iterations += first.total_iterations;
+      if (!first.best.better_than(search.best, kRiseTol * sys.omega.trace())) first.best = search.best;
+      first.total_iterations = search.total_iterations;
+    }
+  } else {
+    best_refined(c, sys, starts, num_starts, tol, max_iterations, descent, &first);
+  }
+  const Candidate& best = first.best;
+  PoseResult r = finish_candidate(c, sys, best, method, first.total_iterations);
   if (!r.R.allFinite()) return r;
   const RefineResult mirror =
       refine_theorem6(sys, mirrored_rotation(best.R, sys.centred_translation(best.R), planar.basis), tol,

@@ -59,7 +59,18 @@ TEST_CASE("lhm and solve allocate nothing") {
     CHECK(r.success());
     CHECK(calls == 0);
   }
-  const long before = g_new_calls.load();
+  // The certificate of kAuto's early stop (certificate.hpp).
+  napose::PerspectiveSystem sys;
+  REQUIRE(napose::build_perspective_system(napose::accumulate_moments(c), &sys));
+  const napose::PoseResult solved = napose::solve(c);
+  long before = g_new_calls.load();
+  Eigen::internal::set_is_malloc_allowed(false);
+  const bool certified = napose::certified_global_minimum(sys.omega, solved.R);
+  Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(g_new_calls.load() - before == 0);
+  CHECK(certified);
+
+  before = g_new_calls.load();
   Eigen::internal::set_is_malloc_allowed(false);
   const napose::PoseResult r = napose::lhm(c);
   Eigen::internal::set_is_malloc_allowed(true);
