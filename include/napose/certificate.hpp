@@ -22,6 +22,13 @@
 // J(M_f) minimal over every M with orthonormal columns, which includes the mirror pose and -M (the
 // point reflection through the camera centre, every point behind).
 //
+// Precondition: R_f stationary (a converged Theorem 6 result, as kAuto passes). The Cholesky test
+// shows A >= 0 only when A v_f = 0; with a residual r = A v_f it shows, for every R in O(3) with
+// vec(R) = alpha v_f + u (u orthogonal to v_f, |alpha| <= 1), J(R) - J(R_f) >= mu |u|^2 - 2 |u| |r|
+// (mu the least eigenvalue of A on the complement of v_f): no rotation beyond |u| = 2 |r| / mu of
+// R_f costs less, and none costs less than J(R_f) - |r|^2 / mu. A non-stationary R_f near the global
+// minimum (the true pose of noisy data, say) may therefore pass: it lies in that minimum's basin.
+//
 // Nothing is allocated; the checks cost a 9x9 (6x6) Cholesky factorization.
 #pragma once
 
@@ -47,7 +54,7 @@ bool positive_semidefinite_with_null_vector(const Eigen::Matrix<double, N, N>& A
 
 }  // namespace detail
 
-// True when R is proven to minimize J = vec(R)^T omega vec(R) over O(3) (see above).
+// True when R, stationary, is proven to minimize J = vec(R)^T omega vec(R) over O(3) (see above).
 inline bool certified_global_minimum(const Matrix9d& omega, const Eigen::Matrix3d& R) {
   const Vector9d v = vec_rows(R);
   const Eigen::Matrix3d Y = unvec_rows(omega * v);

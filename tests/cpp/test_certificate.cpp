@@ -65,15 +65,19 @@ TEST_CASE("certificate: a certified minimum costs no more than any start of the 
     const double least = least_refined_cost(sys, m, &any_other);
     CAPTURE(trial);
     CHECK(r.cost <= least * (1.0 + 1e-9) + 1e-15 * sys.omega.trace());
-    // kAuto returns that minimum (or one at least as good).
+    // kAuto returns that minimum (or one at least as good) when it has every point in front;
+    // otherwise it prefers a candidate in front (solve.hpp), which costs more.
     const napose::PoseResult solved = napose::solve(c);
-    CHECK(sys.cost(solved.R) <= r.cost * (1.0 + 1e-9) + 1e-15 * sys.omega.trace());
+    if (napose::count_behind(c, r.R, sys.translation(r.R)) == 0)
+      CHECK(sys.cost(solved.R) <= r.cost * (1.0 + 1e-9) + 1e-15 * sys.omega.trace());
+    else
+      CHECK(sys.cost(solved.R) >= r.cost * (1.0 - 1e-9));
   }
   // Near scenes like these are the usual case the certificate is for.
   CHECK(certified > 150);
 }
 
-TEST_CASE("certificate: refuses a local minimum that is not global, and a point that is not stationary") {
+TEST_CASE("certificate: refuses a local minimum that is not global; certifies the global one") {
   Rng rng(72);
   int refused = 0;
   for (int trial = 0; trial < 400 && refused < 20; ++trial) {
@@ -100,13 +104,17 @@ TEST_CASE("certificate: refuses a local minimum that is not global, and a point 
   }
   CHECK(refused >= 20);
 
-  // The true rotation of a noisy scene is not stationary: refused; its refinement is certified.
+  // The refinement of the true rotation of a noisy scene is certified, and no rotation costs less:
+  // neither the true one nor those of the other starts.
   const Scene s = noisy_scene(rng, 20, 6.0, 1.0);
   napose::PerspectiveSystem sys;
-  REQUIRE(napose::build_perspective_system(napose::accumulate_moments(s.view()), &sys));
-  CHECK_FALSE(napose::certified_global_minimum(sys.omega, s.R));
+  const napose::Moments m = napose::accumulate_moments(s.view());
+  REQUIRE(napose::build_perspective_system(m, &sys));
   const napose::RefineResult r = napose::refine_theorem6(sys, s.R, 1e-10, 100);
-  CHECK(napose::certified_global_minimum(sys.omega, r.R));
+  REQUIRE(napose::certified_global_minimum(sys.omega, r.R));
+  CHECK(r.cost <= sys.cost(s.R));
+  bool any_other = false;
+  CHECK(r.cost <= least_refined_cost(sys, m, &any_other) * (1.0 + 1e-9) + 1e-15 * sys.omega.trace());
 }
 
 TEST_CASE("certificate: planar minima, and the mirror minimum that costs more is refused") {
