@@ -645,10 +645,12 @@ def call_solve_batch(case: Case):
     try:
         return napose.solve_batch(*case.args, **case.kwargs)
     except ValueError as error:
-        # Bad data in problem b: solve() of problem b alone refuses it too (camera aside).
+        # Bad data in problem b: solve() of problem b alone refuses it too (camera aside), when
+        # both inputs have a problem b (one list may be a problem short).
         named = re.match(r"(object_points|image_points)\[(\d+)\]: ", str(error))
-        if named:
-            p, d, _ = _batch_problem(Case(case.args[:2] + (None,)), int(named.group(2)))
+        b = int(named.group(2)) if named else -1
+        if named and b < len(case.args[0]) and b < len(case.args[1]):
+            p, d, _ = _batch_problem(Case(case.args[:2] + (None,)), b)
             with pytest.raises(ValueError):
                 napose.solve(p, d)
         raise
