@@ -357,8 +357,10 @@ bool improve_locally(const Problem& problem, double T2, std::uint8_t* mask, doub
 }
 
 // The kObjectSpace final refinement: solve() (kAuto: every start, so no local minimum near the
-// hypothesis is taken for the best) on the inliers of the best pose, then, while the number of
-// inliers changes, Theorem 6 on the new inliers from the pose reached.
+// hypothesis is taken for the best) on the inliers of the best pose, then, while the inlier set
+// changes, Theorem 6 on the new inliers from the pose reached, at most kMaxRefineSteps times. A
+// step that gives no finite pose ends it with the pose before; the mask and the score are always
+// those of the pose returned.
 template <class Problem>
 void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
   const PoseResult r = napose::solve(problem.view, SolveOptions{});
@@ -370,11 +372,15 @@ void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, do
   best->status = r.status;
   best->iterations = r.iterations;
   best->total_iterations = r.total_iterations;
-  for (int step = 0; step < kMaxRefineSteps; ++step) {
-    const int before = best->num_inliers;
+  for (int step = 0;; ++step) {
+    bool changed = false;
+    best->num_inliers = mark_inliers(problem, best->R, best->t, T2, mask, weights, &changed);
     best->score = score(problem, best->R, best->t, T2, std::numeric_limits<double>::infinity());
-    best->num_inliers = mark_inliers(problem, best->R, best->t, T2, mask, weights);
-    if (best->num_inliers == before || !theorem6_from(problem.view, best->R, &best->R, &best->t)) return;
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    if (!changed || step == kMaxRefineSteps || !theorem6_from(problem.view, best->R, &R, &t)) return;
+    best->R = R;
+    best->t = t;
   }
 }
 

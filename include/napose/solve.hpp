@@ -154,8 +154,9 @@ struct Search {
 };
 
 // Refines one start with Theorem 6 (with `descent`, refine.hpp) and keeps it if it is the best. A
-// start within kSameBasinRad of a minimum already reached is skipped (it would reach it again). With `may_abandon`, a start clearly worse than a candidate with
-// every point in front is abandoned (refine.hpp).
+// start within kSameBasinRad of a minimum already reached is skipped (it would reach it again).
+// With `may_abandon`, a start clearly worse than a candidate with every point in front is
+// abandoned (refine.hpp).
 constexpr double kSameBasinRad = 0.1;
 template <class View>
 void refine_start(const View& c, const PerspectiveSystem& sys, const Eigen::Matrix3d& start, double tol,

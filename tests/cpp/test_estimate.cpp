@@ -4,7 +4,9 @@
 // sized.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -168,6 +170,54 @@ TEST_CASE("estimate: the default final refinement is the maximum-likelihood pose
       CHECK(counted == ml.num_inliers);
     }
   }
+}
+
+TEST_CASE("estimate: for every final refinement, the mask and the score are the returned pose's") {
+  // A threshold of 1.5 px on 1 px noise puts many inliers near it, so the inlier set changes
+  // from round to round of the final refinement, up to its last.
+  Rng rng(11);
+  napose::RobustOptions options;
+  options.max_error_px = 1.5;
+  const double T2 = options.max_error_px * options.max_error_px;
+  int moved = 0;  // scenes whose object-space refinement changed the inlier set of the best hypothesis
+  for (napose::FinalRefinement f : {napose::FinalRefinement::kNone, napose::FinalRefinement::kObjectSpace,
+                                    napose::FinalRefinement::kMl}) {
+    options.final_refinement = f;
+    for (int trial = 0; trial < 30; ++trial) {
+      const PixelScene s = pixel_scene(rng, 150, 0.3, trial % 3 == 0);
+      napose::RobustWorkspace ws;
+      std::vector<std::uint8_t> mask(150);
+      const napose::Correspondences c = s.scene.view();
+      const napose::RobustResult r = napose::estimate(c, options, &ws, mask.data());
+      CAPTURE(static_cast<int>(f));
+      CAPTURE(trial);
+      REQUIRE(r.success());
+      REQUIRE((r.pose.R.allFinite() && r.pose.t.allFinite()));
+      const Eigen::Matrix2d K2 = c.normalization.K2;
+      int counted = 0, mismatched = 0;
+      double msac = 0.0;
+      for (int i = 0; i < c.n; ++i) {
+        const Eigen::Vector3d X = r.pose.R * c.p(i) + r.pose.t;
+        const double e2 = X.z() > 0.0 ? (K2 * (X.head<2>() / X.z()) - K2 * c.d(i)).squaredNorm()
+                                      : std::numeric_limits<double>::infinity();
+        // A point within rounding of the threshold may fall either way.
+        if (std::fabs(e2 - T2) > 1e-9 * T2) mismatched += mask[i] != static_cast<std::uint8_t>(e2 < T2);
+        counted += mask[i];
+        msac += std::fmin(e2, T2);
+      }
+      CHECK(mismatched == 0);
+      CHECK(counted == r.num_inliers);
+      CHECK(r.score == doctest::Approx(msac).epsilon(1e-9));
+      if (f == napose::FinalRefinement::kObjectSpace) {
+        std::vector<std::uint8_t> before(150);
+        napose::RobustOptions none = options;
+        none.final_refinement = napose::FinalRefinement::kNone;
+        napose::estimate(c, none, &ws, before.data());
+        moved += before != mask;
+      }
+    }
+  }
+  CHECK(moved > 10);  // the rounds that re-mark the inliers ran
 }
 
 TEST_CASE("estimate: bearings with an angular threshold") {

@@ -7,8 +7,8 @@
 // valid range projects to a pixel; unproject() of a pixel ends (libFuzzer's -timeout catches a
 // hang) with a unit bearing on kOk and NaN otherwise, and project(unproject(pixel)) returns to the
 // pixel within 1e-9 px relative to its distance from the principal point, plus 4 times what
-// rounding the bearing by 8 ulp moves the pixel by (the model's own conditioning), as in
-// tests/python/test_fuzz.py.
+// rounding the bearing by 8 ulp either way moves the pixel by (the model's own conditioning; no
+// bound when that leaves the valid range), as in tests/python/test_fuzz.py.
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -39,9 +39,9 @@ bool named_argument(const char* argument) {
 void check_round_trip(const Camera& camera, const Eigen::Vector2d& pixel, const Eigen::Vector3d& b) {
   const Eigen::Vector2d back = napose::project(camera, b);
   double floor = 0.0;
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < 6; ++k) {
     Eigen::Vector3d nudged = b;
-    nudged(k) += 8.0 * kEps;
+    nudged(k % 3) += (k < 3 ? 8.0 : -8.0) * kEps;
     const double step = napose::in_valid_range(camera, nudged)
                             ? (napose::project(camera, nudged) - back).norm()
                             : std::numeric_limits<double>::infinity();

@@ -1,7 +1,7 @@
 // fuzz_estimate.cpp: libFuzzer harness of napose::estimate() (estimate.hpp, LO-MSAC), on pixels
-// of a pinhole K and on bearings (angular threshold), called as the Python bindings call it:
-// options checked (validate(options)), at least 3 points, validate(), then estimate(). The scene's
-// images get outliers, NaN and extreme values in some rows (fuzz_input.hpp).
+// of a pinhole K and on bearings (angular threshold), with every final refinement, called as the
+// Python bindings call it: options checked (validate(options)), at least 3 points, validate(), then
+// estimate(). The scene's images get outliers, NaN and extreme values in some rows (fuzz_input.hpp).
 //
 // Properties: a status; num_inliers is the number of points the mask marks; num_trials within
 // [0, max_trials]; on success at least min_inliers inliers, all of positive weight and in front of
@@ -31,7 +31,7 @@ napose::RobustOptions decode_options(Input& in, bool angular) {
   o.max_trials = in.flag() ? in.integer(0, 2000) : 2000;
   if (in.flag()) o.min_inliers = in.integer(2, 40);
   o.seed = in.word();
-  o.refine = !in.flag();
+  o.final_refinement = static_cast<napose::FinalRefinement>(in.byte() % 4);  // 3: refused
   return o;
 }
 

@@ -21,6 +21,7 @@ NAPOSE_FUZZ_REPORT names a JSON file that receives the counts per target (script
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import pickle
@@ -784,9 +785,10 @@ def _unprojection_residual(camera, bearings: np.ndarray, pixels: np.ndarray) -> 
 
 
 # |project(unproject(pixel)) - pixel| <= UNPROJECT_TOL_PX relative to the distance from the
-# principal point, plus what rounding the bearing moves the pixel by: unproject() stops at the
-# rounding of its iterate where the model is that sensitive (near a vanishing rational
-# denominator, far from the axis).
+# principal point, plus what rounding the bearing either way moves the pixel by: unproject()
+# stops at the rounding of its iterate where the model is that sensitive (near a vanishing
+# rational denominator, far from the axis). A nudge that leaves the valid range leaves no bound:
+# the bearing is then within 8 ulp of the range's end, where the pixels run off to infinity.
 UNPROJECT_TOL_PX = 1e-9
 
 
@@ -796,9 +798,9 @@ def _unprojection_tol(camera, pixels: np.ndarray, bearings: np.ndarray) -> np.nd
     floor = np.zeros(len(bearings))
     if len(bearings):
         projected = camera.project(bearings)
-        for k in range(3):
+        for k, sign in itertools.product(range(3), (1.0, -1.0)):
             nudged = bearings.copy()
-            nudged[:, k] += 8.0 * np.finfo(float).eps
+            nudged[:, k] += sign * 8.0 * np.finfo(float).eps
             moved, ok = camera.project(nudged, return_mask=True)
             with np.errstate(invalid="ignore", over="ignore"):
                 step = np.where(ok, np.linalg.norm(moved - projected, axis=1), np.inf)
@@ -1005,3 +1007,26 @@ def test_refine_of_overflowing_pixels_is_no_success():
     K = np.array([[800.0, 2.5, 352.0], [0.0, 780.0, 231.0], [0.0, 0.0, 1.0]])
     result = napose.refine(p, pixels, K, np.eye(3), np.array([0.0, 0.0, 10.0]))
     assert not result.success and result.status == "degenerate"
+
+
+def test_radtan_unproject_beyond_the_last_double_of_the_range():
+    # From the C++ fuzzer (tests/fuzz/regressions/fuzz_camera/round-trip-far-pixel): k4 = k5 = k6
+    # = -0.847 make the rational denominator vanish at r^2 = 0.6014, where the pixels run off to
+    # infinity. With fx = 4.5e-9 a pixel 9.4e7 px from the principal point lies beyond the pixel of
+    # the last double of the valid range (1.6e7 px out): unproject() returns that bearing, within
+    # an ulp of the true one, and the next double towards the pole is out of the range.
+    focal, centre = 4.518559443749217e-09, -0.0042355346679687506
+    camera = napose.Camera(focal, focal, centre, centre, model="radtan",
+                           dist=[1.58428955078125, 0.7890625, -0.18829345703125,
+                                 -0.19085693359375] + [-0.84710693359375] * 4)
+    pixel = np.array([[-94146728.519860536, -0.0051770019531250005]])
+    bearing, ok = camera.unproject(pixel, return_mask=True)
+    assert ok.all()
+    back, in_range = camera.project(bearing, return_mask=True)
+    assert in_range.all() and pixel[0, 0] < back[0, 0] < -1e7
+    beyond = bearing.copy()
+    beyond[0, 0] = np.nextafter(beyond[0, 0], -np.inf)
+    _, in_range = camera.project(beyond, return_mask=True)
+    assert not in_range.any()
+    assert (_unprojection_residual(camera, bearing, pixel)
+            <= _unprojection_tol(camera, pixel, bearing)).all()
