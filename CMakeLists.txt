@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.26...4.4)
 
 project(napose VERSION 0.1.0 LANGUAGES CXX)
 
-option(NAPOSE_BUILD_TESTS "Build the C++ doctest tests in tests/cpp (run them with ctest)" OFF)
+option(NAPOSE_BUILD_TESTS "Build the C++ doctest tests in tests/cpp and the replays of tests/fuzz/regressions (run them with ctest)" OFF)
 option(NAPOSE_BUILD_BENCHMARKS "Build the C++ benchmarks in bench/cpp (not tests)" OFF)
 option(NAPOSE_BUILD_FUZZERS "Build the libFuzzer harnesses in tests/fuzz (Clang only; scripts/fuzz_cpp.sh)" OFF)
 
@@ -87,6 +87,6 @@ if(NAPOSE_BUILD_BENCHMARKS)
   add_subdirectory(bench/cpp)
 endif()
 
-if(NAPOSE_BUILD_FUZZERS)
+if(NAPOSE_BUILD_TESTS OR NAPOSE_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)
 endif()

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Install everything needed and run every test: the C++ doctest tests (CMake + ctest), the C++
-# example built against the installed CMake package, and the Python tests (pytest). Exits non-zero
-# if anything fails.
+# Install everything needed and run every test: the C++ doctest tests and the replays of the C++
+# fuzzers' saved findings (CMake + ctest), the C++ example built against the installed CMake
+# package, and the Python tests (pytest). Exits non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
