@@ -91,6 +91,8 @@ enum class UnprojectStatus : std::uint8_t {
   // The pixel has no preimage in the model's valid range: beyond the fisheye's largest theta_d,
   // or where the radial-tangential distortion folds (its Jacobian is singular), or not finite.
   kOutOfRange,
+  // The pixel lies within rounding of the largest double: the pixel of its bearing overflows.
+  kOverflow,
 };
 
 constexpr const char* to_string(UnprojectStatus status) {
@@ -98,6 +100,7 @@ constexpr const char* to_string(UnprojectStatus status) {
     case UnprojectStatus::kOk: return "ok";
     case UnprojectStatus::kNotConverged: return "not_converged";
     case UnprojectStatus::kOutOfRange: return "out_of_range";
+    case UnprojectStatus::kOverflow: return "overflow";
   }
   return "unknown";
 }
@@ -522,18 +525,11 @@ inline Eigen::Vector2d project(const Camera& c, const Eigen::Vector3d& X_cam) {
   return project_with_jacobian(c, X_cam, nullptr);
 }
 
-// The unit bearing of a pixel: the inverse of project() on the valid range. The distortion is
-// inverted by Newton's method with the analytic Jacobian (radtan: in 2D, started from the inverse
-// of the radial part alone, with a backtracking line search that keeps the iterate in the valid
-// range; fisheye: in theta, safeguarded by bisection on the monotonic range), until
-// |project(bearing) - pixel| <= options.tol_px, or, for pixels so far out that their own rounding
-// exceeds tol_px, until the Newton step is below the rounding of the iterate. On any status but
-// kOk *bearing is NaN. The bearing is in the camera frame (unit length, z > 0 for the pinhole and
-// radtan models, any direction within max_theta of +z for the fisheye). Precondition: c built by
-// make_camera() (its valid range set); any pixel, finite or not, is accepted (a non-finite one is
-// kOutOfRange). Every loop is bounded: it ends for every input.
-inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
-                                 Eigen::Vector3d* bearing, const UnprojectOptions& options = {}) {
+namespace camera_detail {
+
+// unproject() (below) but for its last check.
+inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel, Eigen::Vector3d* bearing,
+                              const UnprojectOptions& options) {
   constexpr double kRoundoff = 4.0 * std::numeric_limits<double>::epsilon();
   bearing->setConstant(std::numeric_limits<double>::quiet_NaN());
   if (!pixel.allFinite()) return UnprojectStatus::kOutOfRange;
@@ -555,16 +551,27 @@ inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
       // about 2100 steps.
       for (int i = 0; i < 2200 && !camera_detail::radtan_in_range(c, x); ++i) x *= 0.5;
       if (!camera_detail::radtan_in_range(c, x)) return UnprojectStatus::kOutOfRange;
+      // |project(x) - pixel|, from the distorted point: K2 (distorted - m) would cancel where m's
+      // skew term dwarfs the pixel (a tiny fy).
+      const Eigen::Vector2d center(c.cx, c.cy);
+      const auto pixel_error = [&](const Eigen::Vector2d& distorted) {
+        return (K2 * distorted + center - pixel).norm();
+      };
       Eigen::Matrix2d J;
-      Eigen::Vector2d error = camera_detail::radtan_distort(c, x, &J) - m;
-      double residual = (K2 * error).norm();
+      const Eigen::Vector2d distorted = camera_detail::radtan_distort(c, x, &J);
+      Eigen::Vector2d error = distorted - m;
+      double residual = pixel_error(distorted);
       for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
-        const double det = camera_detail::determinant(J);
+        // The Newton step -J^-1 error with J scaled by its largest entry: det(J) itself overflows
+        // where the distortion is that steep (coefficients of 1e200), which made the step 0.
+        const double scale = J.cwiseAbs().maxCoeff();
+        const Eigen::Matrix2d Js = J / scale;
+        const double det = camera_detail::determinant(Js);
         if (!(det > 0.0)) return UnprojectStatus::kOutOfRange;
         const Eigen::Vector2d step =
-            -Eigen::Vector2d(J(1, 1) * error(0) - J(0, 1) * error(1),
-                             -J(1, 0) * error(0) + J(0, 0) * error(1)) /
-            det;
+            -Eigen::Vector2d(Js(1, 1) * error(0) - Js(0, 1) * error(1),
+                             -Js(1, 0) * error(0) + Js(0, 0) * error(1)) /
+            det / scale;
         // Converged: the residual meets the tolerance, or (far outside any image, where the
         // pixel's own rounding exceeds it) the Newton step is below the rounding of x.
         if (residual <= options.tol_px || step.norm() <= kRoundoff * x.norm()) {
@@ -582,12 +589,12 @@ inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
             continue;
           }
           Eigen::Matrix2d J_trial;
-          const Eigen::Vector2d error_trial = camera_detail::radtan_distort(c, trial, &J_trial) - m;
-          const double residual_trial = (K2 * error_trial).norm();
+          const Eigen::Vector2d distorted_trial = camera_detail::radtan_distort(c, trial, &J_trial);
+          const double residual_trial = pixel_error(distorted_trial);
           if (residual_trial < residual) {
             x = trial;
             J = J_trial;
-            error = error_trial;
+            error = distorted_trial - m;
             residual = residual_trial;
             accepted = true;
           }
@@ -632,6 +639,30 @@ inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
     }
   }
   return UnprojectStatus::kOutOfRange;
+}
+
+}  // namespace camera_detail
+
+// The unit bearing of a pixel: the inverse of project() on the valid range. The distortion is
+// inverted by Newton's method with the analytic Jacobian (radtan: in 2D, started from the inverse
+// of the radial part alone, with a backtracking line search that keeps the iterate in the valid
+// range; fisheye: in theta, safeguarded by bisection on the monotonic range), until
+// |project(bearing) - pixel| <= options.tol_px, or, for pixels so far out that their own rounding
+// exceeds tol_px, until the Newton step is below the rounding of the iterate. A bearing on kOk
+// projects to a finite pixel: one whose projection overflows (a pixel within rounding of the
+// largest double) is kOverflow. On any status but kOk *bearing is NaN. The bearing is in the camera
+// frame (unit length, z > 0 for the pinhole and radtan models, any direction within max_theta of +z
+// for the fisheye). Precondition: c built by make_camera() (its valid range set); any pixel, finite
+// or not, is accepted (a non-finite one is kOutOfRange). Every loop is bounded: it ends for every
+// input.
+inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
+                                 Eigen::Vector3d* bearing, const UnprojectOptions& options = {}) {
+  const UnprojectStatus status = camera_detail::invert(c, pixel, bearing, options);
+  if (status == UnprojectStatus::kOk && !project(c, *bearing).allFinite()) {
+    bearing->setConstant(std::numeric_limits<double>::quiet_NaN());
+    return UnprojectStatus::kOverflow;
+  }
+  return status;
 }
 
 // Checks of the arguments of project() and unproject() over rows of an array; the errors name the

@@ -203,6 +203,8 @@ nb::object project(const Camera& camera, nb::handle points_cam, bool return_mask
 
 const char* unproject_failure(const Camera& camera, UnprojectStatus status) {
   if (status == UnprojectStatus::kNotConverged) return "did not converge";
+  if (status == UnprojectStatus::kOverflow)
+    return "beyond the pixels the camera can represent (its bearing's pixel overflows)";
   switch (camera.model) {
     case Model::kPinhole: return "outside the pinhole model's valid range";
     case Model::kRadialTangential:
@@ -344,8 +346,9 @@ void register_camera(nb::module_& m) {
       .def("unproject", &unproject, "pixels"_a, nb::kw_only(), "return_mask"_a = false,
            "Unit bearings (n, 3) of pixels (n, 2): the exact inverse of project() (Newton's\n"
            "method to 1e-10 px of reprojection residual). NaN / Inf raises ValueError; so does a\n"
-           "pixel that did not converge or lies outside the model's valid range, naming the row,\n"
-           "unless return_mask=True: then the result is (bearings, ok) with ok (n,) bool and NaN\n"
+           "pixel that did not converge, lies outside the model's valid range or so close to the\n"
+           "largest double that its bearing's pixel overflows, naming the row, unless\n"
+           "return_mask=True: then the result is (bearings, ok) with ok (n,) bool and NaN\n"
            "bearings where ok is False.")
       .def("__repr__", &repr)
       .def("__getstate__",

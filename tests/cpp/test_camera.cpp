@@ -335,6 +335,47 @@ TEST_CASE("unproject reports out of range and non-convergence, never a wrong bea
     CHECK(napose::unproject(c, {std::nan(""), 0.0}, &bearing) == UnprojectStatus::kOutOfRange);
     CHECK(bearing.array().isNaN().all());
   }
+  SUBCASE("a pixel whose bearing's pixel overflows") {
+    // From the C++ fuzzer (tests/fuzz/regressions/fuzz_camera/overflowing-pixel): x = -DBL_MAX
+    // unprojects to a bearing whose pixel rounds beyond it, to -inf.
+    const double lowest = std::numeric_limits<double>::lowest();
+    for (double f : {201836.63636815597, 1.0}) {
+      const Camera c = make(Model::kPinhole, f, f, 0, 0, 0, {});
+      CAPTURE(f);
+      CHECK(napose::unproject(c, {lowest, 0.265106201171875}, &bearing) == UnprojectStatus::kOverflow);
+      CHECK(bearing.array().isNaN().all());
+      CHECK(napose::unproject(c, {0.5 * lowest, 0.0}, &bearing) == UnprojectStatus::kOk);
+      CHECK(napose::project(c, bearing).allFinite());
+    }
+  }
+  SUBCASE("a pixel far beyond the range through a tiny fy and a skew") {
+    // From the C++ fuzzer (tests/fuzz/regressions/fuzz_camera/skew-cancellation): with fy the
+    // smallest normal double, the pixel's normalized y is 4.5e294, whose skew term cancelled in
+    // the residual K2 (distorted - m): unproject() stopped at the edge of the valid range with
+    // status ok, 581 px from the pixel. The residual is now measured on the pixel itself.
+    const double tiny = std::numeric_limits<double>::min();
+    const Camera c = make(Model::kRadialTangential, 327340694878.83862, tiny, tiny, 1e-12, -128,
+                          {91.0, -0.56475830078125, -0.57257080078125, tiny, -0.56475830078125});
+    CHECK(napose::unproject(c, {2.4475812443579217e-308, 1.1e-12}, &bearing) ==
+          UnprojectStatus::kOutOfRange);
+    CHECK(bearing.array().isNaN().all());
+  }
+  SUBCASE("a distortion so steep that det(J) overflows") {
+    // From the C++ fuzzer (tests/fuzz/regressions/fuzz_camera/overflowing-jacobian-determinant):
+    // k3 = 1.3e219; det(J) overflowed to inf, the Newton step became 0 and passed for converged,
+    // with status ok 6e146 px from the pixel. The step now scales J first; the iteration (linear
+    // on so steep a term) then runs out of steps, and says so.
+    const Camera c = make(Model::kRadialTangential, 110, 110, 24, -8078.61328125, 0,
+                          {-0.2667236328125, 110, 1.9051513671875, 0.26666259765625, 1.2984926927785823e219});
+    const Eigen::Vector2d pixel(-127976, -8071.35009765625);
+    const UnprojectStatus status = napose::unproject(c, pixel, &bearing);
+    if (status == UnprojectStatus::kOk) {
+      CHECK((napose::project(c, bearing) - pixel).norm() < 1e-6);
+    } else {
+      CHECK(status == UnprojectStatus::kNotConverged);
+      CHECK(bearing.array().isNaN().all());
+    }
+  }
 }
 
 TEST_CASE("validate_points and validate_pixels name the problem and the row") {

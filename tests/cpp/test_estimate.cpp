@@ -75,7 +75,7 @@ double tangent_cost(const napose::BearingCorrespondences& c, const Eigen::Matrix
   double sum = 0.0;
   for (int i = 0; i < c.n; ++i) {
     if (c.w(i) == 0.0) continue;
-    Eigen::Vector2d r;
+    Eigen::Vector2d r = Eigen::Vector2d::Zero();
     REQUIRE(residual(i, R * c.p(i) + t, &r, nullptr));
     sum += r.squaredNorm();
   }

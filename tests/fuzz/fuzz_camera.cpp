@@ -64,7 +64,8 @@ void check_unproject(const Camera& camera, const Eigen::Vector2d& pixel) {
   const napose::UnprojectStatus status = napose::unproject(camera, pixel, &b);
   if (status != napose::UnprojectStatus::kOk) {
     NAPOSE_FUZZ_CHECK(status == napose::UnprojectStatus::kNotConverged ||
-                      status == napose::UnprojectStatus::kOutOfRange);
+                      status == napose::UnprojectStatus::kOutOfRange ||
+                      status == napose::UnprojectStatus::kOverflow);
     NAPOSE_FUZZ_CHECK(b.array().isNaN().all());
     return;
   }

@@ -1030,3 +1030,44 @@ def test_radtan_unproject_beyond_the_last_double_of_the_range():
     assert not in_range.any()
     assert (_unprojection_residual(camera, bearing, pixel)
             <= _unprojection_tol(camera, pixel, bearing)).all()
+
+
+def test_unproject_of_a_pixel_whose_bearing_overflows():
+    # From the C++ fuzzer (tests/fuzz/regressions/fuzz_camera/overflowing-pixel): x = -DBL_MAX
+    # unprojected to a bearing whose pixel rounds beyond the largest double, to -inf. Such a pixel
+    # is now refused.
+    camera = napose.Camera(201836.63636815597, 201836.63636815597, 0.0, 0.0)
+    lowest = np.finfo(float).min
+    with pytest.raises(ValueError, match=r"pixels: beyond the pixels the camera can represent .* \(row 1\)"):
+        camera.unproject(np.array([[0.5 * lowest, 0.0], [lowest, 0.265106201171875]]))
+    bearings, ok = camera.unproject(np.array([[0.5 * lowest, 0.0], [lowest, 0.265106201171875]]),
+                                    return_mask=True)
+    assert ok.tolist() == [True, False] and np.isnan(bearings[1]).all()
+    assert np.isfinite(camera.project(bearings[:1])).all()
+
+
+def test_radtan_unproject_with_a_dominant_skew_term_is_out_of_range():
+    # From the C++ fuzzer (tests/fuzz/regressions/fuzz_camera/skew-cancellation): fy = 2.2e-308
+    # and a skew of -128 put the pixel's normalized coordinates near 1e294, where the residual
+    # K2 (distorted - m) cancelled: unproject() reported a bearing 581 px from the pixel.
+    tiny = np.finfo(float).tiny
+    camera = napose.Camera(327340694878.83862, tiny, tiny, 1e-12, skew=-128.0, model="radtan",
+                           dist=[91.0, -0.56475830078125, -0.57257080078125, tiny,
+                                 -0.56475830078125])
+    bearings, ok = camera.unproject(np.array([[2.4475812443579217e-308, 1.1e-12]]),
+                                    return_mask=True)
+    assert not ok.any() and np.isnan(bearings).all()
+
+
+def test_radtan_unproject_where_the_jacobian_determinant_overflows():
+    # From the C++ fuzzer (tests/fuzz/regressions/fuzz_camera/overflowing-jacobian-determinant):
+    # k3 = 1.3e219 made det(J) overflow, the Newton step 0, and unproject() reported a bearing
+    # whose pixel was 6e146 px away as converged.
+    camera = napose.Camera(110.0, 110.0, 24.0, -8078.61328125, model="radtan",
+                           dist=[-0.2667236328125, 110.0, 1.9051513671875, 0.26666259765625,
+                                 1.2984926927785823e219])
+    pixel = np.array([[-127976.0, -8071.35009765625]])
+    bearing, ok = camera.unproject(pixel, return_mask=True)
+    assert not ok.any() and np.isnan(bearing).all()
+    with pytest.raises(ValueError, match=r"pixels: did not converge \(row 0\)"):
+        camera.unproject(pixel)
