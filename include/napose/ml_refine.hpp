@@ -18,11 +18,22 @@
 // on sum_i W_i |r_i|^2 with W_i = w_i rho'(|r_i|^2) at the current pose, accepted only when it
 // lowers F itself (Triggs et al., "Bundle Adjustment - A Modern Synthesis", 2000, sec. 3.3, 4.3).
 //
-// Parametrization (also the covariance's): the left perturbation x = (dw, dt) in R^6,
-//   R <- exp(hat(dw)) R,  t <- t + dt,
-// dw a rotation vector (radians) and dt a translation (unit of the object points), both expressed
-// in the camera frame. Then dX_i/dx = [-hat(R p_i), I], and the residual Jacobian is the chain rule
-// through project_with_jacobian() (pixels) or d r / dX = (E^T - r b^T) / (b . X) (bearings).
+// Parametrization. The iteration works in a chart about the centroid c of the object points of
+// positive weight (their plain mean): the pose is (R, t_c), t_c = R c + t the camera-frame position
+// of the centroid, so that X_i = R (p_i - c) + t_c, and a step is the left perturbation
+// y = (dw, dt_c) in R^6,
+//   R <- exp(hat(dw)) R,  t_c <- t_c + dt_c,
+// dw a rotation vector (radians) and dt_c a translation (unit of the object points), both in the
+// camera frame. Then dX_i/dy = [-hat(R (p_i - c)), I]: the columns of dw scale with the object's
+// size, not with |c|, so the conditioning of J^T W J (and the degeneracy test below) does not depend
+// on where the world origin is (about R p_i itself, as |c| grows the rotation columns become
+// combinations of the translation columns: world coordinates 1e5 from the origin made good data
+// degenerate). At the end, t = t_c - R c.
+//
+// Covariance frame (documented, docs/refinement.md): the left perturbation x = (dw, dt) about the
+// world origin, R <- exp(hat(dw)) R, t <- t + dt. Since t = t_c - R c, a step y moves t by
+// dt = dt_c - hat(dw) R c = dt_c + hat(R c) dw to first order, so x = T y with
+// T = [I 0; hat(R c) I], and Sigma = T Sigma_c T^T (docs/math.md#sec-9-5).
 //
 // Levenberg-Marquardt: (H + lambda diag(H)) x = -g, H = sum J_i^T W_i J_i, g = sum J_i^T W_i r_i
 // (fixed-size 6x6, accumulated point by point: no heap allocation, O(n) per step). lambda starts at
@@ -30,16 +41,18 @@
 // Problems", 2004, sec. 3.2): after an accepted step it is multiplied by max(1/3, 1 - (2 q - 1)^3),
 // q the gain ratio (the decrease of F over that of its Gauss-Newton model), after a rejected one by
 // 2, 4, 8, ... in turn. Stops (kOk) when a
-// step is small (|dw| <= step_tol and |dt| <= step_tol * scale, scale the RMS distance of the
+// step is small (|dw| <= step_tol and |dt_c| <= step_tol * scale, scale the RMS distance of the
 // points from the camera at the start) or when an accepted step lowers F by at most cost_tol * F
 // (or to F = 0); kNotConverged after max_iterations steps tried (accepted or not).
 //
-// Covariance at the optimum: Sigma = sigma^2 (J^T W J)^-1 (6x6, order [dw; dt] as above), W the
-// final IRLS weights. sigma is options.sigma when > 0 (the residuals' standard deviation for
+// Covariance at the optimum: Sigma_c = sigma^2 (J^T W J)^-1 in the centroid chart, reported as
+// Sigma = T Sigma_c T^T (6x6, order [dw; dt] in the documented frame above), W the final IRLS
+// weights. sigma is options.sigma when > 0 (the residuals' standard deviation for
 // w_i = 1), else estimated as sqrt(sum_i W_i |r_i|^2 / dof) with dof = m - 6, m = 2 * (number of
-// points with W_i > 0) (NaN covariance when dof = 0). The camera centre C = -R^T t moves by
-// dC = -R^T hat(t) dw - R^T dt, so its covariance is G Sigma G^T with G = [-R^T hat(t), -R^T]
-// (world frame). For the robust losses this is the usual IRLS approximation (the weights held
+// points with W_i > 0) (NaN covariance when dof = 0). The camera centre C = -R^T t = c - R^T t_c
+// moves by dC = -R^T hat(t) dw - R^T dt = -R^T hat(t_c) dw - R^T dt_c, so its covariance is
+// G Sigma G^T = G_c Sigma_c G_c^T with G_c = [-R^T hat(t_c), -R^T] (world frame; computed in the
+// chart, where no entry grows with |c|). For the robust losses this is the usual IRLS approximation (the weights held
 // fixed at their values at the optimum).
 //
 // Preconditions: a valid view (validate.hpp), R a rotation (validate_rotation(); the start is its
@@ -208,7 +221,8 @@ struct BearingResidual {
 };
 
 // r_i at X_i = R p + t and, if asked, d r_i / dx (2x6) for the left perturbation x = (dw, dt):
-// dX/dx = [-hat(R p), I]. False where the residual is undefined (see the Residual types).
+// dX/dx = [-hat(R p), I]. refine() passes p = p_i - c and t = t_c (the centroid chart). False where
+// the residual is undefined (see the Residual types).
 template <class Residual>
 bool pose_residual(const Residual& residual, int i, const Eigen::Vector3d& p,
                    const Eigen::Matrix3d& R, const Eigen::Vector3d& t, Eigen::Vector2d* r,
@@ -235,16 +249,18 @@ struct Accumulated {
   Vector6d g = Vector6d::Zero();
 };
 
+// One pass at the pose (R, t_c) of the centroid chart about `centroid`.
 template <class View, class Residual>
 Accumulated accumulate(const View& c, const Residual& residual, const MlRefineOptions& options,
-                       const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+                       const Eigen::Vector3d& centroid, const Eigen::Matrix3d& R,
+                       const Eigen::Vector3d& t_c) {
   Accumulated a;
   for (int i = 0; i < c.n; ++i) {
     const double w = c.w(i);
     if (w == 0.0) continue;
     Eigen::Vector2d r;
     Eigen::Matrix<double, 2, 6> J;
-    if (!pose_residual(residual, i, c.p(i), R, t, &r, &J)) {
+    if (!pose_residual(residual, i, Eigen::Vector3d(c.p(i) - centroid), R, t_c, &r, &J)) {
       a.in_range = false;
       return a;
     }
@@ -282,21 +298,29 @@ MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matr
   result.R = nearest_rotation(R_start);
   result.t = t_start;
   int num_positive = 0;
-  double sum_w = 0.0, sum_distance_sq = 0.0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (int i = 0; i < c.n; ++i) {
-    const double w = c.w(i);
-    if (w == 0.0) continue;
+    if (c.w(i) == 0.0) continue;
     ++num_positive;
-    sum_w += w;
-    sum_distance_sq += w * (result.R * c.p(i) + result.t).squaredNorm();
+    centroid += c.p(i);
   }
   if (num_positive < 3) {
     result.status = Status::kTooFewPoints;
     return result;
   }
+  centroid /= num_positive;
+  // The pose in the centroid chart: (R, t_c), t_c = R c + t; t = t_c - R c.
+  Eigen::Vector3d t_c = result.R * centroid + result.t;
+  double sum_w = 0.0, sum_distance_sq = 0.0;
+  for (int i = 0; i < c.n; ++i) {
+    const double w = c.w(i);
+    if (w == 0.0) continue;
+    sum_w += w;
+    sum_distance_sq += w * (result.R * (c.p(i) - centroid) + t_c).squaredNorm();
+  }
   const double scale = std::sqrt(sum_distance_sq / sum_w);
 
-  Accumulated current = accumulate(c, residual, options, result.R, result.t);
+  Accumulated current = accumulate(c, residual, options, centroid, result.R, t_c);
   if (!current.in_range) {
     result.status = Status::kBehindCamera;
     result.cost = result.reprojection_rms = std::numeric_limits<double>::infinity();
@@ -329,10 +353,10 @@ MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matr
     }
     const Vector6d x = -llt.solve(current.g);
     const Eigen::Matrix3d R_trial = rotation_from_vector(x.head<3>()) * result.R;
-    const Eigen::Vector3d t_trial = result.t + x.tail<3>();
+    const Eigen::Vector3d t_trial = t_c + x.tail<3>();
     const bool small_step =
         x.head<3>().norm() <= options.step_tol && x.tail<3>().norm() <= options.step_tol * scale;
-    const Accumulated trial = accumulate(c, residual, options, R_trial, t_trial);
+    const Accumulated trial = accumulate(c, residual, options, centroid, R_trial, t_trial);
     if (trial.in_range && trial.cost < current.cost) {
       converged = small_step || trial.cost == 0.0 ||
                   current.cost - trial.cost <= options.cost_tol * current.cost;
@@ -344,7 +368,8 @@ MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matr
       lambda = std::fmax(lambda * std::fmax(1.0 / 3.0, shrink), 1e-12);
       growth = 2.0;
       result.R = R_trial;
-      result.t = t_trial;
+      t_c = t_trial;
+      result.t = t_c - result.R * centroid;
       current = trial;
     } else {
       converged = small_step;
@@ -365,12 +390,18 @@ MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matr
     result.status = Status::kDegenerate;
     return result;
   }
-  result.covariance = (result.sigma * result.sigma) * information.solve(Matrix6d::Identity());
+  Matrix6d chart_covariance =
+      (result.sigma * result.sigma) * information.solve(Matrix6d::Identity());
+  chart_covariance = 0.5 * (chart_covariance + chart_covariance.transpose()).eval();
+  // To the documented frame: x = T y, T = [I 0; hat(R c) I] (see the top of this file).
+  Matrix6d T = Matrix6d::Identity();
+  T.bottomLeftCorner<3, 3>() = hat(result.R * centroid);
+  result.covariance = T * chart_covariance * T.transpose();
   result.covariance = 0.5 * (result.covariance + result.covariance.transpose()).eval();
   Eigen::Matrix<double, 3, 6> G;
-  G.leftCols<3>() = -result.R.transpose() * hat(result.t);
+  G.leftCols<3>() = -result.R.transpose() * hat(t_c);
   G.rightCols<3>() = -result.R.transpose();
-  result.camera_center_covariance = G * result.covariance * G.transpose();
+  result.camera_center_covariance = G * chart_covariance * G.transpose();
   result.status = converged ? Status::kOk : Status::kNotConverged;
   return result;
 }

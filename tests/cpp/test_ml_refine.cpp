@@ -352,3 +352,93 @@ TEST_CASE("ml_refine: statuses and option checks") {
     CHECK(napose::validate_rotation(nan_R).has_value());
   }
 }
+
+namespace {
+
+// The scene with every object point moved by o (the same camera-frame points and pixels): the pose
+// is (R, t - R o).
+Scene shifted(const Scene& s, const Eigen::Vector3d& o) {
+  Scene moved = s;
+  for (int i = 0; i < s.n(); ++i)
+    for (int k = 0; k < 3; ++k) moved.object[3 * i + k] += o(k);
+  moved.t = s.t - s.R * o;
+  return moved;
+}
+
+// The largest |A_ij - B_ij| / sqrt(B_ii B_jj).
+double normalized_difference(const napose::Matrix6d& A, const napose::Matrix6d& B) {
+  double worst = 0.0;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j)
+      worst = std::fmax(worst, std::abs(A(i, j) - B(i, j)) / std::sqrt(B(i, i) * B(j, j)));
+  return worst;
+}
+
+// Offsets of the world origin: 1e5 to 1e7 along a skew direction, and UTM-like coordinates.
+std::vector<Eigen::Vector3d> far_origins() {
+  const Eigen::Vector3d direction = Eigen::Vector3d(1.0, -0.6, 0.45).normalized();
+  return {1e5 * direction, 1e6 * direction, 1e7 * direction, Eigen::Vector3d(5e5, 5e6, 120.0)};
+}
+
+}  // namespace
+
+TEST_CASE("ml_refine: a far world origin changes neither the pose nor its covariance") {
+  // Object points 1e5..1e7 from the world origin: the same view must give the same camera-frame
+  // pose, and the covariance in the documented frame x = (dw, dt) is the one of the scene about the
+  // origin moved by dt = hat(R o) dw (x' = T_o x, T_o = [I 0; hat(R o) I]). The camera-centre
+  // covariance does not depend on the origin.
+  Rng rng(606);
+  for (const TestCamera& named : test_cameras()) {
+    CAPTURE(named.name);
+    PixelScene scene = make_pixel_scene(rng, named.camera, 40);
+    for (double& x : scene.s.image) x += gauss(rng, 0.5);
+    Eigen::Matrix3d R0;
+    Eigen::Vector3d t0;
+    perturbed_start(rng, scene.s, &R0, &t0);
+    MlRefineOptions options;
+    options.sigma = 0.5;
+    const MlRefineResult near = napose::ml_refine(scene.view(), named.camera, R0, t0, options);
+    REQUIRE(near.status == Status::kOk);
+    for (const Eigen::Vector3d& o : far_origins()) {
+      CAPTURE(o.norm());
+      const Scene far = shifted(scene.s, o);
+      const MlRefineResult r =
+          napose::ml_refine(far.view(), named.camera, R0, Eigen::Vector3d(t0 - R0 * o), options);
+      CHECK(r.status == Status::kOk);
+      CHECK(r.num_inliers == 40);
+      CHECK(rotation_error(r.R, near.R) < 1e-9);
+      // t = t_c - R c with |R c| = |o|: t is known to a few ulps of |o| at best.
+      CHECK((r.t - (near.t - near.R * o)).norm() < 1e-9 * (1.0 + o.norm()));
+      CHECK(r.reprojection_rms == doctest::Approx(near.reprojection_rms).epsilon(1e-6));
+      napose::Matrix6d T = napose::Matrix6d::Identity();
+      T.bottomLeftCorner<3, 3>() = napose::hat(near.R * o);
+      const napose::Matrix6d expected = T * near.covariance * T.transpose();
+      CHECK(normalized_difference(r.covariance, expected) < 1e-6);
+      // Back to the scene about its own origin: the translation block too (which the rotation's
+      // hat(R o) terms dominate above).
+      napose::Matrix6d T_inverse = napose::Matrix6d::Identity();
+      T_inverse.bottomLeftCorner<3, 3>() = -napose::hat(r.R * o);
+      CHECK(normalized_difference(T_inverse * r.covariance * T_inverse.transpose(),
+                                  near.covariance) < 1e-3);
+      CHECK((r.camera_center_covariance - near.camera_center_covariance).norm() <=
+            1e-6 * near.camera_center_covariance.norm());
+    }
+  }
+  // Bearings.
+  const BearingScene scene = make_bearing_scene(rng, 30);
+  BearingScene noisy = scene;
+  for (double& b : noisy.bearings) b += gauss(rng, 1e-3);
+  const MlRefineResult near = napose::ml_refine(noisy.view(), scene.s.R, scene.s.t);
+  REQUIRE(near.status == Status::kOk);
+  for (const Eigen::Vector3d& o : far_origins()) {
+    CAPTURE(o.norm());
+    BearingScene far = noisy;
+    far.s = shifted(noisy.s, o);
+    const MlRefineResult r = napose::ml_refine(far.view(), far.s.R, far.s.t);
+    CHECK(r.status == Status::kOk);
+    CHECK(rotation_error(r.R, near.R) < 1e-9);
+    CHECK((r.t - (near.t - near.R * o)).norm() < 1e-9 * (1.0 + o.norm()));
+    CHECK((r.camera_center_covariance - near.camera_center_covariance).norm() <=
+          1e-6 * near.camera_center_covariance.norm());
+  }
+}
