@@ -259,6 +259,50 @@ TEST_CASE("estimate: bearings with an angular threshold") {
         tangent_cost(inliers, object_space.pose.R, object_space.pose.t) * (1.0 + 1e-12));
 }
 
+TEST_CASE("estimate: object points far from the world origin give the pose of the same view near it") {
+  // Geo-referenced coordinates: the object points moved by 1e5 .. 1e7 (the same pixels and
+  // bearings). The maximum-likelihood final refinement called such views degenerate.
+  Rng rng(10);
+  const PixelScene s = pixel_scene(rng, 100, 0.2, false);
+  std::vector<double> bearings(3 * 100);
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector2d d = s.scene.view().d(i);
+    Eigen::Map<Eigen::Vector3d>(bearings.data() + 3 * i) = Eigen::Vector3d(d.x(), d.y(), 1.0);
+  }
+  napose::RobustOptions angular;
+  angular.max_error_rad = 4.0 / 800.0;
+  napose::RobustWorkspace ws;
+  std::vector<std::uint8_t> near_mask(100), near_bearing_mask(100), mask(100);
+  const napose::RobustResult near = napose::estimate(s.scene.view(), {}, &ws, near_mask.data());
+  napose::BearingCorrespondences c;
+  c.object_points = s.scene.object.data();
+  c.bearings = bearings.data();
+  c.n = 100;
+  const napose::RobustResult near_bearings =
+      napose::estimate(c, nullptr, angular, &ws, near_bearing_mask.data());
+  REQUIRE(near.success());
+  REQUIRE(near_bearings.success());
+  const Eigen::Vector3d direction = Eigen::Vector3d(1.0, -0.6, 0.45).normalized();
+  for (const Eigen::Vector3d& o : {Eigen::Vector3d(1e5 * direction), Eigen::Vector3d(1e6 * direction),
+                                   Eigen::Vector3d(1e7 * direction), Eigen::Vector3d(5e5, 5e6, 120.0)}) {
+    CAPTURE(o.norm());
+    Scene far = s.scene;
+    for (int i = 0; i < far.n(); ++i)
+      for (int k = 0; k < 3; ++k) far.object[3 * i + k] += o(k);
+    const napose::RobustResult r = napose::estimate(far.view(), {}, &ws, mask.data());
+    CHECK(r.success());
+    CHECK(mask == near_mask);
+    CHECK(rotation_error(r.pose.R, near.pose.R) < 1e-8);
+    CHECK((r.pose.t - (near.pose.t - near.pose.R * o)).norm() < 1e-9 * (1.0 + o.norm()));
+    c.object_points = far.object.data();
+    const napose::RobustResult rb = napose::estimate(c, nullptr, angular, &ws, mask.data());
+    CHECK(rb.success());
+    CHECK(mask == near_bearing_mask);
+    CHECK(rotation_error(rb.pose.R, near_bearings.pose.R) < 1e-8);
+    CHECK((rb.pose.t - (near_bearings.pose.t - near_bearings.pose.R * o)).norm() < 1e-9 * (1.0 + o.norm()));
+  }
+}
+
 TEST_CASE("estimate: the same seed gives the same answer") {
   Rng rng(13);
   const PixelScene s = pixel_scene(rng, 150, 0.6, false);

@@ -399,6 +399,10 @@ TEST_CASE("ml_refine: a far world origin changes neither the pose nor its covari
     options.sigma = 0.5;
     const MlRefineResult near = napose::ml_refine(scene.view(), named.camera, R0, t0, options);
     REQUIRE(near.status == Status::kOk);
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (int i = 0; i < scene.s.n(); ++i) centroid += scene.s.p(i) / scene.s.n();
+    double spread_sq = 0.0;
+    for (int i = 0; i < scene.s.n(); ++i) spread_sq += (scene.s.p(i) - centroid).squaredNorm() / scene.s.n();
     for (const Eigen::Vector3d& o : far_origins()) {
       CAPTURE(o.norm());
       const Scene far = shifted(scene.s, o);
@@ -415,11 +419,15 @@ TEST_CASE("ml_refine: a far world origin changes neither the pose nor its covari
       const napose::Matrix6d expected = T * near.covariance * T.transpose();
       CHECK(normalized_difference(r.covariance, expected) < 1e-6);
       // Back to the scene about its own origin: the translation block too (which the rotation's
-      // hat(R o) terms dominate above).
+      // hat(R o) terms dominate above). It comes out of a cancellation of terms (|o| / s)^2 times
+      // larger, s the RMS distance of the points from their centroid: rounding of relative size
+      // eps (|o| / s)^2 (measured: up to 0.006 at 1e7 with s ~ 2).
       napose::Matrix6d T_inverse = napose::Matrix6d::Identity();
       T_inverse.bottomLeftCorner<3, 3>() = -napose::hat(r.R * o);
+      const double cancellation =
+          std::numeric_limits<double>::epsilon() * o.squaredNorm() / spread_sq;
       CHECK(normalized_difference(T_inverse * r.covariance * T_inverse.transpose(),
-                                  near.covariance) < 1e-3);
+                                  near.covariance) < 1e-6 + 10.0 * cancellation);
       CHECK((r.camera_center_covariance - near.camera_center_covariance).norm() <=
             1e-6 * near.camera_center_covariance.norm());
     }

@@ -68,15 +68,20 @@ def assert_same_pose(far, near, o):
     assert np.linalg.norm(far.t - (near.t - np.asarray(near.R) @ o)) < 1e-9 * (1.0 + np.linalg.norm(o))
 
 
-def assert_same_covariance(far, near, o):
+def assert_same_covariance(far, near, o, p):
     """far.covariance is T near.covariance T^T, and back again; the camera-centre covariance is
-    near's."""
+    near's. p: the object points about the near origin."""
     expected = moved(near.R, o) @ near.covariance @ moved(near.R, o).T
     scale = np.sqrt(np.outer(np.diag(expected), np.diag(expected)))
     assert np.max(np.abs(far.covariance - expected) / scale) < 1e-6
+    # Back about the near origin, the translation block comes out of a cancellation of terms
+    # (|o| / s)^2 times larger (s the RMS distance of the points from their centroid): rounding
+    # of relative size eps (|o| / s)^2, 0.02 at |o| = 1e7 s.
+    spread_sq = np.mean(np.sum((p - p.mean(axis=0)) ** 2, axis=1))
+    cancellation = np.finfo(float).eps * float(o @ o) / spread_sq
     back = moved(far.R, -o) @ far.covariance @ moved(far.R, -o).T
     scale = np.sqrt(np.outer(np.diag(near.covariance), np.diag(near.covariance)))
-    assert np.max(np.abs(back - near.covariance) / scale) < 1e-3
+    assert np.max(np.abs(back - near.covariance) / scale) < 1e-6 + 10.0 * cancellation
     np.testing.assert_allclose(far.camera_center_covariance, near.camera_center_covariance,
                                rtol=1e-6, atol=1e-6 * np.abs(near.camera_center_covariance).max())
 
@@ -95,7 +100,7 @@ def test_refine(rng, offset, camera_name):
     assert_same_pose(far, near, o)
     assert far.num_inliers == 50
     assert far.reprojection_rms == pytest.approx(near.reprojection_rms, rel=1e-6)
-    assert_same_covariance(far, near, o)
+    assert_same_covariance(far, near, o, p)
 
 
 @offsets
@@ -107,7 +112,7 @@ def test_refine_bearings(rng, offset):
     far = napose.refine_bearings(p + o, bearings, R, t - R @ o)
     assert near.success
     assert_same_pose(far, near, o)
-    assert_same_covariance(far, near, o)
+    assert_same_covariance(far, near, o, p)
 
 
 @offsets
@@ -121,7 +126,7 @@ def test_solve_refine_ml(rng, offset, camera_name):
     assert near.success and rotation_angle(near.R, R) < np.radians(0.5)
     assert far.start.success
     assert_same_pose(far, near, o)
-    assert_same_covariance(far, near, o)
+    assert_same_covariance(far, near, o, p)
     if camera_name == "pinhole":  # and with K itself
         assert_same_pose(napose.solve(p + o, pixels, K, refine="ml"), near, o)
 
@@ -142,7 +147,7 @@ def test_estimate(rng, offset, camera_name):
     near_ml = napose.estimate(p, pixels, camera, refine="ml")
     far_ml = napose.estimate(p + o, pixels, camera, refine="ml")
     assert_same_pose(far_ml, near_ml, o)
-    assert_same_covariance(far_ml, near_ml, o)
+    assert_same_covariance(far_ml, near_ml, o, p)
 
 
 @offsets
