@@ -933,6 +933,76 @@ def test_fuzz(target: Target):
 
 
 # ----------------------------------------------------------------------------------------------
+# Far world origins (issue 13): a property of good data, not only of what is returned
+# ----------------------------------------------------------------------------------------------
+
+# The generators above keep the world origin near the object (scenes.make_scene puts it there, and
+# SCALES scales object and origin together), and the checks only ask that a success be honest: a
+# good view refused as "degenerate" passes them all. These cases move a view's object points by
+# 1e3 to 1e7 times its size and ask each entry point that ends in the maximum-likelihood
+# refinement for the status and pose it gives the view unmoved.
+
+FAR_ENTRY_POINTS = ("refine", "solve_ml", "estimate", "estimate_bearings")
+
+
+@st.composite
+def far_origin_cases(draw):
+    """(entry point, p, normalized d, R, t, o): a view (planar or not, noise-free or noisy, near or
+    far, wide or narrow), its true pose, and the far origin's offset o."""
+    rng = _rng(draw)
+    scene = scenes.make_scene(rng, draw(st.integers(6, 40)),
+                              distance=draw(st.sampled_from(scenes.DISTANCES)),
+                              fov=draw(st.sampled_from(scenes.FIELDS_OF_VIEW)))
+    p, R, t = scene.object_points, scene.R, scene.t
+    if draw(st.booleans()):  # planar: the object flattened in its own z = 0 plane
+        p = p.copy()
+        p[:, 2] = 0.0
+    X = scenes.camera_points(R, t, p)
+    d = X[:, :2] / X[:, 2:3]
+    noise = draw(st.sampled_from([0.0, 1e-4, 1e-3]))
+    d = d + rng.normal(0.0, noise * np.abs(d).max(), d.shape)
+    size = float(np.ptp(p, axis=0).max())
+    direction = rng.normal(size=3)
+    o = 10.0 ** draw(st.floats(3.0, 7.0)) * size * direction / np.linalg.norm(direction)
+    scale = draw(st.sampled_from(SCALES))
+    return draw(st.sampled_from(FAR_ENTRY_POINTS)), p * scale, d, R, t * scale, o * scale
+
+
+def _far_origin_call(entry: str, p, d, R, t, o):
+    """The entry point on the view (p, d) of pose (R, t) with its object points moved by o."""
+    K = scenes.make_K()
+    pixels = d @ K[:2, :2].T + K[:2, 2]
+    p = p + o
+    if entry == "refine":  # from the true pose, rotated by 1.7e-3 rad about the camera centre
+        R0 = scenes.exp_so3(np.full(3, 1e-3)) @ R
+        return napose.refine(p, pixels, napose.Camera.from_K(K), R0, t - R0 @ o)
+    if entry == "solve_ml":
+        return napose.solve(p, pixels, K, refine="ml")
+    if entry == "estimate":
+        return napose.estimate(p, pixels, K)
+    return napose.estimate_bearings(p, np.column_stack([d, np.ones(len(d))]), max_error_rad=4e-3)
+
+
+@_fuzz_settings
+@given(far_origin_cases())
+def test_fuzz_far_origin_changes_nothing(case):
+    entry, p, d, R, t, o = case
+    near = _far_origin_call(entry, p, d, R, t, np.zeros(3))
+    far = _far_origin_call(entry, p, d, R, t, o)
+    assert far.status == near.status, (entry, near.status, far.status)
+    if not near.success or (hasattr(near, "inlier_mask")
+                            and (near.inlier_mask != far.inlier_mask).any()):
+        return  # inliers at the threshold may round either way
+    check_rotation(far.R, far.t)
+    assert scenes.rotation_angle(far.R, near.R) < 1e-6, entry
+    # Where each puts the object's centroid c in the camera frame (t_c = R c + t).
+    c = p.mean(axis=0)
+    t_c = np.asarray(near.R) @ c + near.t
+    far_t_c = np.asarray(far.R) @ (c + o) + far.t
+    assert np.linalg.norm(far_t_c - t_c) < 1e-6 * np.linalg.norm(t_c), entry
+
+
+# ----------------------------------------------------------------------------------------------
 # Regressions: cases the fuzzing found
 # ----------------------------------------------------------------------------------------------
 
