@@ -43,7 +43,9 @@
 // 2, 4, 8, ... in turn. Stops (kOk) when a
 // step is small (|dw| <= step_tol and |dt_c| <= step_tol * scale, scale the RMS distance of the
 // points from the camera at the start) or when an accepted step lowers F by at most cost_tol * F
-// (or to F = 0); kNotConverged after max_iterations steps tried (accepted or not).
+// (or to F = 0); kNotConverged after max_iterations steps tried (accepted or not). After a stop
+// with F > 0 and steps left, one undamped Gauss-Newton step (lambda = 0), kept unless it raises
+// F by more than cost_tol * F, polishes the pose (it counts as a step tried).
 //
 // Covariance at the optimum: Sigma_c = sigma^2 (J^T W J)^-1 in the centroid chart, reported as
 // Sigma = T Sigma_c T^T (6x6, order [dw; dt] in the documented frame above), W the final IRLS
@@ -375,6 +377,27 @@ MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matr
       converged = small_step;
       lambda *= growth;
       growth *= 2.0;
+    }
+  }
+  // The polish: the stop on a small decrease of F leaves the pose where a damped step took it,
+  // up to ~1e-9 rad from the minimum; one undamped Gauss-Newton step from there takes it to
+  // g = 0 (so that refining the result again does not move it). Along a weakly determined
+  // direction that step changes F by less than its rounding, so it is kept unless it raises F
+  // by more than cost_tol F, the change the stop itself treats as none.
+  if (converged && current.cost > 0.0 && result.iterations < options.max_iterations) {
+    ++result.iterations;
+    const Eigen::LLT<Matrix6d> llt(current.H);
+    const Vector6d x = llt.info() == Eigen::Success ? Vector6d(-llt.solve(current.g)) : Vector6d::Zero();
+    if (llt.info() == Eigen::Success && x.allFinite()) {
+      const Eigen::Matrix3d R_trial = rotation_from_vector(x.head<3>()) * result.R;
+      const Eigen::Vector3d t_trial = t_c + x.tail<3>();
+      const Accumulated trial = accumulate(c, residual, options, centroid, R_trial, t_trial);
+      if (trial.in_range && trial.cost <= current.cost * (1.0 + options.cost_tol)) {
+        result.R = R_trial;
+        t_c = t_trial;
+        result.t = t_c - result.R * centroid;
+        current = trial;
+      }
     }
   }
 
