@@ -30,3 +30,11 @@ def test_docs_have_python_examples():
 @pytest.mark.parametrize("code", [code for _, code in BLOCKS], ids=[name for name, _ in BLOCKS])
 def test_docs_example_runs(code):
     exec(compile(code, "<docs>", "exec"), {"__name__": "__docs__"})
+
+
+def test_reliability_says_inputs_are_read_in_place_without_the_gil():
+    # Issue 13, item 6: a user sharing arrays between threads must be told that changing an input
+    # during a call is undefined (the arrays are read in place with the GIL released).
+    text = " ".join((DOCS / "reliability.md").read_text().split())
+    assert "Inputs are read in place while the GIL is released" in text
+    assert "the result of that call is undefined" in text
