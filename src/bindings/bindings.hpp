@@ -15,6 +15,7 @@
 #include "napose/camera.hpp"
 #include "napose/correspondences.hpp"
 #include "napose/pose.hpp"
+#include "napose/status.hpp"
 #include "napose/validate.hpp"
 
 namespace napose {
@@ -42,6 +43,9 @@ void register_refine(nb::module_& m);
 // the argument (register_solve.cpp).
 Method parse_method(std::string_view name, bool bearings = false);
 void register_estimate(nb::module_& m);
+
+// The Status named `name` (one of napose.STATUSES), or a ValueError (register_solve.cpp).
+Status parse_status(std::string_view name);
 
 // The options of napose.estimate(), or a ValueError naming the one out of range
 // (register_estimate.cpp); the threshold is max_error_rad when `angular`, else max_error_px.

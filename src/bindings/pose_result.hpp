@@ -3,8 +3,12 @@
 // camera model that the results of a napose.Camera report.
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <string>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Core>
@@ -32,6 +36,7 @@ struct PyPoseResult {
   bool ambiguous = false;
   std::vector<PyPoseResult> alternatives;
 
+  PyPoseResult() = default;  // for __setstate__, which then sets every field
   explicit PyPoseResult(const PoseResult& r)
       : R(r.R),
         t(r.t),
@@ -58,6 +63,22 @@ struct PyPoseResult {
         cost(a.cost),
         reprojection_rms(a.reprojection_rms) {}
 };
+
+// The values of N doubles from `data`, as a tuple of Python floats when pickled.
+template <int N>
+std::array<double, N> flat(const double* data) {
+  std::array<double, N> values;
+  std::copy(data, data + N, values.begin());
+  return values;
+}
+
+// The pickled state of a PyPoseResult (its __getstate__ and __setstate__, register_solve.cpp):
+// every field, the status and the method by name.
+using PoseState = std::tuple<std::array<double, 9>, std::array<double, 3>, std::array<double, 3>,
+                             std::string, std::string, int, int, double, double, bool,
+                             std::vector<PyPoseResult>>;
+PoseState pose_state(const PyPoseResult& r);
+void set_pose_state(PyPoseResult* r, const PoseState& state);
 
 // sqrt(sum w_i |project(camera, R p_i + t) - u_i|^2 / sum w_i) over the points of positive weight,
 // with the pixels u_i in c.image_points; infinite when such a point leaves the camera's valid range.

@@ -275,6 +275,11 @@ std::string repr(const Camera& c) {
 
 using State = std::tuple<double, double, double, double, double, std::vector<double>, std::string>;
 
+// What defines a camera: its pickled state, what __eq__ compares and __hash__ hashes.
+State state(const Camera& c) {
+  return State(c.fx, c.fy, c.cx, c.cy, c.skew, coefficients(c), to_string(c.model));
+}
+
 }  // namespace
 
 void register_camera(nb::module_& m) {
@@ -285,7 +290,7 @@ void register_camera(nb::module_& m) {
       "k6]])\n"
       "or OpenCV's fisheye model (model='fisheye', dist = k1 k2 k3 k4). project() maps "
       "camera-frame\n"
-      "points to pixels, unproject() pixels to unit bearings. Immutable and picklable.")
+      "points to pixels, unproject() pixels to unit bearings. Immutable, picklable, comparable (==) and hashable.")
       .def(
           "__init__",
           [](Camera* self, double fx, double fy, double cx, double cy, double skew,
@@ -351,10 +356,17 @@ void register_camera(nb::module_& m) {
            "return_mask=True: then the result is (bearings, ok) with ok (n,) bool and NaN\n"
            "bearings where ok is False.")
       .def("__repr__", &repr)
-      .def("__getstate__",
+      .def(
+          "__eq__", [](const Camera& a, const Camera& b) { return state(a) == state(b); },
+          nb::is_operator())
+      .def("__hash__",
            [](const Camera& c) {
-             return State(c.fx, c.fy, c.cx, c.cy, c.skew, coefficients(c), to_string(c.model));
+             nb::tuple values = nb::cast<nb::tuple>(nb::cast(state(c)));
+             nb::object dist = nb::steal(PySequence_Tuple(values[5].ptr()));
+             return nb::hash(nb::make_tuple(values[0], values[1], values[2], values[3], values[4],
+                                            dist, values[6]));
            })
+      .def("__getstate__", &state)
       .def("__setstate__", [](Camera* self, const State& state) {
         const auto& [fx, fy, cx, cy, skew, dist, model] = state;
         new (self) Camera(

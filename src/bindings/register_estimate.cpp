@@ -1,17 +1,22 @@
 // register_estimate.cpp: napose._core.estimate(), estimate_camera(), estimate_bearings() (robust
 // estimation with outliers, napose/estimate.hpp) and the RobustResult they return.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/string_view.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
 
 #include "bindings.hpp"
 #include "napose/camera.hpp"
@@ -66,6 +71,7 @@ struct PyRobustResult : PyPoseResult {
 
   PyRobustResult(const RobustResult& r, Mask mask)
       : PyPoseResult(r.pose), inlier_mask(std::move(mask)), num_inliers(r.num_inliers), num_trials(r.num_trials) {}
+  PyRobustResult() = default;  // for __setstate__, which then sets every field
 };
 
 // A numpy bool array of n entries that C++ fills in place (with the GIL released) and Python owns.
@@ -78,6 +84,24 @@ struct MaskBuffer {
     array = Mask(reinterpret_cast<const bool*>(data), {n}, owner);
   }
 };
+
+// The pickled state of a PyRobustResult: that of its PoseResult, the inlier mask, the counts.
+using ReadMask = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using RobustState = std::tuple<PoseState, Mask, int, int>;
+
+RobustState robust_state(const PyRobustResult& r) {
+  return RobustState(pose_state(r), r.inlier_mask, r.num_inliers, r.num_trials);
+}
+
+void set_robust_state(PyRobustResult* r, const std::tuple<PoseState, ReadMask, int, int>& state) {
+  const auto& [pose, mask, num_inliers, num_trials] = state;
+  set_pose_state(r, pose);
+  MaskBuffer copy(mask.shape(0));
+  std::copy(mask.data(), mask.data() + mask.shape(0), reinterpret_cast<bool*>(copy.data));
+  r->inlier_mask = copy.array;
+  r->num_inliers = num_inliers;
+  r->num_trials = num_trials;
+}
 
 void require_three(int n) {
   if (n < 3)
@@ -188,6 +212,10 @@ void register_estimate(nb::module_& m) {
                to_string(r.status) + "', num_inliers=" + std::to_string(r.num_inliers) + " of " +
                std::to_string(r.inlier_mask.shape(0)) + ", num_trials=" + std::to_string(r.num_trials) +
                ", reprojection_rms=" + std::to_string(r.reprojection_rms) + ")";
+      })
+      .def("__getstate__", &robust_state)
+      .def("__setstate__", [](PyRobustResult* self, const std::tuple<PoseState, ReadMask, int, int>& state) {
+        set_robust_state(new (self) PyRobustResult(), state);
       });
 
   m.def("estimate", &estimate, nb::arg("object_points"), nb::arg("image_points"), nb::arg("K"),

@@ -1,24 +1,28 @@
 // register_refine.cpp: napose._core.refine() and napose._core.refine_bearings() (the
 // maximum-likelihood refinement of napose/ml_refine.hpp) and the RefineResult they return.
+#include <algorithm>
+#include <array>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
-#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <utility>
 
 #include <Eigen/Core>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/string_view.h>
+#include <nanobind/stl/tuple.h>
 
 #include "bindings.hpp"
 #include "napose/camera.hpp"
 #include "napose/ml_refine.hpp"
 #include "napose/so3.hpp"
 #include "napose/status.hpp"
+#include "pose_result.hpp"
 
 namespace napose::bindings {
 
@@ -54,6 +58,7 @@ struct PyRefineResult {
   bool bearings;
   nb::object start;  // the PoseResult of solve(..., refine="ml"), else None
 
+  PyRefineResult() = default;  // for __setstate__, which then sets every field
   PyRefineResult(const MlRefineResult& r, Loss loss, bool bearings, nb::object start)
       : R(r.R),
         t(r.t),
@@ -132,9 +137,7 @@ std::optional<Status> failed_start(const nb::object& start) {
   if (start.is_none()) return std::nullopt;
   const std::string status = nb::cast<std::string>(start.attr("status"));
   if (status == "ok" || status == "not_converged") return std::nullopt;
-  for (int s = 0; s <= std::numeric_limits<std::uint8_t>::max(); ++s)
-    if (status == to_string(static_cast<Status>(s))) return static_cast<Status>(s);
-  throw nb::value_error(("start: unknown status '" + status + "'").c_str());
+  return parse_status(status);
 }
 
 // Reads and checks the start, then runs refine_view(view, R, t, options) on the view with the GIL
@@ -192,6 +195,43 @@ PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPo
                 const Eigen::Vector3d& t0, const MlRefineOptions& o) {
                return ml_refine(view, R0, t0, o);
              });
+}
+
+// The pickled state of a PyRefineResult: every field, the status and the loss by name.
+using RefineState =
+    std::tuple<std::array<double, 9>, std::array<double, 3>, std::array<double, 3>, std::string,
+               int, double, double, std::array<double, 36>, std::array<double, 9>, double, bool,
+               int, int, std::string, bool, nb::object>;
+
+RefineState refine_state(const PyRefineResult& r) {
+  return RefineState(flat<9>(r.R.data()), flat<3>(r.t.data()), flat<3>(r.rvec.data()),
+                     to_string(r.status), r.iterations, r.cost, r.reprojection_rms,
+                     flat<36>(r.covariance.data()), flat<9>(r.camera_center_covariance.data()),
+                     r.sigma, r.sigma_estimated, r.dof, r.num_inliers, to_string(r.loss),
+                     r.bearings, r.start);
+}
+
+void set_refine_state(PyRefineResult* r, const RefineState& state) {
+  const auto& [R, t, rvec, status, iterations, cost, reprojection_rms, covariance,
+               camera_center_covariance, sigma, sigma_estimated, dof, num_inliers, loss, bearings,
+               start] = state;
+  std::copy(R.begin(), R.end(), r->R.data());
+  std::copy(t.begin(), t.end(), r->t.data());
+  std::copy(rvec.begin(), rvec.end(), r->rvec.data());
+  r->status = parse_status(status);
+  r->iterations = iterations;
+  r->cost = cost;
+  r->reprojection_rms = reprojection_rms;
+  std::copy(covariance.begin(), covariance.end(), r->covariance.data());
+  std::copy(camera_center_covariance.begin(), camera_center_covariance.end(),
+            r->camera_center_covariance.data());
+  r->sigma = sigma;
+  r->sigma_estimated = sigma_estimated;
+  r->dof = dof;
+  r->num_inliers = num_inliers;
+  r->loss = parse_loss(loss);
+  r->bearings = bearings;
+  r->start = start;
 }
 
 std::string repr(const PyRefineResult& r) {
@@ -284,7 +324,11 @@ void register_refine(nb::module_& m) {
           "start", [](const PyRefineResult& r) { return r.start; },
           "solve(..., refine='ml'): the PoseResult of the solve it started from (its method, "
           "alternatives, ambiguous flag); None for refine().")
-      .def("__repr__", &repr);
+      .def("__repr__", &repr)
+      .def("__getstate__", &refine_state)
+      .def("__setstate__", [](PyRefineResult* self, const RefineState& state) {
+        set_refine_state(new (self) PyRefineResult(), state);
+      });
 
   m.def("refine", &refine, "object_points"_a, "image_points"_a, "camera"_a, "R"_a, "t"_a,
         "weights"_a = nb::none(), "loss"_a = "squared", "loss_scale_px"_a = 1.0,

@@ -1,5 +1,6 @@
 // register_solve.cpp: napose._core.solve(), napose._core.solve_bearings() and the PoseResult they
 // return.
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdio>
@@ -10,9 +11,11 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/string_view.h>
+#include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
 #include "bindings.hpp"
@@ -71,6 +74,34 @@ Method parse_method(std::string_view name, bool bearings) {
   throw nb::value_error(("method: unknown method '" + std::string(name) +
                          "' (expected one of " + methods_list(bearings) + ")")
                             .c_str());
+}
+
+Status parse_status(std::string_view name) {
+  for (Status status : kStatuses)
+    if (name == to_string(status)) return status;
+  throw nb::value_error(("status: unknown status '" + std::string(name) + "'").c_str());
+}
+
+PoseState pose_state(const PyPoseResult& r) {
+  return PoseState(flat<9>(r.R.data()), flat<3>(r.t.data()), flat<3>(r.rvec.data()),
+                   to_string(r.status), to_string(r.method), r.iterations, r.total_iterations,
+                   r.cost, r.reprojection_rms, r.ambiguous, r.alternatives);
+}
+
+void set_pose_state(PyPoseResult* r, const PoseState& state) {
+  const auto& [R, t, rvec, status, method, iterations, total_iterations, cost, reprojection_rms,
+               ambiguous, alternatives] = state;
+  std::copy(R.begin(), R.end(), r->R.data());
+  std::copy(t.begin(), t.end(), r->t.data());
+  std::copy(rvec.begin(), rvec.end(), r->rvec.data());
+  r->status = parse_status(status);
+  r->method = parse_method(method);
+  r->iterations = iterations;
+  r->total_iterations = total_iterations;
+  r->cost = cost;
+  r->reprojection_rms = reprojection_rms;
+  r->ambiguous = ambiguous;
+  r->alternatives = alternatives;
 }
 
 namespace {
@@ -277,7 +308,11 @@ void register_solve(nb::module_& m) {
           "apart: (J_alt - J) / sigma^2 < 6 with sigma^2 = J / (2 n - 6) estimated from this fit "
           "(n points of positive weight), i.e. J_alt < (1 + 6 / (2 n - 6)) J: a cost ratio of 4 "
           "for a 4-point marker, 1.09 for 35 points.")
-      .def("__repr__", &repr);
+      .def("__repr__", &repr)
+      .def("__getstate__", &pose_state)
+      .def("__setstate__", [](PyPoseResult* self, const PoseState& state) {
+        set_pose_state(new (self) PyPoseResult(), state);
+      });
 
   m.def("solve", &solve, nb::arg("object_points"), nb::arg("image_points"),
         nb::arg("K").none() = nb::none(), nb::arg("weights").none() = nb::none(),
