@@ -47,10 +47,12 @@ void register_estimate(nb::module_& m);
 // The Status named `name` (one of napose.STATUSES), or a ValueError (register_solve.cpp).
 Status parse_status(std::string_view name);
 
-// The options of napose.estimate(), or a ValueError naming the one out of range
-// (register_estimate.cpp); the threshold is max_error_rad when `angular`, else max_error_px.
-RobustOptions make_robust_options(double max_error, bool angular, double confidence, int min_trials,
-                                  int max_trials, int min_inliers, std::uint64_t seed,
+// The options of napose.estimate() from its Python arguments (arguments.hpp), or a ValueError
+// naming the one that is not a number or out of range (register_estimate.cpp); the threshold is
+// max_error_rad when `angular`, else max_error_px.
+RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle confidence,
+                                  nb::handle min_trials, nb::handle max_trials,
+                                  nb::handle min_inliers, nb::handle seed,
                                   std::string_view final_refinement);
 
 // "<argument>: <problem> (row i)" as a ValueError.

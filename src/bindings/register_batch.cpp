@@ -24,6 +24,7 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string_view.h>
 
+#include "arguments.hpp"
 #include "bindings.hpp"
 #include "napose/estimate.hpp"
 #include "napose/solve.hpp"
@@ -78,7 +79,7 @@ struct Batch {
 };
 
 Batch make_batch(const ObjectPoints& object_points, const ImagePoints& image_points,
-                 const Offsets& offsets, const std::optional<IntrinsicsBatch>& K, int threads) {
+                 const Offsets& offsets, const std::optional<IntrinsicsBatch>& K, nb::handle threads_arg) {
   Batch batch;
   if (offsets.shape(0) < 1) throw nb::value_error("offsets: must have at least one entry");
   const std::int64_t B = batch.B = static_cast<std::int64_t>(offsets.shape(0)) - 1;
@@ -97,7 +98,10 @@ Batch make_batch(const ObjectPoints& object_points, const ImagePoints& image_poi
     throw nb::value_error(("K: expected one intrinsic matrix or one per problem (" + std::to_string(B) +
                            "), got " + std::to_string(K->shape(0)))
                               .c_str());
-  if (threads < 0) throw nb::value_error(("threads: must be >= 0 (got " + std::to_string(threads) + ")").c_str());
+  // threads: an integer >= 1, or None for the hardware concurrency.
+  const int threads = threads_arg.is_none() ? 0 : integer(threads_arg, "threads");
+  if (!threads_arg.is_none() && threads < 1)
+    throw nb::value_error(("threads: must be an integer >= 1 or None, got " + std::to_string(threads)).c_str());
   batch.threads = threads > 0 ? threads : static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
 
   batch.normalizations.resize(K ? K->shape(0) : 1);
@@ -188,9 +192,9 @@ struct PoseArrays {
 
 nb::tuple solve_batch(const ObjectPoints& object_points, const ImagePoints& image_points,
                       const Offsets& offsets, const std::optional<IntrinsicsBatch>& K,
-                      std::string_view method, int threads) {
+                      nb::handle method, nb::handle threads) {
   SolveOptions options;
-  options.method = parse_method(method);
+  options.method = parse_method(name_argument(method, "method"));
   const Batch batch = make_batch(object_points, image_points, offsets, K, threads);
   const PoseArrays out(static_cast<std::size_t>(batch.B));
   for_each_problem(batch, [&](int, std::int64_t b) -> std::optional<InputError> {
@@ -206,9 +210,10 @@ nb::tuple solve_batch(const ObjectPoints& object_points, const ImagePoints& imag
 // options: the pose arrays, then num_inliers (B,), num_trials (B,) and the inlier masks
 // concatenated as the rows (N,).
 nb::tuple estimate_batch(const ObjectPoints& object_points, const ImagePoints& image_points,
-                         const Offsets& offsets, const IntrinsicsBatch& K, double max_error_px,
-                         double confidence, int min_trials, int max_trials, int min_inliers,
-                         std::uint64_t seed, std::string_view final_refinement, int threads) {
+                         const Offsets& offsets, const IntrinsicsBatch& K, nb::handle max_error_px,
+                         nb::handle confidence, nb::handle min_trials, nb::handle max_trials,
+                         nb::handle min_inliers, nb::handle seed, std::string_view final_refinement,
+                         nb::handle threads) {
   const RobustOptions options =
       make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
                           final_refinement);
@@ -239,12 +244,12 @@ nb::tuple estimate_batch(const ObjectPoints& object_points, const ImagePoints& i
 
 void register_batch(nb::module_& m) {
   m.def("solve_batch", &solve_batch, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("offsets"), nb::arg("K").none(), nb::arg("method"), nb::arg("threads"),
+        nb::arg("offsets"), nb::arg("K").none(), nb::arg("method").none(), nb::arg("threads").none(),
         "Many poses from concatenated float64 arrays, on a pool of threads; see napose.solve_batch().");
   m.def("estimate_batch", &estimate_batch, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("offsets"), nb::arg("K"), nb::arg("max_error_px"), nb::arg("confidence"),
-        nb::arg("min_trials"), nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"),
-        nb::arg("final_refinement"), nb::arg("threads"),
+        nb::arg("offsets"), nb::arg("K"), nb::arg("max_error_px").none(), nb::arg("confidence").none(),
+        nb::arg("min_trials").none(), nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(),
+        nb::arg("final_refinement"), nb::arg("threads").none(),
         "Many robust poses from concatenated float64 arrays, on a pool of threads; see "
         "napose.estimate_batch().");
 }

@@ -15,6 +15,7 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include "arguments.hpp"
 #include "bindings.hpp"
 #include "napose/camera.hpp"
 
@@ -128,8 +129,9 @@ Camera build_camera(Model model, double fx, double fy, double cx, double cy, dou
   return build_camera(model, fx, fy, cx, cy, skew, coefficients.data(), coefficients.shape(0));
 }
 
-Camera from_K(nb::handle K, nb::handle dist, std::string_view model_name) {
-  const Model model = parse_model(model_name);
+Camera from_K(nb::handle K, nb::handle dist, nb::handle model_name) {
+  const Model model = parse_model(name_argument(model_name, "model"));
+  if (K.is_none()) raise_argument_error(K, "K", "a (3, 3) intrinsic matrix");
   Intrinsics matrix;
   if (!nb::try_cast(K, matrix, /*convert=*/false)) {
     nb::object array = as_ndarray(K, "K");
@@ -167,7 +169,8 @@ int row_count(std::size_t rows, const char* name) {
   return static_cast<int>(rows);
 }
 
-nb::object project(const Camera& camera, nb::handle points_cam, bool return_mask) {
+nb::object project(const Camera& camera, nb::handle points_cam, nb::handle return_mask_arg) {
+  const bool return_mask = flag(return_mask_arg, "return_mask");
   const PointsCam points = as_rows<PointsCam>(points_cam, "points_cam", 3);
   const int n = row_count(points.shape(0), "points_cam");
   double* pixels;
@@ -215,7 +218,8 @@ const char* unproject_failure(const Camera& camera, UnprojectStatus status) {
   return "failed";
 }
 
-nb::object unproject(const Camera& camera, nb::handle pixels_in, bool return_mask) {
+nb::object unproject(const Camera& camera, nb::handle pixels_in, nb::handle return_mask_arg) {
+  const bool return_mask = flag(return_mask_arg, "return_mask");
   const Pixels pixels = as_rows<Pixels>(pixels_in, "pixels", 2);
   const int n = row_count(pixels.shape(0), "pixels");
   double* bearings;
@@ -293,16 +297,20 @@ void register_camera(nb::module_& m) {
       "points to pixels, unproject() pixels to unit bearings. Immutable, picklable, comparable (==) and hashable.")
       .def(
           "__init__",
-          [](Camera* self, double fx, double fy, double cx, double cy, double skew,
-             nb::handle dist, std::string_view model) {
-            new (self) Camera(build_camera(parse_model(model), fx, fy, cx, cy, skew, dist));
+          [](Camera* self, nb::handle fx, nb::handle fy, nb::handle cx, nb::handle cy,
+             nb::handle skew, nb::handle dist, nb::handle model) {
+            new (self) Camera(build_camera(parse_model(name_argument(model, "model")),
+                                           real_number(fx, "fx"), real_number(fy, "fy"),
+                                           real_number(cx, "cx"), real_number(cy, "cy"),
+                                           real_number(skew, "skew"), dist));
           },
-          "fx"_a, "fy"_a, "cx"_a, "cy"_a, "skew"_a = 0.0, "dist"_a = nb::none(),
-          "model"_a = "pinhole",
+          "fx"_a.none(), "fy"_a.none(), "cx"_a.none(), "cy"_a.none(), "skew"_a.none() = 0.0,
+          "dist"_a.none() = nb::none(), "model"_a.none() = "pinhole",
           "fx, fy > 0 and cx, cy, skew in pixels; dist: None for model='pinhole', 4, 5 or 8\n"
           "coefficients (OpenCV's order) for 'radtan', 4 for 'fisheye'. The model is never\n"
           "inferred. Invalid values raise ValueError naming the argument.")
-      .def_static("from_K", &from_K, "K"_a, "dist"_a = nb::none(), "model"_a = "pinhole",
+      .def_static("from_K", &from_K, "K"_a.none(), "dist"_a.none() = nb::none(),
+                  "model"_a.none() = "pinhole",
                   "A camera from a (3, 3) intrinsic matrix K (upper triangular, K[2] = [0, 0, "
                   "1],\n"
                   "fx, fy > 0; K[0, 1] is the skew) and optional distortion coefficients, as "
@@ -342,13 +350,13 @@ void register_camera(nb::module_& m) {
           "one-to-one (it ends where r * g(r) stops increasing, where the rational denominator\n"
           "vanishes or where the tangential terms fold the plane); for fisheye, where\n"
           "theta_d(theta) stops increasing, at most pi.")
-      .def("project", &project, "points_cam"_a, nb::kw_only(), "return_mask"_a = false,
+      .def("project", &project, "points_cam"_a.none(), nb::kw_only(), "return_mask"_a.none() = false,
            "Pixels (n, 2) of camera-frame points (n, 3) (any non-zero length; only the direction\n"
            "matters). A point with NaN / Inf or zero length raises ValueError; so does a point\n"
            "outside the model's valid range (pinhole and radtan: z <= 0 or where the distortion\n"
            "folds; fisheye: beyond max_angle), unless return_mask=True: then the result is\n"
            "(pixels, ok) with ok (n,) bool and NaN pixels where ok is False.")
-      .def("unproject", &unproject, "pixels"_a, nb::kw_only(), "return_mask"_a = false,
+      .def("unproject", &unproject, "pixels"_a.none(), nb::kw_only(), "return_mask"_a.none() = false,
            "Unit bearings (n, 3) of pixels (n, 2): the exact inverse of project() (Newton's\n"
            "method to 1e-10 px of reprojection residual). NaN / Inf raises ValueError; so does a\n"
            "pixel that did not converge, lies outside the model's valid range or so close to the\n"

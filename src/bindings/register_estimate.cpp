@@ -18,6 +18,7 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include "arguments.hpp"
 #include "bindings.hpp"
 #include "napose/camera.hpp"
 #include "napose/estimate.hpp"
@@ -44,16 +45,18 @@ FinalRefinement parse_final_refinement(std::string_view name) {
 
 }  // namespace
 
-RobustOptions make_robust_options(double max_error, bool angular, double confidence, int min_trials,
-                                  int max_trials, int min_inliers, std::uint64_t seed,
+RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle confidence,
+                                  nb::handle min_trials, nb::handle max_trials,
+                                  nb::handle min_inliers, nb::handle seed,
                                   std::string_view final_refinement) {
   RobustOptions o;
-  (angular ? o.max_error_rad : o.max_error_px) = max_error;
-  o.confidence = confidence;
-  o.min_trials = min_trials;
-  o.max_trials = max_trials;
-  o.min_inliers = min_inliers;
-  o.seed = seed;
+  (angular ? o.max_error_rad : o.max_error_px) =
+      real_number(max_error, angular ? "max_error_rad" : "max_error_px");
+  o.confidence = real_number(confidence, "confidence");
+  o.min_trials = integer(min_trials, "min_trials");
+  o.max_trials = integer(max_trials, "max_trials");
+  o.min_inliers = integer(min_inliers, "min_inliers");
+  o.seed = unsigned_integer(seed, "seed");
   o.final_refinement = parse_final_refinement(final_refinement);
   if (const auto error = validate(o, angular)) raise_input_error(*error);
   return o;
@@ -127,8 +130,8 @@ PyRobustResult validated_estimate(const View& c, const Run& run) {
 }
 
 PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& image_points, const Intrinsics& K,
-                        const std::optional<Weights>& weights, double max_error_px, double confidence,
-                        int min_trials, int max_trials, int min_inliers, std::uint64_t seed,
+                        const std::optional<Weights>& weights, nb::handle max_error_px, nb::handle confidence,
+                        nb::handle min_trials, nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
                         std::string_view final_refinement) {
   const RobustOptions options =
       make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
@@ -147,8 +150,9 @@ PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& im
 // reprojection_rms is then measured through the camera model, in pixels, over the inliers.
 PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
                                const Camera& camera, const std::optional<Weights>& weights,
-                               double max_error_px, double confidence, int min_trials, int max_trials,
-                               int min_inliers, std::uint64_t seed, std::string_view final_refinement) {
+                               nb::handle max_error_px, nb::handle confidence, nb::handle min_trials,
+                               nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
+                               std::string_view final_refinement) {
   const RobustOptions options =
       make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
                           final_refinement);
@@ -183,8 +187,9 @@ PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoi
 }
 
 PyRobustResult estimate_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
-                                 const std::optional<Weights>& weights, double max_error_rad, double confidence,
-                                 int min_trials, int max_trials, int min_inliers, std::uint64_t seed,
+                                 const std::optional<Weights>& weights, nb::handle max_error_rad,
+                                 nb::handle confidence, nb::handle min_trials, nb::handle max_trials,
+                                 nb::handle min_inliers, nb::handle seed,
                                  std::string_view final_refinement) {
   const RobustOptions options =
       make_robust_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed,
@@ -219,16 +224,16 @@ void register_estimate(nb::module_& m) {
       });
 
   m.def("estimate", &estimate, nb::arg("object_points"), nb::arg("image_points"), nb::arg("K"),
-        nb::arg("weights").none(), nb::arg("max_error_px"), nb::arg("confidence"), nb::arg("min_trials"),
-        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("final_refinement"),
+        nb::arg("weights").none(), nb::arg("max_error_px").none(), nb::arg("confidence").none(), nb::arg("min_trials").none(),
+        nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(), nb::arg("final_refinement"),
         "Robust pose from pixels of a pinhole K; see napose.estimate().");
   m.def("estimate_camera", &estimate_camera, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("camera"), nb::arg("weights").none(), nb::arg("max_error_px"), nb::arg("confidence"),
-        nb::arg("min_trials"), nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"),
+        nb::arg("camera"), nb::arg("weights").none(), nb::arg("max_error_px").none(), nb::arg("confidence").none(),
+        nb::arg("min_trials").none(), nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(),
         nb::arg("final_refinement"), "Robust pose from pixels of a napose.Camera; see napose.estimate().");
   m.def("estimate_bearings", &estimate_bearings, nb::arg("object_points"), nb::arg("bearings"),
-        nb::arg("weights").none(), nb::arg("max_error_rad"), nb::arg("confidence"), nb::arg("min_trials"),
-        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("final_refinement"),
+        nb::arg("weights").none(), nb::arg("max_error_rad").none(), nb::arg("confidence").none(), nb::arg("min_trials").none(),
+        nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(), nb::arg("final_refinement"),
         "Robust pose from object points and bearings; see napose.estimate_bearings().");
 }
 

@@ -17,6 +17,7 @@
 #include <nanobind/stl/string_view.h>
 #include <nanobind/stl/tuple.h>
 
+#include "arguments.hpp"
 #include "bindings.hpp"
 #include "napose/camera.hpp"
 #include "napose/ml_refine.hpp"
@@ -95,17 +96,22 @@ Loss parse_loss(std::string_view name) {
       ("loss: unknown loss '" + std::string(name) + "' (expected one of " + names + ")").c_str());
 }
 
-// The options, checked; errors name the Python argument (loss_scale_px / sigma_px for pixels,
-// loss_scale_rad / sigma_rad for bearings).
-MlRefineOptions make_options(std::string_view loss, double loss_scale, int max_iterations,
-                             std::optional<double> sigma, const char* unit) {
+// The options from the Python arguments (arguments.hpp), checked; errors name the Python
+// argument (loss_scale_px / sigma_px for pixels, loss_scale_rad / sigma_rad for bearings).
+MlRefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg, nb::handle max_iterations_arg,
+                             nb::handle sigma_arg, const char* unit) {
+  const std::string scale_name = "loss_scale_" + std::string(unit);
+  const std::string sigma_name = "sigma_" + std::string(unit);
   MlRefineOptions options;
-  options.loss = parse_loss(loss);
+  options.loss = parse_loss(name_argument(loss, "loss"));
+  const double loss_scale = real_number(loss_scale_arg, scale_name.c_str());
+  const int max_iterations = integer(max_iterations_arg, "max_iterations");
+  const std::optional<double> sigma = optional_real_number(sigma_arg, sigma_name.c_str());
   options.loss_scale = loss_scale;
   options.max_iterations = max_iterations;
   if (sigma) {
     if (!(std::isfinite(*sigma) && *sigma > 0.0))
-      throw nb::value_error(("sigma_" + std::string(unit) + ": must be a finite number > 0 (got " +
+      throw nb::value_error((sigma_name + ": must be a finite number > 0 (got " +
                              format_number(*sigma) + "), or None to estimate it")
                                 .c_str());
     options.sigma = *sigma;
@@ -168,8 +174,8 @@ PyRefineResult run(const View& c, const Rotation& R_in, const Translation& t_in,
 
 PyRefineResult refine(const ObjectPoints& object_points, const ImagePoints& image_points,
                       const Camera& camera, const Rotation& R, const Translation& t,
-                      const std::optional<Weights>& weights, std::string_view loss,
-                      double loss_scale_px, int max_iterations, std::optional<double> sigma_px,
+                      const std::optional<Weights>& weights, nb::handle loss,
+                      nb::handle loss_scale_px, nb::handle max_iterations, nb::handle sigma_px,
                       nb::object start) {
   const MlRefineOptions options =
       make_options(loss, loss_scale_px, max_iterations, sigma_px, "px");
@@ -184,9 +190,9 @@ PyRefineResult refine(const ObjectPoints& object_points, const ImagePoints& imag
 
 PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
                                const Rotation& R, const Translation& t,
-                               const std::optional<Weights>& weights, std::string_view loss,
-                               double loss_scale_rad, int max_iterations,
-                               std::optional<double> sigma_rad, nb::object start) {
+                               const std::optional<Weights>& weights, nb::handle loss,
+                               nb::handle loss_scale_rad, nb::handle max_iterations,
+                               nb::handle sigma_rad, nb::object start) {
   const MlRefineOptions options =
       make_options(loss, loss_scale_rad, max_iterations, sigma_rad, "rad");
   const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
@@ -331,12 +337,12 @@ void register_refine(nb::module_& m) {
       });
 
   m.def("refine", &refine, "object_points"_a, "image_points"_a, "camera"_a, "R"_a, "t"_a,
-        "weights"_a = nb::none(), "loss"_a = "squared", "loss_scale_px"_a = 1.0,
-        "max_iterations"_a = 100, "sigma_px"_a = nb::none(), "start"_a = nb::none(),
+        "weights"_a = nb::none(), "loss"_a.none() = "squared", "loss_scale_px"_a.none() = 1.0,
+        "max_iterations"_a.none() = 100, "sigma_px"_a.none() = nb::none(), "start"_a = nb::none(),
         "Maximum-likelihood pose from pixels; see napose.refine().");
   m.def("refine_bearings", &refine_bearings, "object_points"_a, "bearings"_a, "R"_a, "t"_a,
-        "weights"_a = nb::none(), "loss"_a = "squared", "loss_scale_rad"_a = 1e-3,
-        "max_iterations"_a = 100, "sigma_rad"_a = nb::none(), "start"_a = nb::none(),
+        "weights"_a = nb::none(), "loss"_a.none() = "squared", "loss_scale_rad"_a.none() = 1e-3,
+        "max_iterations"_a.none() = 100, "sigma_rad"_a.none() = nb::none(), "start"_a = nb::none(),
         "Maximum-likelihood pose from bearings; see napose.refine_bearings().");
 }
 

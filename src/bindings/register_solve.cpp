@@ -18,6 +18,7 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include "arguments.hpp"
 #include "bindings.hpp"
 #include "input_array.hpp"
 #include "pose_result.hpp"
@@ -106,10 +107,13 @@ void set_pose_state(PyPoseResult* r, const PoseState& state) {
 
 namespace {
 
-SolveOptions make_options(std::string_view method, std::optional<double> tol,
-                          int max_iterations, bool bearings = false) {
+// The options from the Python arguments (arguments.hpp), checked.
+SolveOptions make_options(nb::handle method_arg, nb::handle tol_arg, nb::handle max_iterations_arg,
+                          bool bearings = false) {
   SolveOptions options;
-  options.method = parse_method(method, bearings);
+  options.method = parse_method(name_argument(method_arg, "method"), bearings);
+  const std::optional<double> tol = optional_real_number(tol_arg, "tol");
+  const int max_iterations = integer(max_iterations_arg, "max_iterations");
   if (tol) {
     if (!(std::isfinite(*tol) && *tol > 0.0))
       throw nb::value_error(("tol: must be a finite number > 0 (got " + format_number(*tol) +
@@ -139,8 +143,8 @@ class OptionalWeights {
 // The arrays are taken as Python objects and read in place by InputArray (input_array.hpp), in
 // the order napose.solve() documents them: object_points, image_points, weights, K.
 PyPoseResult solve(nb::handle object_points_arg, nb::handle image_points_arg, nb::handle K_arg,
-                   nb::handle weights_arg, std::string_view method, std::optional<double> tol,
-                   int max_iterations) {
+                   nb::handle weights_arg, nb::handle method, nb::handle tol,
+                   nb::handle max_iterations) {
   const InputArray object_points(object_points_arg, "object_points", -1, 3);
   const InputArray image_points(image_points_arg, "image_points", -1, 2);
   const OptionalWeights weights(weights_arg);
@@ -172,7 +176,7 @@ PyPoseResult solve(nb::handle object_points_arg, nb::handle image_points_arg, nb
 // reprojection error is measured where the pixels are: through the camera model, in pixels.
 PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
                           const Camera& camera, const std::optional<Weights>& weights,
-                          std::string_view method, std::optional<double> tol, int max_iterations) {
+                          nb::handle method, nb::handle tol, nb::handle max_iterations) {
   const bool bearings = camera.model == Camera::Model::kFisheye;
   const SolveOptions options = make_options(method, tol, max_iterations, bearings);
   Correspondences c = make_correspondences(object_points, image_points, weights);
@@ -219,8 +223,8 @@ PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& 
 
 // Object points with the bearings of their sight rays, read in place (no copy).
 PyPoseResult solve_bearings(nb::handle object_points_arg, nb::handle bearings_arg,
-                            nb::handle weights_arg, std::string_view method,
-                            std::optional<double> tol, int max_iterations) {
+                            nb::handle weights_arg, nb::handle method, nb::handle tol,
+                            nb::handle max_iterations) {
   const InputArray object_points(object_points_arg, "object_points", -1, 3);
   const InputArray bearings(bearings_arg, "bearings", -1, 3);
   const OptionalWeights weights(weights_arg);
@@ -316,16 +320,17 @@ void register_solve(nb::module_& m) {
 
   m.def("solve", &solve, nb::arg("object_points"), nb::arg("image_points"),
         nb::arg("K").none() = nb::none(), nb::arg("weights").none() = nb::none(),
-        nb::arg("method") = "auto", nb::arg("tol") = nb::none(), nb::arg("max_iterations") = 100,
+        nb::arg("method").none() = "auto", nb::arg("tol").none() = nb::none(),
+        nb::arg("max_iterations").none() = 100,
         "Pose from arrays (C-contiguous float64 ones read in place, others converted by "
         "napose._as_float64); see napose.solve().");
   m.def("solve_camera", &solve_camera, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("camera"), nb::arg("weights") = nb::none(), nb::arg("method") = "auto",
-        nb::arg("tol") = nb::none(), nb::arg("max_iterations") = 100,
+        nb::arg("camera"), nb::arg("weights") = nb::none(), nb::arg("method").none() = "auto",
+        nb::arg("tol").none() = nb::none(), nb::arg("max_iterations").none() = 100,
         "Pose from pixels of a napose.Camera (with distortion); see napose.solve().");
   m.def("solve_bearings", &solve_bearings, nb::arg("object_points"), nb::arg("bearings"),
-        nb::arg("weights").none() = nb::none(), nb::arg("method") = "auto",
-        nb::arg("tol") = nb::none(), nb::arg("max_iterations") = 100,
+        nb::arg("weights").none() = nb::none(), nb::arg("method").none() = "auto",
+        nb::arg("tol").none() = nb::none(), nb::arg("max_iterations").none() = 100,
         "Pose from object points and bearings (C-contiguous float64 arrays read in place, others "
         "converted by napose._as_float64); see napose.solve_bearings().");
 }

@@ -17,7 +17,7 @@ import numpy as np
 
 from napose import _core
 from napose._core import LOSSES, METHODS, STATUSES, Camera, PoseResult, RefineResult, RobustResult
-from napose._options import check_robust_integers, final_refinement
+from napose._options import final_refinement
 from napose.batch import BatchResult, EstimateBatchResult, estimate_batch, solve_batch
 
 __version__ = _version("napose")
@@ -236,16 +236,15 @@ _FINAL_REFINEMENTS = ("ml", "object_space", "none")
 def _robust_arguments(object_points, points, name, weights, confidence, min_trials, max_trials,
                       min_inliers, seed, refine) -> tuple:
     """The arrays (object points, image points or bearings, weights) and the options of
-    estimate() and estimate_bearings(), with the options' types checked (their values are checked
-    in C++, with errors that name them)."""
+    estimate() and estimate_bearings() (the numbers are checked in C++, src/bindings/arguments.hpp,
+    with errors that name them)."""
     object_points = _as_float64(object_points, "object_points", (None, 3))
     points = _as_float64(points, name, (None, 2 if name == "image_points" else 3))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
-    check_robust_integers(min_trials, max_trials, min_inliers, seed)
     refinement = final_refinement(refine, _FINAL_REFINEMENTS)
-    return (object_points, points, weights, float(confidence), int(min_trials), int(max_trials),
-            int(min_inliers), int(seed), refinement)
+    return (object_points, points, weights, confidence, min_trials, max_trials, min_inliers, seed,
+            refinement)
 
 
 def estimate(
@@ -330,15 +329,14 @@ def estimate(
     camera = camera_or_K
     if isinstance(camera_or_K, Camera) and camera_or_K.model != "pinhole":
         result = _core.estimate_camera(object_points, image_points, camera_or_K, weights,
-                                       float(max_error_px), *options)
+                                       max_error_px, *options)
     else:
         if isinstance(camera_or_K, Camera):
             camera_or_K = camera_or_K.K
         if camera_or_K is None:
             raise ValueError("camera_or_K: a (3, 3) intrinsic matrix or a napose.Camera is required")
         K = _as_float64(camera_or_K, "K", (3, 3))
-        result = _core.estimate(object_points, image_points, K, weights, float(max_error_px),
-                                *options)
+        result = _core.estimate(object_points, image_points, K, weights, max_error_px, *options)
     if refine != "ml" or not result.success:
         return result
     if not isinstance(camera, Camera):
@@ -378,8 +376,7 @@ def estimate_bearings(
     object_points, bearings, weights, *options = _robust_arguments(
         object_points, bearings, "bearings", weights, confidence, min_trials, max_trials,
         min_inliers, seed, refine)
-    result = _core.estimate_bearings(object_points, bearings, weights, float(max_error_rad),
-                                     *options)
+    result = _core.estimate_bearings(object_points, bearings, weights, max_error_rad, *options)
     if refine != "ml" or not result.success:
         return result
     inlier_weights = np.asarray(result.inlier_mask, dtype=np.float64)
@@ -456,6 +453,8 @@ def refine(
     """
     object_points = _as_float64(object_points, "object_points", (None, 3))
     image_points = _as_float64(image_points, "image_points", (None, 2))
+    if camera_or_K is None:
+        raise ValueError("camera_or_K: a napose.Camera or a (3, 3) intrinsic matrix is required")
     camera = camera_or_K if isinstance(camera_or_K, Camera) else Camera.from_K(camera_or_K)
     R = _as_float64(R, "R", (3, 3))
     t = _as_float64(t, "t", (3,))

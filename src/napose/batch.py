@@ -9,7 +9,7 @@ import numpy as np
 
 from napose import _core
 from napose._core import STATUSES, Camera
-from napose._options import check_robust_integers, final_refinement
+from napose._options import final_refinement
 
 _STATUS_NAMES = np.array(STATUSES)
 
@@ -106,13 +106,6 @@ def _packed(object_points, image_points) -> tuple[np.ndarray, np.ndarray, np.nda
     return rows_3d, rows_2d, offsets
 
 
-def _threads(threads) -> int:
-    """The threads argument for C++: 0 for None (the hardware concurrency)."""
-    if threads is not None and not (isinstance(threads, (int, np.integer)) and threads >= 1):
-        raise ValueError(f"threads: must be an integer >= 1 or None (got {threads!r})")
-    return 0 if threads is None else int(threads)
-
-
 def solve_batch(object_points, image_points, camera_or_K=None, *, method: str = "auto",
                 threads: int | None = None) -> BatchResult:
     """Camera poses of B independent problems, each as ``napose.solve(object_points[b],
@@ -140,7 +133,6 @@ def solve_batch(object_points, image_points, camera_or_K=None, *, method: str = 
             method, threads < 1.
     """
     rows_3d, rows_2d, offsets = _packed(object_points, image_points)
-    threads = _threads(threads)
     R, t, success, status, iterations, cost = _core.solve_batch(
         rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), method, threads)
     return BatchResult(R=R, t=t, success=success, status=_STATUS_NAMES[status],
@@ -201,12 +193,10 @@ def estimate_batch(object_points, image_points, camera_or_K, *, max_error_px: fl
     if camera_or_K is None:
         raise ValueError("camera_or_K: (3, 3) intrinsic matrices or napose.Cameras are required")
     rows_3d, rows_2d, offsets = _packed(object_points, image_points)
-    threads = _threads(threads)
-    check_robust_integers(min_trials, max_trials, min_inliers, seed)
     refinement = final_refinement(refine, ("object_space", "none"))
     (R, t, success, status, iterations, cost), num_inliers, num_trials, mask = _core.estimate_batch(
-        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), float(max_error_px), float(confidence),
-        int(min_trials), int(max_trials), int(min_inliers), int(seed), refinement, threads)
+        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), max_error_px, confidence, min_trials,
+        max_trials, min_inliers, seed, refinement, threads)
     return EstimateBatchResult(R=R, t=t, success=success, status=_STATUS_NAMES[status],
                                iterations=iterations, cost=cost, num_inliers=num_inliers,
                                num_trials=num_trials, inlier_mask=mask, offsets=offsets)

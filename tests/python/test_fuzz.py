@@ -1,9 +1,8 @@
 """Fuzzing the public Python functions with hypothesis.
 
 Every call either raises ValueError whose message starts with the name of the bad argument
-("<argument>: <problem>"), raises TypeError for an argument of the wrong Python type (nanobind's
-"incompatible function arguments", which prints the signature and the types it was given), or
-returns a result that is honest: a pose claimed successful has a finite rotation (orthonormal to
+("<argument>: <problem>"; also for an argument of the wrong Python type, src/bindings/arguments.hpp;
+any other exception is a failure), or returns a result that is honest: a pose claimed successful has a finite rotation (orthonormal to
 1e-9, det +1) and translation, every point of positive weight in front of the camera, and the
 reprojection_rms that its pose really has on the data (recomputed here).
 
@@ -895,10 +894,6 @@ def fuzz_call(target: Target, case: Case) -> None:
             name = re.sub(r"\[\d+\]$", "", name)
         assert name in target.arguments, message
         assert len(message.split(":", 1)) == 2 and message.split(":", 1)[1].strip(), message
-        return
-    except TypeError as error:
-        stats["type_error"] += 1
-        assert "incompatible function arguments" in str(error), error
         return
     finally:
         stats["max_call_seconds"] = max(stats["max_call_seconds"], time.perf_counter() - start)

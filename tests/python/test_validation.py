@@ -374,3 +374,117 @@ def test_arbitrary_finite_data_gives_a_result(n, seed, method, scale):
         np.testing.assert_allclose(res.R @ res.R.T, np.eye(3), atol=1e-9)
         assert np.linalg.det(res.R) > 0
         assert np.all(scenes.camera_points(res.R, res.t, obj)[:, 2] > 0)
+
+
+# ----------------------------------------------------------------------------------------------
+# Scalar arguments: one rule for all (issue 13, item 5). A number is a real number (int, float,
+# numpy integer or floating), never a bool or a str; an integer is not a float; a name is a str;
+# a flag is a bool. Anything else, None for a required argument included, is a ValueError naming
+# the argument.
+# ----------------------------------------------------------------------------------------------
+
+_FISHEYE = napose.Camera(400.0, 400.0, 320.0, 240.0, dist=[0.01, 0.0, 0.0, 0.0], model="fisheye")
+
+
+def _scalar_calls():
+    obj, pix, K, _, scene = _valid(n=12)
+    solved = napose.solve(obj, pix, K)
+    R, t = solved.R, solved.t
+    fisheye_pixels = _FISHEYE.project(obj @ R.T + t)
+    bearings = np.c_[scene.image_points, np.ones(len(obj))]
+    batch_obj, batch_pix = np.stack([obj, obj]), np.stack([pix, pix])
+    fast = dict(max_trials=50, refine=False)
+    camera = dict(fx=500.0, fy=510.0, cx=320.0, cy=240.0)
+    return {
+        "solve": lambda **kw: napose.solve(obj, pix, K, **kw),
+        "solve_fisheye": lambda **kw: napose.solve(obj, fisheye_pixels, _FISHEYE, **kw),
+        "solve_bearings": lambda **kw: napose.solve_bearings(obj, bearings, **kw),
+        "estimate": lambda **kw: napose.estimate(obj, pix, K, **{**fast, **kw}),
+        "estimate_bearings": lambda **kw: napose.estimate_bearings(obj, bearings, **{**fast, **kw}),
+        "refine": lambda **kw: napose.refine(obj, pix, K, R, t, **kw),
+        "refine_bearings": lambda **kw: napose.refine_bearings(obj, bearings, R, t, **kw),
+        "solve_batch": lambda **kw: napose.solve_batch(batch_obj, batch_pix, K, **kw),
+        "estimate_batch": lambda **kw: napose.estimate_batch(batch_obj, batch_pix, K,
+                                                             **{**fast, **kw}),
+        "Camera": lambda **kw: napose.Camera(**{**camera, **kw}),
+        "from_K": lambda **kw: napose.Camera.from_K(**{"K": K, **kw}),
+        "project": lambda **kw: _FISHEYE.project(obj + [0, 0, 9], **kw),
+        "unproject": lambda **kw: _FISHEYE.unproject(pix, **kw),
+    }
+
+
+_SCALAR_CALLS = _scalar_calls()
+_NUMBERS = {
+    "solve": ["tol"], "solve_fisheye": ["tol"], "solve_bearings": ["tol"],
+    "estimate": ["max_error_px", "confidence"], "estimate_bearings": ["max_error_rad", "confidence"],
+    "refine": ["loss_scale_px", "sigma_px"], "refine_bearings": ["loss_scale_rad", "sigma_rad"],
+    "estimate_batch": ["max_error_px", "confidence"], "Camera": ["fx", "fy", "cx", "cy", "skew"],
+}
+_INTEGERS = {
+    "solve": ["max_iterations"], "solve_fisheye": ["max_iterations"],
+    "solve_bearings": ["max_iterations"], "refine": ["max_iterations"],
+    "refine_bearings": ["max_iterations"],
+    "estimate": ["min_trials", "max_trials", "min_inliers", "seed"],
+    "estimate_bearings": ["min_trials", "max_trials", "min_inliers", "seed"],
+    "estimate_batch": ["min_trials", "max_trials", "min_inliers", "seed", "threads"],
+    "solve_batch": ["threads"],
+}
+_NAMES = {"solve": ["method"], "solve_fisheye": ["method"], "solve_bearings": ["method"],
+          "solve_batch": ["method"], "refine": ["loss"], "refine_bearings": ["loss"],
+          "Camera": ["model"], "from_K": ["model"]}
+_FLAGS = {"project": ["return_mask"], "unproject": ["return_mask"]}
+_OPTIONAL = {"tol", "sigma_px", "sigma_rad", "threads"}
+
+
+def _cases(table, bad_values):
+    return [(call, argument, value) for call, arguments in table.items() for argument in arguments
+            for value in bad_values if not (value is None and argument in _OPTIONAL)]
+
+
+_NOT_NUMBERS = [True, False, np.bool_(True), "4", b"4", None, [4.0], 1 + 2j]
+_NOT_INTEGERS = [True, np.bool_(False), "4", None, 4.0, np.float64(4.0), [4]]
+_NOT_NAMES = [None, 3, True, b"auto", ["auto"]]
+_NOT_FLAGS = [None, 1, 0, "True", 1.0]
+
+
+@pytest.mark.parametrize(
+    ("call", "argument", "value"),
+    _cases(_NUMBERS, _NOT_NUMBERS) + _cases(_INTEGERS, _NOT_INTEGERS)
+    + _cases(_NAMES, _NOT_NAMES) + _cases(_FLAGS, _NOT_FLAGS))
+def test_scalar_arguments_follow_one_rule(call, argument, value):
+    with pytest.raises(ValueError, match=f"^{argument}: "):
+        _SCALAR_CALLS[call](**{argument: value})
+
+
+@pytest.mark.parametrize(("call", "argument"),
+                         [(c, a) for table in (_NUMBERS, _INTEGERS) for c, args in table.items()
+                          for a in args])
+def test_scalar_arguments_accept_python_and_numpy_numbers(call, argument):
+    good = {"tol": 1e-8, "confidence": 0.99, "max_error_px": 4, "max_error_rad": 0.01,
+            "loss_scale_px": 2, "loss_scale_rad": 0.001, "sigma_px": 1, "sigma_rad": 0.001,
+            "fx": 500, "fy": 510, "cx": 320, "cy": 240, "skew": 0, "max_iterations": 50,
+            "min_trials": 5, "max_trials": 50, "min_inliers": 6, "seed": 7, "threads": 2}
+    value = good[argument]
+    kinds = [value, np.int64(value) if isinstance(value, int) else np.float32(value)]
+    if argument in _NUMBERS.get(call, []):
+        kinds += [float(value), np.float64(value)]
+    for kind in kinds:
+        _SCALAR_CALLS[call](**{argument: kind})
+
+
+def test_seed_range():
+    _SCALAR_CALLS["estimate"](seed=2**64 - 1)
+    for seed in (-1, 2**64):
+        with pytest.raises(ValueError, match="^seed: "):
+            _SCALAR_CALLS["estimate"](seed=seed)
+
+
+def test_none_for_a_required_camera_names_it():
+    obj, pix, K, _, _ = _valid()
+    solved = napose.solve(obj, pix, K)
+    with pytest.raises(ValueError, match="^camera_or_K: "):
+        napose.refine(obj, pix, None, solved.R, solved.t)
+    with pytest.raises(ValueError, match="^K: "):
+        napose.Camera.from_K(None)
+    with pytest.raises(ValueError, match="^camera_or_K: "):
+        napose.estimate(obj, pix, None)
