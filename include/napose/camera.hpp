@@ -718,6 +718,23 @@ inline UnprojectFailure unproject_rows(const Camera& c, const double* pixels, in
   return UnprojectFailure{};
 }
 
+// sqrt(sum w_i |project(camera, R p_i + t) - u_i|^2 / sum w_i) over the points of positive weight,
+// with the pixels u_i in c.image_points; infinite when such a point leaves the camera's valid range.
+inline double camera_reprojection_rms(const Camera& camera, const Correspondences& c,
+                                      const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  double sum_w = 0.0, sum_sq = 0.0;
+  for (int i = 0; i < c.n; ++i) {
+    const double w = c.w(i);
+    if (w == 0.0) continue;
+    const Eigen::Vector3d X = R * c.p(i) + t;
+    const Eigen::Map<const Eigen::Vector2d> pixel(c.image_points + 2 * i);
+    sum_sq += in_valid_range(camera, X) ? w * (project(camera, X) - pixel).squaredNorm()
+                                        : std::numeric_limits<double>::infinity();
+    sum_w += w;
+  }
+  return std::sqrt(sum_sq / sum_w);
+}
+
 inline std::optional<InputError> validate_pixels(const double* pixels, int n) {
   for (int i = 0; i < n; ++i)
     if (!(std::isfinite(pixels[2 * i]) && std::isfinite(pixels[2 * i + 1])))

@@ -137,6 +137,7 @@ struct RobustResult {
   int num_inliers = 0;
   int num_trials = 0;          // samples drawn, degenerate ones included
   int num_local_optimizations = 0;
+  int num_unprojectable = 0;   // pixels the camera could not unproject: outliers (estimate_camera.hpp)
   double score = std::numeric_limits<double>::infinity();  // MSAC score of the returned pose
 
   bool success() const { return pose.success(); }

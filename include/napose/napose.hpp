@@ -8,6 +8,7 @@
 #include "napose/correspondences.hpp"
 #include "napose/cost.hpp"
 #include "napose/estimate.hpp"
+#include "napose/estimate_camera.hpp"
 #include "napose/lhm.hpp"
 #include "napose/ml_refine.hpp"
 #include "napose/moments.hpp"

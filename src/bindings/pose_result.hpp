@@ -1,20 +1,15 @@
 // pose_result.hpp: what Python sees of a napose::PoseResult (napose.PoseResult, registered by
-// register_solve.cpp; napose.RobustResult extends it), and the pixel reprojection error through a
-// camera model that the results of a napose.Camera report.
+// register_solve.cpp; napose.RobustResult extends it) and its pickled state.
 #pragma once
 
 #include <algorithm>
 #include <array>
-#include <cmath>
-#include <limits>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include <Eigen/Core>
 
-#include "napose/camera.hpp"
-#include "napose/correspondences.hpp"
 #include "napose/pose.hpp"
 #include "napose/so3.hpp"
 #include "napose/status.hpp"
@@ -79,22 +74,5 @@ using PoseState = std::tuple<std::array<double, 9>, std::array<double, 3>, std::
                              std::vector<PyPoseResult>>;
 PoseState pose_state(const PyPoseResult& r);
 void set_pose_state(PyPoseResult* r, const PoseState& state);
-
-// sqrt(sum w_i |project(camera, R p_i + t) - u_i|^2 / sum w_i) over the points of positive weight,
-// with the pixels u_i in c.image_points; infinite when such a point leaves the camera's valid range.
-inline double camera_reprojection_rms(const Camera& camera, const Correspondences& c,
-                                      const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-  double sum_w = 0.0, sum_sq = 0.0;
-  for (int i = 0; i < c.n; ++i) {
-    const double w = c.w(i);
-    if (w == 0.0) continue;
-    const Eigen::Vector3d X = R * c.p(i) + t;
-    const Eigen::Map<const Eigen::Vector2d> pixel(c.image_points + 2 * i);
-    sum_sq += in_valid_range(camera, X) ? w * (project(camera, X) - pixel).squaredNorm()
-                                        : std::numeric_limits<double>::infinity();
-    sum_w += w;
-  }
-  return std::sqrt(sum_sq / sum_w);
-}
 
 }  // namespace napose::bindings

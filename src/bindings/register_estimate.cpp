@@ -22,6 +22,7 @@
 #include "bindings.hpp"
 #include "napose/camera.hpp"
 #include "napose/estimate.hpp"
+#include "napose/estimate_camera.hpp"
 #include "pose_result.hpp"
 
 namespace napose::bindings {
@@ -71,9 +72,14 @@ struct PyRobustResult : PyPoseResult {
   Mask inlier_mask;
   int num_inliers;
   int num_trials;
+  int num_unprojectable;
 
   PyRobustResult(const RobustResult& r, Mask mask)
-      : PyPoseResult(r.pose), inlier_mask(std::move(mask)), num_inliers(r.num_inliers), num_trials(r.num_trials) {}
+      : PyPoseResult(r.pose),
+        inlier_mask(std::move(mask)),
+        num_inliers(r.num_inliers),
+        num_trials(r.num_trials),
+        num_unprojectable(r.num_unprojectable) {}
   PyRobustResult() = default;  // for __setstate__, which then sets every field
 };
 
@@ -90,20 +96,21 @@ struct MaskBuffer {
 
 // The pickled state of a PyRobustResult: that of its PoseResult, the inlier mask, the counts.
 using ReadMask = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-using RobustState = std::tuple<PoseState, Mask, int, int>;
+using RobustState = std::tuple<PoseState, Mask, int, int, int>;
 
 RobustState robust_state(const PyRobustResult& r) {
-  return RobustState(pose_state(r), r.inlier_mask, r.num_inliers, r.num_trials);
+  return RobustState(pose_state(r), r.inlier_mask, r.num_inliers, r.num_trials, r.num_unprojectable);
 }
 
-void set_robust_state(PyRobustResult* r, const std::tuple<PoseState, ReadMask, int, int>& state) {
-  const auto& [pose, mask, num_inliers, num_trials] = state;
+void set_robust_state(PyRobustResult* r, const std::tuple<PoseState, ReadMask, int, int, int>& state) {
+  const auto& [pose, mask, num_inliers, num_trials, num_unprojectable] = state;
   set_pose_state(r, pose);
   MaskBuffer copy(mask.shape(0));
   std::copy(mask.data(), mask.data() + mask.shape(0), reinterpret_cast<bool*>(copy.data));
   r->inlier_mask = copy.array;
   r->num_inliers = num_inliers;
   r->num_trials = num_trials;
+  r->num_unprojectable = num_unprojectable;
 }
 
 void require_three(int n) {
@@ -145,9 +152,9 @@ PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& im
   });
 }
 
-// Pixels of a camera with distortion: each pixel is unprojected to its bearing b_i, and the error
-// is the first-order pixel error through the camera's Jacobian at b_i (estimate.hpp);
-// reprojection_rms is then measured through the camera model, in pixels, over the inliers.
+// Pixels of a camera with distortion (napose/estimate_camera.hpp): a pixel the camera cannot
+// unproject is an outlier, counted in num_unprojectable; reprojection_rms is measured through the
+// camera model, in pixels, over the inliers.
 PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
                                const Camera& camera, const std::optional<Weights>& weights,
                                nb::handle max_error_px, nb::handle confidence, nb::handle min_trials,
@@ -156,34 +163,12 @@ PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoi
   const RobustOptions options =
       make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
                           final_refinement);
-  Correspondences c = make_correspondences(object_points, image_points, weights);
-  require_three(c.n);
-  if (const auto error = validate(c)) raise_input_error(*error);
-  MaskBuffer mask(static_cast<std::size_t>(c.n));
-  std::vector<double> bearings(3 * static_cast<std::size_t>(c.n));
-  std::vector<double> jacobians(6 * static_cast<std::size_t>(c.n));
-  UnprojectFailure failure;
-  RobustResult r;
-  {
-    nb::gil_scoped_release release;
-    failure = unproject_rows(camera, c.image_points, c.n, bearings.data(), jacobians.data());
-    if (failure.row < 0) {
-      BearingCorrespondences cb;
-      cb.object_points = c.object_points;
-      cb.bearings = bearings.data();
-      cb.weights = c.weights;
-      cb.n = c.n;
-      RobustWorkspace ws;
-      r = napose::estimate(cb, jacobians.data(), options, &ws, mask.data);
-      if (r.num_inliers > 0) {
-        Correspondences inliers = c;
-        inliers.weights = ws.weights.data();
-        r.pose.reprojection_rms = camera_reprojection_rms(camera, inliers, r.pose.R, r.pose.t);
-      }
-    }
-  }
-  if (failure.row >= 0) raise_unproject_error(failure);
-  return PyRobustResult(r, mask.array);
+  const Correspondences c = make_correspondences(object_points, image_points, weights);
+  const Camera cam = camera;
+  return validated_estimate(c, [&](const Correspondences& view, RobustWorkspace*, std::uint8_t* mask) {
+    CameraRobustWorkspace ws;
+    return napose::estimate(view, cam, options, &ws, mask);
+  });
 }
 
 PyRobustResult estimate_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
@@ -212,14 +197,18 @@ void register_estimate(nb::module_& m) {
       .def_ro("num_inliers", &PyRobustResult::num_inliers, "The number of inliers.")
       .def_ro("num_trials", &PyRobustResult::num_trials,
               "The minimal samples drawn (degenerate ones included).")
+      .def_ro("num_unprojectable", &PyRobustResult::num_unprojectable,
+              "Pixels the camera could not unproject (outside its valid range): outliers, never "
+              "sampled nor inliers; 0 without distortion.")
       .def("__repr__", [](const PyRobustResult& r) {
         return "RobustResult(success=" + std::string(r.status == Status::kOk ? "True" : "False") + ", status='" +
                to_string(r.status) + "', num_inliers=" + std::to_string(r.num_inliers) + " of " +
                std::to_string(r.inlier_mask.shape(0)) + ", num_trials=" + std::to_string(r.num_trials) +
+               ", num_unprojectable=" + std::to_string(r.num_unprojectable) +
                ", reprojection_rms=" + std::to_string(r.reprojection_rms) + ")";
       })
       .def("__getstate__", &robust_state)
-      .def("__setstate__", [](PyRobustResult* self, const std::tuple<PoseState, ReadMask, int, int>& state) {
+      .def("__setstate__", [](PyRobustResult* self, const std::tuple<PoseState, ReadMask, int, int, int>& state) {
         set_robust_state(new (self) PyRobustResult(), state);
       });
 

@@ -302,7 +302,8 @@ def estimate(
 
     Returns:
         A ``RobustResult``: the ``PoseResult`` fields (cost and reprojection_rms over the inliers,
-        pixels) plus ``inlier_mask`` (n,) bool, ``num_inliers`` and ``num_trials``.
+        pixels) plus ``inlier_mask`` (n,) bool, ``num_inliers``, ``num_trials`` and
+        ``num_unprojectable`` (the pixels the camera could not unproject, all outliers).
         ``success`` needs at least min_inliers inliers and a pose that the final refinement
         accepted; otherwise the status says why ('too_few_points' when too few inliers were
         found, 'degenerate' when they do not determine the pose, 'not_converged'). Pure outliers
@@ -317,8 +318,9 @@ def estimate(
         ValueError: invalid input or options (the message names the argument): wrong shapes,
             NaN / Inf, fewer than 3 points, negative or all-zero weights, a bad K, max_error_px
             <= 0, confidence outside (0, 1), min_trials < 1, max_trials < min_trials,
-            min_inliers < 3, refine other than True, False, "ml", "object_space", "none", a pixel
-            the camera cannot unproject.
+            min_inliers < 3, refine other than True, False, "ml", "object_space", "none". A pixel
+            the camera cannot unproject (outside a distorting camera's valid range) is no error
+            but a wrong match: an outlier, counted in ``num_unprojectable``.
 
     Arrays that are already C-contiguous float64 are read in place; the work runs with the GIL
     released.

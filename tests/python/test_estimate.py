@@ -300,6 +300,50 @@ def test_camera_with_distortion(rng, model):
     assert r.reprojection_rms < 2.0
 
 
+@pytest.mark.parametrize("model", ["radtan", "fisheye"])
+@pytest.mark.parametrize("refine", [True, "ml", "object_space", False])
+def test_pixels_the_camera_cannot_unproject_are_outliers(rng, model, refine):
+    # Issue 13, item 4: a wrong match at an absurd pixel, outside the camera's valid range, is an
+    # outlier of the robust estimate (not a ValueError for the whole call), counted in
+    # num_unprojectable; solve() still names its row.
+    if model == "radtan":
+        # k2 = 0: the distortion folds at 46 degrees (max_angle 0.81 rad), so far pixels are out
+        camera = napose.Camera(800.0, 800.0, 320.0, 240.0, dist=[-0.3, 0.0, 1e-3, -1e-3, 0.0],
+                               model="radtan")
+    else:
+        camera = napose.Camera(300.0, 300.0, 640.0, 512.0, dist=[0.03, -0.008, 0.0012, -0.0001],
+                               model="fisheye")
+    R = random_rotation(rng, 0.3)
+    t = np.array([0.0, 0.0, 3.0])
+    X = rng.uniform(-1.0, 1.0, size=(60, 3)) * [1.5, 1.0, 0.5] + [0.0, 0.0, 3.0]
+    p = (X - t) @ R
+    pixels = camera.project(X) + rng.normal(0.0, 0.5, size=(60, 2))
+    pixels[:10] = rng.uniform(pixels.min(axis=0), pixels.max(axis=0), size=(10, 2))
+    bad = [3, 17, 41]
+    pixels[bad] = [[1e9, -1e9], [-3e12, 2e12], [1e300, 1e300]]
+    assert not camera.unproject(pixels, return_mask=True)[1][bad].any()
+    r = napose.estimate(p, pixels, camera, refine=refine)
+    robust = r.start if refine == "ml" else r
+    assert r.success and rotation_angle(r.R, R) < np.radians(0.5)
+    assert robust.num_unprojectable == len(bad)
+    assert not robust.inlier_mask[bad].any()
+    assert robust.inlier_mask[10:].sum() >= 45
+    assert np.isfinite(r.reprojection_rms) and r.reprojection_rms < 2.0
+    assert "num_unprojectable=3" in repr(robust)
+    with pytest.raises(ValueError, match=r"^image_points: cannot be unprojected.*\(row 3\)"):
+        napose.solve(p, pixels, camera)
+    weights = np.ones(60)
+    weights[bad] = 0.0
+    assert napose.estimate(p, pixels, camera, weights=weights).num_unprojectable == len(bad)
+
+
+def test_num_unprojectable_is_zero_without_distortion(rng):
+    p, pixels, _, _, _ = pixel_scene(rng, n=50, outlier_ratio=0.2)
+    for camera in (K, napose.Camera.from_K(K)):
+        assert napose.estimate(p, pixels, camera).num_unprojectable == 0
+    assert napose.estimate_bearings(p, p + [0.0, 0.0, 6.0]).num_unprojectable == 0
+
+
 # ----------------------------------------------------------------------------------------------
 # The real COLMAP scene
 # ----------------------------------------------------------------------------------------------
