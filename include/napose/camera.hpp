@@ -343,6 +343,14 @@ inline Eigen::Vector2d fisheye_distort(const Camera& c, const Eigen::Vector3d& X
   return Eigen::Vector2d(S * x, S * y);
 }
 
+// X scaled by 2^-e, e the binary exponent of its largest |component| (which then lies in
+// [1/2, 1)): exact, and the same direction, so that the models' squares and ratios neither
+// overflow nor underflow for any finite non-zero X. Precondition: X finite and not zero.
+inline Eigen::Vector3d unit_scaled(const Eigen::Vector3d& X, int* e) {
+  std::frexp(X.cwiseAbs().maxCoeff(), e);
+  return Eigen::Vector3d(std::ldexp(X(0), -*e), std::ldexp(X(1), -*e), std::ldexp(X(2), -*e));
+}
+
 }  // namespace camera_detail
 
 // Builds a camera, checking its parameters: fx, fy > 0, every value finite, and as many
@@ -478,8 +486,10 @@ inline double max_angle(const Camera& c) {
 
 // Whether X_cam lies in the model's valid range (see the top of this file); false for a non-finite
 // or zero X_cam. Precondition: c built by make_camera().
-inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X_cam) {
-  if (!X_cam.allFinite() || X_cam.isZero(0.0)) return false;
+inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X) {
+  if (!X.allFinite() || X.isZero(0.0)) return false;
+  int e;
+  const Eigen::Vector3d X_cam = camera_detail::unit_scaled(X, &e);
   switch (c.model) {
     case Camera::Model::kPinhole: return X_cam(2) > 0.0;
     case Camera::Model::kRadialTangential:
@@ -492,10 +502,14 @@ inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X_cam) {
 
 // The pixel (u, v) of the camera-frame point X_cam (any length unit: the pixel depends on its
 // direction only) and d pixel / d X_cam (2x3, pixels per unit of X_cam), by the equations at the top
-// of this file. Preconditions: c built by make_camera(); X_cam in the valid range
-// (in_valid_range(); elsewhere the value is meaningless). No checks, no exceptions.
-inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vector3d& X_cam,
+// of this file. X_cam is first scaled by a power of two (unit_scaled(): exact), so that points of
+// any finite magnitude project (1e-310 or 1e300 as well as 1), and the Jacobian scaled back.
+// Preconditions: c built by make_camera(); X_cam in the valid range (in_valid_range(); elsewhere
+// the value is meaningless). No checks, no exceptions.
+inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vector3d& X,
                                              Eigen::Matrix<double, 2, 3>* jacobian) {
+  int e;
+  const Eigen::Vector3d X_cam = camera_detail::unit_scaled(X, &e);
   Eigen::Vector2d distorted;
   Eigen::Matrix<double, 2, 3> d_distorted;
   if (c.model == Camera::Model::kFisheye) {
@@ -515,7 +529,7 @@ inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vecto
       if (jacobian) d_distorted = d_normalized;
     }
   }
-  if (jacobian) *jacobian = c.K2() * d_distorted;
+  if (jacobian) *jacobian = (c.K2() * d_distorted).unaryExpr([e](double v) { return std::ldexp(v, -e); });
   return Eigen::Vector2d(c.fx * distorted(0) + c.skew * distorted(1) + c.cx,
                          c.fy * distorted(1) + c.cy);
 }

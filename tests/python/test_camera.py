@@ -506,3 +506,34 @@ def test_random_cameras_round_trip(rng):
         near = np.linalg.norm(pixels[ok] - [camera.cx, camera.cy], axis=1) < 1e4
         residual = np.linalg.norm(camera.project(bearings[near]) - pixels[ok][near], axis=1)
         assert residual.max() < ROUND_TRIP_PX
+
+
+@pytest.mark.parametrize("model", ["pinhole", "radtan", "fisheye"])
+@pytest.mark.parametrize("exponent", [-1060, -1030, -600, 500, 1000])
+def test_project_depends_on_the_direction_only(model, exponent):
+    # Issue 13, item 5: a valid point of tiny or huge magnitude projects where the unit one does
+    # (scaling by a power of two is exact, so the pixels are the same bits); on main the squares and
+    # ratios of the models overflowed or underflowed to NaN / Inf.
+    dist = {"pinhole": None, "radtan": [-0.2, 0.05, 1e-3, -1e-3], "fisheye": [0.03, -0.008, 0.001, 0.0]}
+    camera = napose.Camera(500.0, 510.0, 320.0, 240.0, dist=dist[model], model=model)
+    X = np.array([[1.0, -2.0, 10.0], [0.5, 0.25, 3.0], [-0.75, 0.5, 1.0], [3.0, 0.0, 1.0]])
+    if model != "fisheye":
+        X = X[:3]
+    expected = camera.project(X)
+    scaled = X * 2.0**exponent
+    np.testing.assert_array_equal(camera.project(scaled), expected)
+    pixels, ok = camera.project(scaled, return_mask=True)
+    assert ok.all()
+    np.testing.assert_array_equal(pixels, expected)
+
+
+def test_project_tiny_and_huge_points_of_the_issue():
+    pinhole = napose.Camera(500.0, 500.0, 320.0, 240.0)
+    np.testing.assert_allclose(pinhole.project([[1e-311, -2e-311, 1e-310]]),
+                               pinhole.project([[0.1, -0.2, 1.0]]), rtol=1e-9)
+    fisheye = napose.Camera(500.0, 500.0, 320.0, 240.0, dist=[0.03, -0.008, 0.001, 0.0],
+                            model="fisheye")
+    np.testing.assert_allclose(fisheye.project([[1e159, -2e159, 1e160]]),
+                               fisheye.project([[0.1, -0.2, 1.0]]), rtol=1e-12)
+    np.testing.assert_allclose(fisheye.project([[1e300, -1e300, -1e300]]),
+                               fisheye.project([[1.0, -1.0, -1.0]]), rtol=1e-12)
