@@ -13,6 +13,8 @@
 // length under- or overflows). A bearing may point anywhere, also behind the image plane (z <= 0).
 #pragma once
 
+#include <cmath>
+
 #include <Eigen/Core>
 
 namespace napose {
@@ -77,5 +79,31 @@ struct BearingCorrespondences {
   }
   double w(int i) const { return weights ? weights[i] : 1.0; }
 };
+
+// The weights as the solvers sum them (moments.hpp, cost.hpp): w_i 2^-e, exact (a power of two),
+// with e = 0 while the largest weight lies in [2^-256, 2^256] (results bit-identical to unscaled
+// weights) and otherwise the binary exponent that brings the largest into [1, 2), so that sums of
+// weights of any magnitude (1e-320 as well as 1e300) neither underflow nor overflow. Ratios of
+// weighted sums (centroids, Omega up to a factor, every pose) do not depend on it; a weighted sum
+// is brought back by unscale().
+struct WeightScale {
+  int exponent = 0;
+  double operator()(double w) const { return exponent == 0 ? w : std::ldexp(w, -exponent); }
+  double unscale(double sum) const { return exponent == 0 ? sum : std::ldexp(sum, exponent); }
+};
+
+// The WeightScale of a view's weights (Correspondences or BearingCorrespondences).
+template <class View>
+WeightScale weight_scale(const View& c) {
+  WeightScale scale;
+  if (!c.weights) return scale;
+  double largest = 0.0;
+  for (int i = 0; i < c.n; ++i) largest = std::fmax(largest, c.weights[i]);
+  if (!(largest > 0.0) || !std::isfinite(largest) || (largest >= 0x1p-256 && largest <= 0x1p256))
+    return scale;
+  std::frexp(largest, &scale.exponent);
+  --scale.exponent;
+  return scale;
+}
 
 }  // namespace napose

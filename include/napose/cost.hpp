@@ -26,12 +26,14 @@ struct PoseFit {
   int num_behind = 0;             // points of positive weight not in front (see above)
 };
 
-// One pass over the points at X_i = R p_i + t.
+// One pass over the points at X_i = R p_i + t, the weights scaled by weight_scale() while summed
+// (correspondences.hpp): the cost is that of the weights given.
 inline PoseFit evaluate_pose(const Correspondences& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  const WeightScale scale = weight_scale(c);
   PoseFit fit;
   double sum_w = 0.0, sum_sq = 0.0;
   for (int i = 0; i < c.n; ++i) {
-    const double w = c.w(i);
+    const double w = scale(c.w(i));
     if (w == 0.0) continue;
     const Eigen::Vector3d X = R * c.p(i) + t;
     const Eigen::Vector2d d = c.d(i);
@@ -43,16 +45,18 @@ inline PoseFit evaluate_pose(const Correspondences& c, const Eigen::Matrix3d& R,
     }
     sum_w += w;
   }
+  fit.cost = scale.unscale(fit.cost);
   fit.reprojection_rms = fit.num_behind ? std::numeric_limits<double>::infinity() : std::sqrt(sum_sq / sum_w);
   return fit;
 }
 
 inline PoseFit evaluate_pose(const BearingCorrespondences& c, const Eigen::Matrix3d& R,
                              const Eigen::Vector3d& t) {
+  const WeightScale scale = weight_scale(c);
   PoseFit fit;
   double sum_w = 0.0, sum_sq = 0.0;
   for (int i = 0; i < c.n; ++i) {
-    const double w = c.w(i);
+    const double w = scale(c.w(i));
     if (w == 0.0) continue;
     const Eigen::Vector3d X = R * c.p(i) + t;
     const Eigen::Vector3d b = c.b(i);
@@ -64,6 +68,7 @@ inline PoseFit evaluate_pose(const BearingCorrespondences& c, const Eigen::Matri
     fit.num_behind += !(along > 0.0);
     sum_w += w;
   }
+  fit.cost = scale.unscale(fit.cost);
   fit.reprojection_rms = std::sqrt(sum_sq / sum_w);
   return fit;
 }

@@ -128,13 +128,15 @@ inline Eigen::Matrix3d bearing_frame(const Eigen::Matrix3d& sum_wbb, const Eigen
 }  // namespace detail
 
 // Precondition: validate(c) holds. A zero weight removes its point.
+// The weights are summed as weight_scale() scales them (correspondences.hpp).
 inline Moments accumulate_moments(const Correspondences& c) {
+  const WeightScale scale = weight_scale(c);
   Moments m;
   double sum_w = 0.0;
   Eigen::Vector3d sum_wp = Eigen::Vector3d::Zero();
   Eigen::Vector2d sum_wd = Eigen::Vector2d::Zero();
   for (int i = 0; i < c.n; ++i) {
-    const double w = c.w(i);
+    const double w = scale(c.w(i));
     sum_w += w;
     sum_wp += w * c.p(i);
     sum_wd += w * c.d(i);
@@ -146,7 +148,7 @@ inline Moments accumulate_moments(const Correspondences& c) {
 
   Eigen::Matrix<double, 4, 10> acc = Eigen::Matrix<double, 4, 10>::Zero();
   for (int i = 0; i < c.n; ++i) {
-    const double w = c.w(i);
+    const double w = scale(c.w(i));
     const Eigen::Vector2d d = c.d(i);
     const Eigen::Vector3d p = c.p(i) - m.centroid;
     const Eigen::Vector4d a(w, w * d.x(), w * d.y(), w * d.squaredNorm());
@@ -160,14 +162,16 @@ inline Moments accumulate_moments(const Correspondences& c) {
 }
 
 // Precondition: validate(c) holds. A zero weight removes its point.
+// The weights are summed as weight_scale() scales them (correspondences.hpp).
 inline BearingMoments accumulate_moments(const BearingCorrespondences& c) {
+  const WeightScale scale = weight_scale(c);
   BearingMoments m;
   double sum_w = 0.0;
   Eigen::Vector3d sum_wp = Eigen::Vector3d::Zero();
   Eigen::Vector3d sum_wb = Eigen::Vector3d::Zero();
   Eigen::Matrix3d sum_wbb = Eigen::Matrix3d::Zero();
   for (int i = 0; i < c.n; ++i) {
-    const double w = c.w(i);
+    const double w = scale(c.w(i));
     const Eigen::Vector3d b = c.b(i);
     sum_w += w;
     sum_wp += w * c.p(i);
@@ -183,7 +187,7 @@ inline BearingMoments accumulate_moments(const BearingCorrespondences& c) {
   working.frame = m.frame * c.frame;
   Eigen::Matrix<double, 6, 10> acc = Eigen::Matrix<double, 6, 10>::Zero();
   for (int i = 0; i < c.n; ++i) {
-    const double w = working.w(i);
+    const double w = scale(working.w(i));
     const Eigen::Vector3d b = working.b(i);
     const Eigen::Vector3d wb = w * b;
     Eigen::Matrix<double, 6, 1> a;

@@ -49,14 +49,16 @@ enum class ObjectShape : std::uint8_t { kDegenerate, kPlanar, kGeneral };
 
 // From the weighted scatter of the object points about their centroid, with singular values
 // sigma_1 >= sigma_2 >= sigma_3: all points (nearly) identical or collinear -> kDegenerate,
-// sigma_3 < 1e-5 sigma_1 -> kPlanar.
+// sigma_3 < 1e-5 sigma_1 -> kPlanar. "Identical" is relative to the points' own magnitude (their
+// spread below 1e-12 of the centroid's distance from the origin, the rounding of their
+// coordinates), so that the test does not depend on the unit of the object points.
 template <int K>
 ObjectShape classify_object(const QMoments<K>& m) {
   const Eigen::Vector3d lambda = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m.scatter, Eigen::EigenvaluesOnly)
                                      .eigenvalues()
                                      .cwiseMax(0.0);
   const double spread = std::sqrt(lambda(2) / m.weight_sum);
-  const double scale = 1.0 + m.centroid.norm();
+  const double scale = m.centroid.norm();
   if (!(spread > 1e-12 * scale) || !(lambda(1) > 1e-12 * lambda(2))) return ObjectShape::kDegenerate;
   if (!(lambda(0) > 1e-10 * lambda(2))) return ObjectShape::kPlanar;
   return ObjectShape::kGeneral;

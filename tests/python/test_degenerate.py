@@ -149,3 +149,55 @@ def test_near_degenerate_not_claimed_exact(rng):
             assert np.all(np.isfinite(res.R)) and np.all(np.isfinite(res.t))
             if res.success:
                 assert res.cost < 1e-12 * np.sum(p**2)
+
+
+@pytest.mark.parametrize("scale", [1e-12, 1e-100, 1e12, 1e100])
+def test_object_scale_does_not_change_the_rotation(rng, scale):
+    # Issue 13, item 5: the degenerate-geometry test is relative to the object's own size, so the
+    # unit of the object points does not matter (on main solve(P * 1e-12) was 'degenerate').
+    scene = scenes.make_scene(rng, 20, distance="near", fov="wide", relative_noise=1e-3)
+    p, d = scene.object_points, scene.image_points
+    reference = napose.solve(p, d)
+    assert reference.success
+    for method in ("auto", "perspective+iter", "affine+iter"):
+        res = napose.solve(p * scale, d, method=method)
+        ref = napose.solve(p, d, method=method)
+        assert res.success, (method, res.status)
+        np.testing.assert_allclose(res.R, ref.R, atol=1e-9)
+        np.testing.assert_allclose(res.t / scale, ref.t, rtol=1e-9, atol=1e-9 * np.linalg.norm(ref.t))
+    bearings = np.c_[d, np.ones(len(d))]
+    res = napose.solve_bearings(p * scale, bearings)
+    assert res.success
+    np.testing.assert_allclose(res.R, napose.solve_bearings(p, bearings).R, atol=1e-9)
+
+
+@pytest.mark.parametrize("weight", [1e-320, 1e-300, 1e-100, 1e100, 1e300])
+def test_weight_scale_does_not_change_the_pose(rng, weight):
+    # Issue 13, item 5: the weights are summed scaled by a power of two (exact), so that uniform
+    # weights of any magnitude give the pose of unit weights (on main 1e-320 gave 'degenerate').
+    scene = scenes.make_scene(rng, 20, distance="near", fov="wide", relative_noise=1e-3)
+    p, d = scene.object_points, scene.image_points
+    w = rng.integers(2, 5, len(p)) / 4.0  # 1/2, 3/4, 1: w * 1e-320 keeps their ratios exactly
+    for method in ("auto", "perspective+iter", "affine+iter"):
+        ref = napose.solve(p, d, weights=w, method=method)
+        res = napose.solve(p, d, weights=w * weight, method=method)
+        assert res.success, (method, res.status)
+        np.testing.assert_allclose(res.R, ref.R, atol=1e-9)
+        np.testing.assert_allclose(res.t, ref.t, atol=1e-9 * np.linalg.norm(ref.t))
+        assert res.reprojection_rms == pytest.approx(ref.reprojection_rms, rel=1e-9)
+        if weight > 1e-300:  # the cost of the weights given (w * 1e-320 * J underflows)
+            assert res.cost == pytest.approx(ref.cost * weight, rel=1e-9)
+    bearings = np.c_[d, np.ones(len(d))]
+    res = napose.solve_bearings(p, bearings, weights=w * weight)
+    assert res.success
+    np.testing.assert_allclose(res.R, napose.solve_bearings(p, bearings, weights=w).R, atol=1e-9)
+
+
+def test_normal_weights_are_not_rescaled(rng):
+    # weight_scale() leaves weights in [2^-256, 2^256] alone: bit-identical results.
+    scene = scenes.make_scene(rng, 20, distance="near", fov="wide", relative_noise=1e-3)
+    p, d = scene.object_points, scene.image_points
+    a = napose.solve(p, d)
+    b = napose.solve(p, d, weights=np.ones(len(p)))
+    np.testing.assert_array_equal(a.R, b.R)
+    assert a.cost == b.cost
