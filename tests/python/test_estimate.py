@@ -273,20 +273,30 @@ def test_refine_ml_is_the_maximum_likelihood_pose_on_the_inliers(rng):
         napose.estimate(p, pixels, K, refine="yes")
 
 
-@pytest.mark.parametrize("model", ["radtan", "fisheye"])
-def test_camera_with_distortion(rng, model):
+def _distorting_camera(model, k2=0.1):
+    """A radtan camera (with k2 = 0 its distortion folds 0.81 rad off the axis) or a fisheye."""
     if model == "radtan":
-        camera = napose.Camera(800.0, 800.0, 320.0, 240.0, dist=[-0.3, 0.1, 1e-3, -1e-3, 0.0],
-                               model="radtan")
-    else:
-        camera = napose.Camera(300.0, 300.0, 640.0, 512.0, dist=[0.03, -0.008, 0.0012, -0.0001],
-                               model="fisheye")
+        return napose.Camera(800.0, 800.0, 320.0, 240.0, dist=[-0.3, k2, 1e-3, -1e-3, 0.0],
+                             model="radtan")
+    return napose.Camera(300.0, 300.0, 640.0, 512.0, dist=[0.03, -0.008, 0.0012, -0.0001],
+                         model="fisheye")
+
+
+def _distorted_scene(rng, camera, n, extent, noise):
+    """(p, pixels, R): n camera-frame points in a box of half-sizes `extent` about (0, 0, 3), seen
+    from a random rotation, their pixels with `noise` px of noise."""
     R = random_rotation(rng, 0.3)
     t = np.array([0.0, 0.0, 3.0])
-    # Points all around the optical axis, within 60 degrees of it.
-    X = rng.uniform(-1.0, 1.0, size=(300, 3)) * [3.0, 2.0, 0.5] + [0.0, 0.0, 3.0]
+    X = rng.uniform(-1.0, 1.0, size=(n, 3)) * extent + t
     p = (X - t) @ R
-    pixels = camera.project(X) + rng.normal(0.0, 1.0, size=(300, 2))
+    return p, camera.project(X) + rng.normal(0.0, noise, size=(n, 2)), R
+
+
+@pytest.mark.parametrize("model", ["radtan", "fisheye"])
+def test_camera_with_distortion(rng, model):
+    camera = _distorting_camera(model)
+    # Points all around the optical axis, within 60 degrees of it.
+    p, pixels, R = _distorted_scene(rng, camera, 300, [3.0, 2.0, 0.5], 1.0)
     is_outlier = rng.random(300) < 0.5
     low, high = pixels.min(axis=0), pixels.max(axis=0)
     pixels[is_outlier] = rng.uniform(low, high, size=(int(is_outlier.sum()), 2))
@@ -306,18 +316,8 @@ def test_pixels_the_camera_cannot_unproject_are_outliers(rng, model, refine):
     # Issue 13, item 4: a wrong match at an absurd pixel, outside the camera's valid range, is an
     # outlier of the robust estimate (not a ValueError for the whole call), counted in
     # num_unprojectable; solve() still names its row.
-    if model == "radtan":
-        # k2 = 0: the distortion folds at 46 degrees (max_angle 0.81 rad), so far pixels are out
-        camera = napose.Camera(800.0, 800.0, 320.0, 240.0, dist=[-0.3, 0.0, 1e-3, -1e-3, 0.0],
-                               model="radtan")
-    else:
-        camera = napose.Camera(300.0, 300.0, 640.0, 512.0, dist=[0.03, -0.008, 0.0012, -0.0001],
-                               model="fisheye")
-    R = random_rotation(rng, 0.3)
-    t = np.array([0.0, 0.0, 3.0])
-    X = rng.uniform(-1.0, 1.0, size=(60, 3)) * [1.5, 1.0, 0.5] + [0.0, 0.0, 3.0]
-    p = (X - t) @ R
-    pixels = camera.project(X) + rng.normal(0.0, 0.5, size=(60, 2))
+    camera = _distorting_camera(model, k2=0.0)  # radtan: far pixels are out of its range
+    p, pixels, R = _distorted_scene(rng, camera, 60, [1.5, 1.0, 0.5], 0.5)
     pixels[:10] = rng.uniform(pixels.min(axis=0), pixels.max(axis=0), size=(10, 2))
     bad = [3, 17, 41]
     pixels[bad] = [[1e9, -1e9], [-3e12, 2e12], [1e300, 1e300]]
