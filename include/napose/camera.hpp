@@ -343,11 +343,12 @@ inline Eigen::Vector2d fisheye_distort(const Camera& c, const Eigen::Vector3d& X
   return Eigen::Vector2d(S * x, S * y);
 }
 
-// X scaled by 2^-e, e the binary exponent of its largest |component| (which then lies in
-// [1/2, 1)): exact, and the same direction, so that the models' squares and ratios neither
-// overflow nor underflow for any finite non-zero X. Precondition: X finite and not zero.
+// X scaled by 2^-e, the power of two that brings its largest |component| into [1, 2): exact, and
+// the same direction, so that the models' squares and ratios neither overflow nor underflow for
+// any finite non-zero X (a unit bearing is left as it is). Precondition: X finite and not zero.
 inline Eigen::Vector3d unit_scaled(const Eigen::Vector3d& X, int* e) {
   std::frexp(X.cwiseAbs().maxCoeff(), e);
+  --*e;
   return Eigen::Vector3d(std::ldexp(X(0), -*e), std::ldexp(X(1), -*e), std::ldexp(X(2), -*e));
 }
 
