@@ -343,6 +343,15 @@ inline Eigen::Vector2d fisheye_distort(const Camera& c, const Eigen::Vector3d& X
   return Eigen::Vector2d(S * x, S * y);
 }
 
+// X scaled by 2^-e, the power of two that brings its largest |component| into [1, 2): exact, and
+// the same direction, so that the models' squares and ratios neither overflow nor underflow for
+// any finite non-zero X (a unit bearing is left as it is). Precondition: X finite and not zero.
+inline Eigen::Vector3d unit_scaled(const Eigen::Vector3d& X, int* e) {
+  std::frexp(X.cwiseAbs().maxCoeff(), e);
+  --*e;
+  return Eigen::Vector3d(std::ldexp(X(0), -*e), std::ldexp(X(1), -*e), std::ldexp(X(2), -*e));
+}
+
 }  // namespace camera_detail
 
 // Builds a camera, checking its parameters: fx, fy > 0, every value finite, and as many
@@ -478,8 +487,10 @@ inline double max_angle(const Camera& c) {
 
 // Whether X_cam lies in the model's valid range (see the top of this file); false for a non-finite
 // or zero X_cam. Precondition: c built by make_camera().
-inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X_cam) {
-  if (!X_cam.allFinite() || X_cam.isZero(0.0)) return false;
+inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X) {
+  if (!X.allFinite() || X.isZero(0.0)) return false;
+  int e;
+  const Eigen::Vector3d X_cam = camera_detail::unit_scaled(X, &e);
   switch (c.model) {
     case Camera::Model::kPinhole: return X_cam(2) > 0.0;
     case Camera::Model::kRadialTangential:
@@ -492,10 +503,14 @@ inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X_cam) {
 
 // The pixel (u, v) of the camera-frame point X_cam (any length unit: the pixel depends on its
 // direction only) and d pixel / d X_cam (2x3, pixels per unit of X_cam), by the equations at the top
-// of this file. Preconditions: c built by make_camera(); X_cam in the valid range
-// (in_valid_range(); elsewhere the value is meaningless). No checks, no exceptions.
-inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vector3d& X_cam,
+// of this file. X_cam is first scaled by a power of two (unit_scaled(): exact), so that points of
+// any finite magnitude project (1e-310 or 1e300 as well as 1), and the Jacobian scaled back.
+// Preconditions: c built by make_camera(); X_cam in the valid range (in_valid_range(); elsewhere
+// the value is meaningless). No checks, no exceptions.
+inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vector3d& X,
                                              Eigen::Matrix<double, 2, 3>* jacobian) {
+  int e;
+  const Eigen::Vector3d X_cam = camera_detail::unit_scaled(X, &e);
   Eigen::Vector2d distorted;
   Eigen::Matrix<double, 2, 3> d_distorted;
   if (c.model == Camera::Model::kFisheye) {
@@ -515,7 +530,7 @@ inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vecto
       if (jacobian) d_distorted = d_normalized;
     }
   }
-  if (jacobian) *jacobian = c.K2() * d_distorted;
+  if (jacobian) *jacobian = (c.K2() * d_distorted).unaryExpr([e](double v) { return std::ldexp(v, -e); });
   return Eigen::Vector2d(c.fx * distorted(0) + c.skew * distorted(1) + c.cx,
                          c.fy * distorted(1) + c.cy);
 }
@@ -716,6 +731,23 @@ inline UnprojectFailure unproject_rows(const Camera& c, const double* pixels, in
     }
   }
   return UnprojectFailure{};
+}
+
+// sqrt(sum w_i |project(camera, R p_i + t) - u_i|^2 / sum w_i) over the points of positive weight,
+// with the pixels u_i in c.image_points; infinite when such a point leaves the camera's valid range.
+inline double camera_reprojection_rms(const Camera& camera, const Correspondences& c,
+                                      const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  double sum_w = 0.0, sum_sq = 0.0;
+  for (int i = 0; i < c.n; ++i) {
+    const double w = c.w(i);
+    if (w == 0.0) continue;
+    const Eigen::Vector3d X = R * c.p(i) + t;
+    const Eigen::Map<const Eigen::Vector2d> pixel(c.image_points + 2 * i);
+    sum_sq += in_valid_range(camera, X) ? w * (project(camera, X) - pixel).squaredNorm()
+                                        : std::numeric_limits<double>::infinity();
+    sum_w += w;
+  }
+  return std::sqrt(sum_sq / sum_w);
 }
 
 inline std::optional<InputError> validate_pixels(const double* pixels, int n) {

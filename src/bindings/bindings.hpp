@@ -15,6 +15,7 @@
 #include "napose/camera.hpp"
 #include "napose/correspondences.hpp"
 #include "napose/pose.hpp"
+#include "napose/status.hpp"
 #include "napose/validate.hpp"
 
 namespace napose {
@@ -43,10 +44,15 @@ void register_refine(nb::module_& m);
 Method parse_method(std::string_view name, bool bearings = false);
 void register_estimate(nb::module_& m);
 
-// The options of napose.estimate(), or a ValueError naming the one out of range
-// (register_estimate.cpp); the threshold is max_error_rad when `angular`, else max_error_px.
-RobustOptions make_robust_options(double max_error, bool angular, double confidence, int min_trials,
-                                  int max_trials, int min_inliers, std::uint64_t seed,
+// The Status named `name` (one of napose.STATUSES), or a ValueError (register_solve.cpp).
+Status parse_status(std::string_view name);
+
+// The options of napose.estimate() from its Python arguments (arguments.hpp), or a ValueError
+// naming the one that is not a number or out of range (register_estimate.cpp); the threshold is
+// max_error_rad when `angular`, else max_error_px.
+RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle confidence,
+                                  nb::handle min_trials, nb::handle max_trials,
+                                  nb::handle min_inliers, nb::handle seed,
                                   std::string_view final_refinement);
 
 // "<argument>: <problem> (row i)" as a ValueError.

@@ -1,16 +1,15 @@
 // pose_result.hpp: what Python sees of a napose::PoseResult (napose.PoseResult, registered by
-// register_solve.cpp; napose.RobustResult extends it), and the pixel reprojection error through a
-// camera model that the results of a napose.Camera report.
+// register_solve.cpp; napose.RobustResult extends it) and its pickled state.
 #pragma once
 
-#include <cmath>
-#include <limits>
+#include <algorithm>
+#include <array>
+#include <string>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Core>
 
-#include "napose/camera.hpp"
-#include "napose/correspondences.hpp"
 #include "napose/pose.hpp"
 #include "napose/so3.hpp"
 #include "napose/status.hpp"
@@ -32,6 +31,7 @@ struct PyPoseResult {
   bool ambiguous = false;
   std::vector<PyPoseResult> alternatives;
 
+  PyPoseResult() = default;  // for __setstate__, which then sets every field
   explicit PyPoseResult(const PoseResult& r)
       : R(r.R),
         t(r.t),
@@ -59,21 +59,20 @@ struct PyPoseResult {
         reprojection_rms(a.reprojection_rms) {}
 };
 
-// sqrt(sum w_i |project(camera, R p_i + t) - u_i|^2 / sum w_i) over the points of positive weight,
-// with the pixels u_i in c.image_points; infinite when such a point leaves the camera's valid range.
-inline double camera_reprojection_rms(const Camera& camera, const Correspondences& c,
-                                      const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-  double sum_w = 0.0, sum_sq = 0.0;
-  for (int i = 0; i < c.n; ++i) {
-    const double w = c.w(i);
-    if (w == 0.0) continue;
-    const Eigen::Vector3d X = R * c.p(i) + t;
-    const Eigen::Map<const Eigen::Vector2d> pixel(c.image_points + 2 * i);
-    sum_sq += in_valid_range(camera, X) ? w * (project(camera, X) - pixel).squaredNorm()
-                                        : std::numeric_limits<double>::infinity();
-    sum_w += w;
-  }
-  return std::sqrt(sum_sq / sum_w);
+// The values of N doubles from `data`, as a tuple of Python floats when pickled.
+template <int N>
+std::array<double, N> flat(const double* data) {
+  std::array<double, N> values;
+  std::copy(data, data + N, values.begin());
+  return values;
 }
+
+// The pickled state of a PyPoseResult (its __getstate__ and __setstate__, register_solve.cpp):
+// every field, the status and the method by name.
+using PoseState = std::tuple<std::array<double, 9>, std::array<double, 3>, std::array<double, 3>,
+                             std::string, std::string, int, int, double, double, bool,
+                             std::vector<PyPoseResult>>;
+PoseState pose_state(const PyPoseResult& r);
+void set_pose_state(PyPoseResult* r, const PoseState& state);
 
 }  // namespace napose::bindings

@@ -1,21 +1,28 @@
 // register_estimate.cpp: napose._core.estimate(), estimate_camera(), estimate_bearings() (robust
 // estimation with outliers, napose/estimate.hpp) and the RobustResult they return.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/string_view.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
 
+#include "arguments.hpp"
 #include "bindings.hpp"
 #include "napose/camera.hpp"
 #include "napose/estimate.hpp"
+#include "napose/estimate_camera.hpp"
 #include "pose_result.hpp"
 
 namespace napose::bindings {
@@ -39,16 +46,18 @@ FinalRefinement parse_final_refinement(std::string_view name) {
 
 }  // namespace
 
-RobustOptions make_robust_options(double max_error, bool angular, double confidence, int min_trials,
-                                  int max_trials, int min_inliers, std::uint64_t seed,
+RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle confidence,
+                                  nb::handle min_trials, nb::handle max_trials,
+                                  nb::handle min_inliers, nb::handle seed,
                                   std::string_view final_refinement) {
   RobustOptions o;
-  (angular ? o.max_error_rad : o.max_error_px) = max_error;
-  o.confidence = confidence;
-  o.min_trials = min_trials;
-  o.max_trials = max_trials;
-  o.min_inliers = min_inliers;
-  o.seed = seed;
+  (angular ? o.max_error_rad : o.max_error_px) =
+      real_number(max_error, angular ? "max_error_rad" : "max_error_px");
+  o.confidence = real_number(confidence, "confidence");
+  o.min_trials = integer(min_trials, "min_trials");
+  o.max_trials = integer(max_trials, "max_trials");
+  o.min_inliers = integer(min_inliers, "min_inliers");
+  o.seed = unsigned_integer(seed, "seed");
   o.final_refinement = parse_final_refinement(final_refinement);
   if (const auto error = validate(o, angular)) raise_input_error(*error);
   return o;
@@ -63,9 +72,15 @@ struct PyRobustResult : PyPoseResult {
   Mask inlier_mask;
   int num_inliers;
   int num_trials;
+  int num_unprojectable;
 
   PyRobustResult(const RobustResult& r, Mask mask)
-      : PyPoseResult(r.pose), inlier_mask(std::move(mask)), num_inliers(r.num_inliers), num_trials(r.num_trials) {}
+      : PyPoseResult(r.pose),
+        inlier_mask(std::move(mask)),
+        num_inliers(r.num_inliers),
+        num_trials(r.num_trials),
+        num_unprojectable(r.num_unprojectable) {}
+  PyRobustResult() = default;  // for __setstate__, which then sets every field
 };
 
 // A numpy bool array of n entries that C++ fills in place (with the GIL released) and Python owns.
@@ -78,6 +93,25 @@ struct MaskBuffer {
     array = Mask(reinterpret_cast<const bool*>(data), {n}, owner);
   }
 };
+
+// The pickled state of a PyRobustResult: that of its PoseResult, the inlier mask, the counts.
+using ReadMask = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using RobustState = std::tuple<PoseState, Mask, int, int, int>;
+
+RobustState robust_state(const PyRobustResult& r) {
+  return RobustState(pose_state(r), r.inlier_mask, r.num_inliers, r.num_trials, r.num_unprojectable);
+}
+
+void set_robust_state(PyRobustResult* r, const std::tuple<PoseState, ReadMask, int, int, int>& state) {
+  const auto& [pose, mask, num_inliers, num_trials, num_unprojectable] = state;
+  set_pose_state(r, pose);
+  MaskBuffer copy(mask.shape(0));
+  std::copy(mask.data(), mask.data() + mask.shape(0), reinterpret_cast<bool*>(copy.data));
+  r->inlier_mask = copy.array;
+  r->num_inliers = num_inliers;
+  r->num_trials = num_trials;
+  r->num_unprojectable = num_unprojectable;
+}
 
 void require_three(int n) {
   if (n < 3)
@@ -103,8 +137,8 @@ PyRobustResult validated_estimate(const View& c, const Run& run) {
 }
 
 PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& image_points, const Intrinsics& K,
-                        const std::optional<Weights>& weights, double max_error_px, double confidence,
-                        int min_trials, int max_trials, int min_inliers, std::uint64_t seed,
+                        const std::optional<Weights>& weights, nb::handle max_error_px, nb::handle confidence,
+                        nb::handle min_trials, nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
                         std::string_view final_refinement) {
   const RobustOptions options =
       make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
@@ -118,49 +152,29 @@ PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& im
   });
 }
 
-// Pixels of a camera with distortion: each pixel is unprojected to its bearing b_i, and the error
-// is the first-order pixel error through the camera's Jacobian at b_i (estimate.hpp);
-// reprojection_rms is then measured through the camera model, in pixels, over the inliers.
+// Pixels of a camera with distortion (napose/estimate_camera.hpp): a pixel the camera cannot
+// unproject is an outlier, counted in num_unprojectable; reprojection_rms is measured through the
+// camera model, in pixels, over the inliers.
 PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
                                const Camera& camera, const std::optional<Weights>& weights,
-                               double max_error_px, double confidence, int min_trials, int max_trials,
-                               int min_inliers, std::uint64_t seed, std::string_view final_refinement) {
+                               nb::handle max_error_px, nb::handle confidence, nb::handle min_trials,
+                               nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
+                               std::string_view final_refinement) {
   const RobustOptions options =
       make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
                           final_refinement);
-  Correspondences c = make_correspondences(object_points, image_points, weights);
-  require_three(c.n);
-  if (const auto error = validate(c)) raise_input_error(*error);
-  MaskBuffer mask(static_cast<std::size_t>(c.n));
-  std::vector<double> bearings(3 * static_cast<std::size_t>(c.n));
-  std::vector<double> jacobians(6 * static_cast<std::size_t>(c.n));
-  UnprojectFailure failure;
-  RobustResult r;
-  {
-    nb::gil_scoped_release release;
-    failure = unproject_rows(camera, c.image_points, c.n, bearings.data(), jacobians.data());
-    if (failure.row < 0) {
-      BearingCorrespondences cb;
-      cb.object_points = c.object_points;
-      cb.bearings = bearings.data();
-      cb.weights = c.weights;
-      cb.n = c.n;
-      RobustWorkspace ws;
-      r = napose::estimate(cb, jacobians.data(), options, &ws, mask.data);
-      if (r.num_inliers > 0) {
-        Correspondences inliers = c;
-        inliers.weights = ws.weights.data();
-        r.pose.reprojection_rms = camera_reprojection_rms(camera, inliers, r.pose.R, r.pose.t);
-      }
-    }
-  }
-  if (failure.row >= 0) raise_unproject_error(failure);
-  return PyRobustResult(r, mask.array);
+  const Correspondences c = make_correspondences(object_points, image_points, weights);
+  const Camera cam = camera;
+  return validated_estimate(c, [&](const Correspondences& view, RobustWorkspace*, std::uint8_t* mask) {
+    CameraRobustWorkspace ws;
+    return napose::estimate(view, cam, options, &ws, mask);
+  });
 }
 
 PyRobustResult estimate_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
-                                 const std::optional<Weights>& weights, double max_error_rad, double confidence,
-                                 int min_trials, int max_trials, int min_inliers, std::uint64_t seed,
+                                 const std::optional<Weights>& weights, nb::handle max_error_rad,
+                                 nb::handle confidence, nb::handle min_trials, nb::handle max_trials,
+                                 nb::handle min_inliers, nb::handle seed,
                                  std::string_view final_refinement) {
   const RobustOptions options =
       make_robust_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed,
@@ -183,24 +197,32 @@ void register_estimate(nb::module_& m) {
       .def_ro("num_inliers", &PyRobustResult::num_inliers, "The number of inliers.")
       .def_ro("num_trials", &PyRobustResult::num_trials,
               "The minimal samples drawn (degenerate ones included).")
+      .def_ro("num_unprojectable", &PyRobustResult::num_unprojectable,
+              "Pixels the camera could not unproject (outside its valid range): outliers, never "
+              "sampled nor inliers; 0 without distortion.")
       .def("__repr__", [](const PyRobustResult& r) {
         return "RobustResult(success=" + std::string(r.status == Status::kOk ? "True" : "False") + ", status='" +
                to_string(r.status) + "', num_inliers=" + std::to_string(r.num_inliers) + " of " +
                std::to_string(r.inlier_mask.shape(0)) + ", num_trials=" + std::to_string(r.num_trials) +
+               ", num_unprojectable=" + std::to_string(r.num_unprojectable) +
                ", reprojection_rms=" + std::to_string(r.reprojection_rms) + ")";
+      })
+      .def("__getstate__", &robust_state)
+      .def("__setstate__", [](PyRobustResult* self, const std::tuple<PoseState, ReadMask, int, int, int>& state) {
+        set_robust_state(new (self) PyRobustResult(), state);
       });
 
   m.def("estimate", &estimate, nb::arg("object_points"), nb::arg("image_points"), nb::arg("K"),
-        nb::arg("weights").none(), nb::arg("max_error_px"), nb::arg("confidence"), nb::arg("min_trials"),
-        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("final_refinement"),
+        nb::arg("weights").none(), nb::arg("max_error_px").none(), nb::arg("confidence").none(), nb::arg("min_trials").none(),
+        nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(), nb::arg("final_refinement"),
         "Robust pose from pixels of a pinhole K; see napose.estimate().");
   m.def("estimate_camera", &estimate_camera, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("camera"), nb::arg("weights").none(), nb::arg("max_error_px"), nb::arg("confidence"),
-        nb::arg("min_trials"), nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"),
+        nb::arg("camera"), nb::arg("weights").none(), nb::arg("max_error_px").none(), nb::arg("confidence").none(),
+        nb::arg("min_trials").none(), nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(),
         nb::arg("final_refinement"), "Robust pose from pixels of a napose.Camera; see napose.estimate().");
   m.def("estimate_bearings", &estimate_bearings, nb::arg("object_points"), nb::arg("bearings"),
-        nb::arg("weights").none(), nb::arg("max_error_rad"), nb::arg("confidence"), nb::arg("min_trials"),
-        nb::arg("max_trials"), nb::arg("min_inliers"), nb::arg("seed"), nb::arg("final_refinement"),
+        nb::arg("weights").none(), nb::arg("max_error_rad").none(), nb::arg("confidence").none(), nb::arg("min_trials").none(),
+        nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(), nb::arg("final_refinement"),
         "Robust pose from object points and bearings; see napose.estimate_bearings().");
 }
 

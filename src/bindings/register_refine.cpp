@@ -1,24 +1,29 @@
 // register_refine.cpp: napose._core.refine() and napose._core.refine_bearings() (the
 // maximum-likelihood refinement of napose/ml_refine.hpp) and the RefineResult they return.
+#include <algorithm>
+#include <array>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
-#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <utility>
 
 #include <Eigen/Core>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/string_view.h>
+#include <nanobind/stl/tuple.h>
 
+#include "arguments.hpp"
 #include "bindings.hpp"
 #include "napose/camera.hpp"
 #include "napose/ml_refine.hpp"
 #include "napose/so3.hpp"
 #include "napose/status.hpp"
+#include "pose_result.hpp"
 
 namespace napose::bindings {
 
@@ -54,6 +59,7 @@ struct PyRefineResult {
   bool bearings;
   nb::object start;  // the PoseResult of solve(..., refine="ml"), else None
 
+  PyRefineResult() = default;  // for __setstate__, which then sets every field
   PyRefineResult(const MlRefineResult& r, Loss loss, bool bearings, nb::object start)
       : R(r.R),
         t(r.t),
@@ -90,17 +96,22 @@ Loss parse_loss(std::string_view name) {
       ("loss: unknown loss '" + std::string(name) + "' (expected one of " + names + ")").c_str());
 }
 
-// The options, checked; errors name the Python argument (loss_scale_px / sigma_px for pixels,
-// loss_scale_rad / sigma_rad for bearings).
-MlRefineOptions make_options(std::string_view loss, double loss_scale, int max_iterations,
-                             std::optional<double> sigma, const char* unit) {
+// The options from the Python arguments (arguments.hpp), checked; errors name the Python
+// argument (loss_scale_px / sigma_px for pixels, loss_scale_rad / sigma_rad for bearings).
+MlRefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg, nb::handle max_iterations_arg,
+                             nb::handle sigma_arg, const char* unit) {
+  const std::string scale_name = "loss_scale_" + std::string(unit);
+  const std::string sigma_name = "sigma_" + std::string(unit);
   MlRefineOptions options;
-  options.loss = parse_loss(loss);
+  options.loss = parse_loss(name_argument(loss, "loss"));
+  const double loss_scale = real_number(loss_scale_arg, scale_name.c_str());
+  const int max_iterations = integer(max_iterations_arg, "max_iterations");
+  const std::optional<double> sigma = optional_real_number(sigma_arg, sigma_name.c_str());
   options.loss_scale = loss_scale;
   options.max_iterations = max_iterations;
   if (sigma) {
     if (!(std::isfinite(*sigma) && *sigma > 0.0))
-      throw nb::value_error(("sigma_" + std::string(unit) + ": must be a finite number > 0 (got " +
+      throw nb::value_error((sigma_name + ": must be a finite number > 0 (got " +
                              format_number(*sigma) + "), or None to estimate it")
                                 .c_str());
     options.sigma = *sigma;
@@ -132,9 +143,7 @@ std::optional<Status> failed_start(const nb::object& start) {
   if (start.is_none()) return std::nullopt;
   const std::string status = nb::cast<std::string>(start.attr("status"));
   if (status == "ok" || status == "not_converged") return std::nullopt;
-  for (int s = 0; s <= std::numeric_limits<std::uint8_t>::max(); ++s)
-    if (status == to_string(static_cast<Status>(s))) return static_cast<Status>(s);
-  throw nb::value_error(("start: unknown status '" + status + "'").c_str());
+  return parse_status(status);
 }
 
 // Reads and checks the start, then runs refine_view(view, R, t, options) on the view with the GIL
@@ -165,8 +174,8 @@ PyRefineResult run(const View& c, const Rotation& R_in, const Translation& t_in,
 
 PyRefineResult refine(const ObjectPoints& object_points, const ImagePoints& image_points,
                       const Camera& camera, const Rotation& R, const Translation& t,
-                      const std::optional<Weights>& weights, std::string_view loss,
-                      double loss_scale_px, int max_iterations, std::optional<double> sigma_px,
+                      const std::optional<Weights>& weights, nb::handle loss,
+                      nb::handle loss_scale_px, nb::handle max_iterations, nb::handle sigma_px,
                       nb::object start) {
   const MlRefineOptions options =
       make_options(loss, loss_scale_px, max_iterations, sigma_px, "px");
@@ -181,9 +190,9 @@ PyRefineResult refine(const ObjectPoints& object_points, const ImagePoints& imag
 
 PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
                                const Rotation& R, const Translation& t,
-                               const std::optional<Weights>& weights, std::string_view loss,
-                               double loss_scale_rad, int max_iterations,
-                               std::optional<double> sigma_rad, nb::object start) {
+                               const std::optional<Weights>& weights, nb::handle loss,
+                               nb::handle loss_scale_rad, nb::handle max_iterations,
+                               nb::handle sigma_rad, nb::object start) {
   const MlRefineOptions options =
       make_options(loss, loss_scale_rad, max_iterations, sigma_rad, "rad");
   const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
@@ -192,6 +201,43 @@ PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPo
                 const Eigen::Vector3d& t0, const MlRefineOptions& o) {
                return ml_refine(view, R0, t0, o);
              });
+}
+
+// The pickled state of a PyRefineResult: every field, the status and the loss by name.
+using RefineState =
+    std::tuple<std::array<double, 9>, std::array<double, 3>, std::array<double, 3>, std::string,
+               int, double, double, std::array<double, 36>, std::array<double, 9>, double, bool,
+               int, int, std::string, bool, nb::object>;
+
+RefineState refine_state(const PyRefineResult& r) {
+  return RefineState(flat<9>(r.R.data()), flat<3>(r.t.data()), flat<3>(r.rvec.data()),
+                     to_string(r.status), r.iterations, r.cost, r.reprojection_rms,
+                     flat<36>(r.covariance.data()), flat<9>(r.camera_center_covariance.data()),
+                     r.sigma, r.sigma_estimated, r.dof, r.num_inliers, to_string(r.loss),
+                     r.bearings, r.start);
+}
+
+void set_refine_state(PyRefineResult* r, const RefineState& state) {
+  const auto& [R, t, rvec, status, iterations, cost, reprojection_rms, covariance,
+               camera_center_covariance, sigma, sigma_estimated, dof, num_inliers, loss, bearings,
+               start] = state;
+  std::copy(R.begin(), R.end(), r->R.data());
+  std::copy(t.begin(), t.end(), r->t.data());
+  std::copy(rvec.begin(), rvec.end(), r->rvec.data());
+  r->status = parse_status(status);
+  r->iterations = iterations;
+  r->cost = cost;
+  r->reprojection_rms = reprojection_rms;
+  std::copy(covariance.begin(), covariance.end(), r->covariance.data());
+  std::copy(camera_center_covariance.begin(), camera_center_covariance.end(),
+            r->camera_center_covariance.data());
+  r->sigma = sigma;
+  r->sigma_estimated = sigma_estimated;
+  r->dof = dof;
+  r->num_inliers = num_inliers;
+  r->loss = parse_loss(loss);
+  r->bearings = bearings;
+  r->start = start;
 }
 
 std::string repr(const PyRefineResult& r) {
@@ -284,15 +330,19 @@ void register_refine(nb::module_& m) {
           "start", [](const PyRefineResult& r) { return r.start; },
           "solve(..., refine='ml'): the PoseResult of the solve it started from (its method, "
           "alternatives, ambiguous flag); None for refine().")
-      .def("__repr__", &repr);
+      .def("__repr__", &repr)
+      .def("__getstate__", &refine_state)
+      .def("__setstate__", [](PyRefineResult* self, const RefineState& state) {
+        set_refine_state(new (self) PyRefineResult(), state);
+      });
 
   m.def("refine", &refine, "object_points"_a, "image_points"_a, "camera"_a, "R"_a, "t"_a,
-        "weights"_a = nb::none(), "loss"_a = "squared", "loss_scale_px"_a = 1.0,
-        "max_iterations"_a = 100, "sigma_px"_a = nb::none(), "start"_a = nb::none(),
+        "weights"_a = nb::none(), "loss"_a.none() = "squared", "loss_scale_px"_a.none() = 1.0,
+        "max_iterations"_a.none() = 100, "sigma_px"_a.none() = nb::none(), "start"_a = nb::none(),
         "Maximum-likelihood pose from pixels; see napose.refine().");
   m.def("refine_bearings", &refine_bearings, "object_points"_a, "bearings"_a, "R"_a, "t"_a,
-        "weights"_a = nb::none(), "loss"_a = "squared", "loss_scale_rad"_a = 1e-3,
-        "max_iterations"_a = 100, "sigma_rad"_a = nb::none(), "start"_a = nb::none(),
+        "weights"_a = nb::none(), "loss"_a.none() = "squared", "loss_scale_rad"_a.none() = 1e-3,
+        "max_iterations"_a.none() = 100, "sigma_rad"_a.none() = nb::none(), "start"_a = nb::none(),
         "Maximum-likelihood pose from bearings; see napose.refine_bearings().");
 }
 
