@@ -123,6 +123,24 @@ inline bool planar_affine_poses(const AffineMoments& m, const Eigen::Matrix3d& b
   return true;
 }
 
+// sigma_3 < kNearlyFlat sigma_1 (the singular values of the centred object points, as in
+// classify_object): thin enough for kAuto to add the planar starts (docs/math.md#sec-7-3).
+constexpr double kNearlyFlat = 0.1;
+template <int K>
+bool nearly_flat(const QMoments<K>& m) {
+  const Eigen::Vector3d lambda =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m.scatter, Eigen::EigenvaluesOnly).eigenvalues();
+  return lambda(0) < kNearlyFlat * kNearlyFlat * lambda(2);
+}
+
+// The flip of a pose: R B diag(-1, -1, 1) B^T maps a centred point a e1 + b e2 + c e3 to
+// -(a R e1 + b R e2) + c R e3. With t_centred negated, a nearly flat object is reflected through the
+// camera centre (the images of its points change only by their offsets c from the plane), and every
+// depth changes sign.
+inline Eigen::Matrix3d flipped_rotation(const Eigen::Matrix3d& R, const Eigen::Matrix3d& basis) {
+  return R * basis * Eigen::Vector3d(-1.0, -1.0, 1.0).asDiagonal() * basis.transpose();
+}
+
 // The start of the other local minimum: M reflected through the plane orthogonal to the sight ray
 // of the centroid (camera frame, t_centred).
 inline Eigen::Matrix3d mirrored_rotation(const Eigen::Matrix3d& R, const Eigen::Vector3d& t_centred,

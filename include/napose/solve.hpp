@@ -23,6 +23,7 @@
 // bearings.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -144,10 +145,13 @@ inline bool same_rotation(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return rotation_vector(a * b.transpose()).norm() < 1e-6;
 }
 
-// What a search over starts has found: the best candidate, and where the refined starts ended.
-constexpr int kMaxSearchStarts = 2 * 5 + 1;  // solve_auto's starts
+// What a search over starts has found: the best candidate, the candidate of least J among those
+// with a point behind the camera that cost less than the best (for far_below), and where the
+// refined starts ended.
+constexpr int kMaxSearchStarts = 2 * 5 + 1 + 4 + 2;  // solve_auto's starts (nearly flat objects)
 struct Search {
   Candidate best;
+  Candidate behind;
   std::array<Eigen::Matrix3d, kMaxSearchStarts> minima;
   int num_minima = 0;
   int total_iterations = 0;
@@ -172,6 +176,7 @@ void refine_start(const View& c, const PerspectiveSystem& sys, const Eigen::Matr
   if (refined.abandoned) return;
   if (best.in_front && !(refined.cost < best.cost)) return;  // cannot win: skip the O(n) check
   const Candidate candidate = make_candidate(c, sys, refined);
+  if (!candidate.in_front && candidate.cost < search->behind.cost) search->behind = candidate;
   if (candidate.better_than(best)) best = candidate;
 }
 
@@ -199,6 +204,30 @@ PoseResult finish_candidate(const View& c, const PerspectiveSystem& sys, const C
                         best.converged ? Status::kOk : Status::kNotConverged, best.iterations);
   r.total_iterations = total_iterations;
   return r;
+}
+
+// Adds `other` to r's alternatives.
+template <class View>
+void add_alternative(const View& c, const PerspectiveSystem& sys, const Candidate& other, PoseResult* r) {
+  AlternativePose& alt = r->alternatives[r->num_alternatives++];
+  alt.R = other.R;
+  alt.t = sys.translation(other.R);
+  const PoseFit fit = evaluate_pose(c, alt.R, alt.t);
+  alt.cost = fit.cost;
+  alt.reprojection_rms = fit.reprojection_rms;
+  alt.in_front = fit.num_behind == 0;
+}
+
+// A candidate with a point behind the camera is far below one in front when the data tell them
+// apart beyond doubt: (J_front - J_behind) / sigma^2 > kFarBelowStatistic, sigma^2 =
+// J_behind / (2n - 6) as in kAmbiguityStatistic (pose.hpp), and by more than the rounding of J.
+// Under Gaussian noise the pose in front, if it were the right one, would lose by that much with a
+// probability below 1e-6 (docs/math.md#sec-7-2); the search has then missed the minimum in front
+// that fits as well, or the data fit no pose in front.
+constexpr double kFarBelowStatistic = 25.0;
+inline bool far_below(const Candidate& behind, const Candidate& front, int num_points, double rounding) {
+  const double sigma2 = behind.cost / (2.0 * num_points - 6.0);
+  return front.cost - behind.cost > std::max(kFarBelowStatistic * sigma2, rounding);
 }
 
 // The best candidate is a converged stationary point with every point in front, proven to be the
@@ -239,7 +268,7 @@ PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem&
     if (certified(first.best, sys)) return done(first);
   }
 
-  std::array<Eigen::Matrix3d, 2 * 5 + 1> starts;
+  std::array<Eigen::Matrix3d, kMaxSearchStarts> starts;
   int num_starts = 0;
   const int num_eigenvectors = m.num_effective >= 5 ? 3 : 5;
   const Eigen::SelfAdjointEigenSolver<Matrix9d> eig(sys.omega);
@@ -249,10 +278,39 @@ PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem&
     starts[num_starts++] = nearest_rotation(-A);
   }
   if (have_affine) starts[num_starts++] = affine.R;
+  // A nearly flat object: also the planar starts of its best-fitting plane (docs/math.md#sec-7-3).
+  const bool flat = nearly_flat(m);
+  PlanarSystem planar;
+  if (flat) {
+    planar = build_planar_system(m, sys);
+    for (const Eigen::Matrix3d& R : planar_perspective_rotations(planar, sys)) starts[num_starts++] = R;
+    std::array<Eigen::Matrix3d, 2> R_affine;
+    std::array<Eigen::Vector3d, 2> t_affine;
+    if (planar_affine_poses(affine_moments(m), planar.basis, &R_affine, &t_affine))
+      for (const Eigen::Matrix3d& R : R_affine) starts[num_starts++] = R;
+  }
   Search search;
   best_refined(c, sys, starts, num_starts, tol, max_iterations, true, &search);
   search.total_iterations += first.total_iterations;
   if (first.best.better_than(search.best, kRiseTol * sys.omega.trace())) search.best = first.best;
+  if (first.behind.cost < search.behind.cost) search.behind = first.behind;
+  if (flat) {
+    // The twins of the best candidates: the flip of the best one behind the camera (its image is
+    // nearly the same, every point in front) and the mirror of the best one.
+    if (search.behind.R.allFinite())
+      refine_start(c, sys, flipped_rotation(search.behind.R, planar.basis), tol, max_iterations, true, true,
+                   &search);
+    if (search.best.R.allFinite())
+      refine_start(c, sys, mirrored_rotation(search.best.R, sys.centred_translation(search.best.R), planar.basis),
+                   tol, max_iterations, true, true, &search);
+  }
+  if (search.best.in_front && search.behind.R.allFinite() &&
+      far_below(search.behind, search.best, m.num_effective, kRiseTol * sys.omega.trace())) {
+    // No success: the pose of least J, behind the camera, and the best one in front as its alternative.
+    PoseResult r = finish_candidate(c, sys, search.behind, Method::kAuto, search.total_iterations);
+    add_alternative(c, sys, search.best, &r);
+    return r;
+  }
   return done(search);
 }
 
@@ -330,13 +388,8 @@ PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSyste
       r = finish_candidate(c, sys, other, method, total);
       other = best;
     }
-    AlternativePose& alt = r.alternatives[r.num_alternatives++];
-    alt.R = other.R;
-    alt.t = sys.translation(other.R);
-    const PoseFit fit = evaluate_pose(c, alt.R, alt.t);
-    alt.cost = fit.cost;
-    alt.reprojection_rms = fit.reprojection_rms;
-    alt.in_front = fit.num_behind == 0;
+    add_alternative(c, sys, other, &r);
+    const AlternativePose& alt = r.alternatives[0];
     r.ambiguous = alt.in_front && alt.cost < ambiguous_cost_ratio(m.num_effective) * r.cost;
   }
   return r;
