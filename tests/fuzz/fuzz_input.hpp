@@ -5,15 +5,16 @@
 // every byte string is a valid input. A number (real()) is usually ordinary, often extreme (a
 // power of ten from 1e-12 to 1e12 times an ordinary one, 0, -0, 1e300, 1e-300, the smallest
 // subnormal, the largest double) and sometimes NaN, +-Inf or any 64-bit pattern. A scene is either
-// raw numbers, or the images of points under a pose (every point in front, planar, collinear,
-// identical or duplicated points, some rows then replaced by arbitrary numbers), so that the
-// solvers also reach their successful paths.
+// raw numbers, or the images of points under a pose (every point in front, planar, nearly flat
+// with noise, collinear, identical or duplicated points, some rows then replaced by arbitrary
+// numbers), so that the solvers also reach their successful paths.
 //
 // Checks. A violated property prints what failed and calls std::abort(), which libFuzzer reports as
 // a crash with the input that caused it. The properties are those of tests/python/test_fuzz.py:
 // a pose claimed successful has a rotation (orthonormal to 1e-9, det +1), a finite translation,
 // every point of positive weight in front of the camera, and the reprojection_rms that it really
-// has on the data, recomputed here independently of the library's own evaluation.
+// has on the data, recomputed here independently of the library's own evaluation; on a nearly flat
+// scene, kAuto's success costs no more than the true pose (check_not_above_truth).
 #pragma once
 
 #include <algorithm>
@@ -111,6 +112,7 @@ struct Scene {
   std::vector<double> weights;        // n, empty for none
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  bool nearly_flat = false;  // see check_not_above_truth
 };
 
 inline Scene decode_scene(Input& in, int max_points = 24) {
@@ -133,8 +135,10 @@ inline Scene decode_scene(Input& in, int max_points = 24) {
     for (int i = 0; i < s.n; ++i) {
       Eigen::Map<Eigen::Vector3d> p(s.object_points.data() + 3 * i);
       switch (kind) {
-        case 1:
-        case 2: p << in.small(1.0), in.small(1.0), in.small(1.0); break;  // general
+        case 1: p << in.small(1.0), in.small(1.0), in.small(1.0); break;  // general
+        case 2:  // nearly flat: thickness 1e-6 .. 1e-1 of the width (issue 13)
+          p << in.small(1.0), in.small(1.0), std::pow(10.0, -1.0 - 5.0 * std::fabs(direction.x())) * in.small(1.0);
+          break;
         case 3: p << in.small(1.0), in.small(1.0), 0.0; break;            // planar
         case 4: p = in.small(1.0) * direction; break;                     // collinear
         default:                                                       // duplicates
@@ -145,8 +149,12 @@ inline Scene decode_scene(Input& in, int max_points = 24) {
           }
       }
       p *= scale;
-      Eigen::Map<Eigen::Vector3d>(s.X_cam.data() + 3 * i) = R * p + t;
+      Eigen::Map<Eigen::Vector3d> X(s.X_cam.data() + 3 * i);
+      X = R * p + t;
+      // Noise on the nearly flat object's images: up to 1e-3 (about 1 px at f = 1000).
+      if (kind == 2) X.head<2>() += 1e-3 * std::fabs(direction.y()) * X.z() * Eigen::Vector2d(in.small(1.0), in.small(1.0));
     }
+    s.nearly_flat = kind == 2;
     // Behind the camera: the mirror image through the centre, whose images are the same.
     if (in.byte() % 8 == 0)
       for (double& x : s.X_cam) x = -x;
@@ -290,6 +298,39 @@ inline void check_pose(const BearingCorrespondences& c, const PoseResult& r) {
   check_rotation(r.R, r.t);
   NAPOSE_FUZZ_CHECK(std::isfinite(r.cost) && r.cost >= 0.0);
   check_rms(r.reprojection_rms, recomputed_rms(c, r.R, r.t, bearing_error(c)), 1.0);
+}
+
+// J of cost.hpp at X = R p_i + t, recomputed: pinhole |P2 X - z d_i|^2, bearings |b_i x X|^2.
+inline double squared_residual(const Correspondences& c, int i, const Eigen::Vector3d& X) {
+  return (X.head<2>() - X.z() * c.d(i)).squaredNorm();
+}
+inline double squared_residual(const BearingCorrespondences& c, int i, const Eigen::Vector3d& X) {
+  return c.b(i).cross(X).squaredNorm();
+}
+inline bool in_front(const Correspondences&, int, const Eigen::Vector3d& X) { return X.z() > 0.0; }
+inline bool in_front(const BearingCorrespondences& c, int i, const Eigen::Vector3d& X) { return c.b(i).dot(X) > 0.0; }
+
+// A nearly flat scene, as decoded (not corrupted; `clean`), whose true pose has every point of
+// positive weight in front: a success of kAuto costs no more than the true pose (whose J bounds
+// the least J in front, docs/math.md#sec-7-2) times the ambiguity statistic's ratio (pose.hpp),
+// plus rounding (1e-9 sum w |X|^2).
+template <class View>
+void check_not_above_truth(const View& c, const Scene& s, bool clean, Method method, const PoseResult& r) {
+  if (!s.nearly_flat || !clean || method != Method::kAuto || !r.success()) return;
+  double truth = 0.0, size = 0.0;
+  int n = 0;
+  for (int i = 0; i < c.n; ++i) {
+    if (c.w(i) == 0.0) continue;
+    const Eigen::Vector3d X = s.R * c.p(i) + s.t;
+    if (!in_front(c, i, X)) return;
+    truth += c.w(i) * squared_residual(c, i, X);
+    size += c.w(i) * X.squaredNorm();
+    ++n;
+  }
+  if (!(r.cost <= ambiguous_cost_ratio(n) * truth + 1e-9 * size)) {
+    std::fprintf(stderr, "cost %.17g, the true pose's %.17g\n", r.cost, truth);
+    NAPOSE_FUZZ_CHECK(!"a success costs more than the true pose");
+  }
 }
 
 // Bit-identical results of two calls on the same input (no state, no uninitialized memory read).

@@ -48,14 +48,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const Eigen::Vector3d X = Eigen::Map<const Eigen::Vector3d>(scene.X_cam.data() + 3 * i);
     Eigen::Map<Eigen::Vector2d>(image.data() + 2 * i) = (K * (X / X.z())).head<2>();
   }
+  const std::vector<double> decoded_image = image, decoded_points = scene.object_points;
   napose::fuzz::corrupt(in, &image);
   napose::fuzz::corrupt(in, &scene.object_points);
+  const bool clean = image == decoded_image && scene.object_points == decoded_points;
 
   napose::Correspondences c = napose::fuzz::view_of<napose::Correspondences>(scene, image);
   c.normalization = napose::CameraNormalization::from_intrinsics(K);
   if (napose::validate(c)) return 0;
   const napose::PoseResult r = napose::solve(c, options);
   napose::fuzz::check_pose(c, K, r);
+  napose::fuzz::check_not_above_truth(c, scene, clean, options.method, r);
   NAPOSE_FUZZ_CHECK(napose::fuzz::same_pose(r, napose::solve(c, options)));
   return 0;
 }

@@ -25,13 +25,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (b.allFinite() && !b.isZero(0.0)) b = b.stableNormalized() * length;
     if (in.byte() % 16 == 0) b = in.flag() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(-b);
   }
+  const std::vector<double> decoded_bearings = bearings, decoded_points = scene.object_points;
   napose::fuzz::corrupt(in, &bearings);
   napose::fuzz::corrupt(in, &scene.object_points);
+  const bool clean = bearings == decoded_bearings && scene.object_points == decoded_points;
 
   const napose::BearingCorrespondences c = napose::fuzz::view_of<napose::BearingCorrespondences>(scene, bearings);
   if (napose::validate(c)) return 0;
   const napose::PoseResult r = napose::solve(c, options);
   napose::fuzz::check_pose(c, r);
+  napose::fuzz::check_not_above_truth(c, scene, clean, options.method, r);
   NAPOSE_FUZZ_CHECK(napose::fuzz::same_pose(r, napose::solve(c, options)));
   return 0;
 }

@@ -714,6 +714,57 @@ def check_solve_batch(case: Case, result) -> None:
         assert abs(result.cost[b] - cost) <= tol, (result.cost[b], cost, tol)
 
 
+# Nearly flat objects (issue 13): thickness 1e-6 .. 1e-1 of the width, between the planar threshold
+# and a well-conditioned Omega, with pixel noise. The other targets' geometries are full boxes or
+# exactly planar, and their checks are of honesty alone: a success with a wrong pose but its true
+# reprojection_rms passed them. Here the true pose rides along, and a success of "auto" may not
+# cost more than it: J(truth) bounds the least J in front (docs/math.md#sec-7-2).
+
+
+@dataclass
+class PosedCase(Case):
+    """A Case of data made under the pose (R, t)."""
+
+    R: np.ndarray = field(default_factory=lambda: np.eye(3))
+    t: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+@st.composite
+def nearly_flat_solve_cases(draw):
+    rng = _rng(draw)
+    n = draw(st.integers(4, 60))
+    p = rng.uniform(-1.0, 1.0, (n, 3)) * [1.0, 1.0, 10.0 ** rng.uniform(-6.0, -1.0)]
+    R = scenes.random_rotation(rng)
+    t = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5),
+                  draw(st.sampled_from([3.0, 6.0, 30.0, 300.0]))])
+    scale = draw(st.sampled_from([1.0, 1.0, 1e-6, 1e6]))
+    p, t = p * scale, t * scale
+    K = draw(st.sampled_from([None, scenes.make_K()]))
+    noise_px = draw(st.sampled_from([0.0, 0.5, 1.0, 2.0]))
+    image = _pixels(K, scenes.camera_points(R, t, p))
+    image = image + rng.normal(0.0, noise_px if K is not None else noise_px / 800.0, image.shape)
+    w = rng.uniform(0.2, 3.0, n)
+    negative = w.copy()
+    negative[rng.integers(0, n)] = -1.0  # refused: the target also reaches a ValueError
+    kwargs = draw(st.fixed_dictionaries({}, optional={
+        "method": st.sampled_from(napose.METHODS), "weights": st.sampled_from([w, w, w, negative])}))
+    return PosedCase((p, image, K), kwargs, R=R, t=t)
+
+
+def check_nearly_flat_solve(case: PosedCase, result) -> None:
+    check_solve(case, result)
+    if not result.success or case.kwargs.get("method", "auto") != "auto":
+        return
+    p, image, K = case.args
+    d = image if K is None else scenes.to_normalized(image, K)
+    w = _weights_of(case, len(p))
+    X = scenes.camera_points(case.R, case.t, p)
+    truth = float(np.sum(w * np.sum((X[:, :2] - X[:, 2:3] * d) ** 2, axis=1)))
+    # The ambiguity statistic's ratio (pose.hpp), and rounding relative to sum w |X|^2.
+    bound = (1.0 + 6.0 / (2 * len(p) - 6)) * truth + 1e-9 * float(np.sum(w * np.sum(X**2, axis=1)))
+    assert result.cost <= bound, f"success costs {result.cost:.3e}, the true pose {truth:.3e}"
+
+
 CAMERA_ARGUMENTS = ("fx", "fy", "cx", "cy", "skew", "dist", "model", "K")
 
 
@@ -877,6 +928,9 @@ TARGETS = [
             "loss_scale_px", "max_iterations", "sigma_px")),
     Target("solve_batch", solve_batch_cases(), call_solve_batch, check_solve_batch,
            BATCH_ARGUMENTS, indexed=True),
+    Target("solve (nearly flat)", nearly_flat_solve_cases(),
+           lambda c: napose.solve(*c.args, **c.kwargs), check_nearly_flat_solve,
+           ("object_points", "image_points", "K", "weights", "method")),
 ]
 
 
