@@ -173,3 +173,22 @@ def test_solve_bearings_success_is_never_above_the_global_minimum_in_front():
         results.append(napose.solve_bearings(p, b))
     bad = _false_successes([r.success for r in results], [r.cost for r in results], references)
     assert not bad, "\n".join(bad)
+
+
+def test_a_pose_in_front_far_above_one_behind_is_no_success():
+    """The images of the mirror image of an object (a left-handed world frame, say): no pose in
+    front fits them, and a pose behind the camera fits them exactly (the mirror's points
+    reflected through the camera centre, -X, are a rotation of the object's). Before the rule of
+    docs/math.md#sec-7-2, `auto` returned the best pose in front as a success (4.8 to 21 px RMS,
+    median 17, at f = 800 px with 0.5 px of noise)."""
+    rng = np.random.default_rng(1302)
+    for _ in range(30):
+        n = int(rng.integers(6, 60))
+        p = rng.uniform(-1.0, 1.0, (n, 3))
+        X = (p * [1.0, 1.0, -1.0]) @ _random_rotations(rng, 1)[0].T + [0.0, 0.0, DISTANCE]
+        d = X[:, :2] / X[:, 2:] + rng.normal(0.0, 0.5 / F_PX, (n, 2))
+        b = np.column_stack([d, np.ones(n)])
+        for r in (napose.solve(p, d), napose.solve_bearings(p, b)):
+            assert r.status == "behind_camera"
+            assert len(r.alternatives) == 1 and r.alternatives[0].status == "ok"
+            assert r.alternatives[0].cost > 2.0 * r.cost
