@@ -9,8 +9,10 @@
 // each with Theorem 6, and keeps the best: a candidate with every point in front of the camera
 // first (J is blind to the sign of depth), then the least J. When no candidate has every point in
 // front (the data then fit no physical pinhole pose), the least J wins and the status says
-// kBehindCamera. Refinement of a candidate stops early once it is clearly worse
-// than the best found. With n = 4 or 5 points, Omega's null space is not unique (rank(Omega) <=
+// kBehindCamera, as it does when a candidate behind the camera fits far better than the best in
+// front (far_below; the one in front is then the alternative). Nearly flat objects also get the
+// planar starts and the flip and mirror of the best candidates (docs/math.md#sec-7-3).
+// Refinement of a candidate stops early once it is clearly worse than the best found. With n = 4 or 5 points, Omega's null space is not unique (rank(Omega) <=
 // 2n - 3), so more eigenvectors are tried; the Theorem 4 start is unique for n >= 4.
 // Planar objects take the planar variants (planar.hpp) and, with the iterating methods, report the
 // other local minimum of their two-fold ambiguity in PoseResult::alternatives. LHM is not run on
