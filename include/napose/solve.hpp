@@ -12,8 +12,9 @@
 // kBehindCamera, as it does when a candidate behind the camera fits far better than the best in
 // front (far_below; the one in front is then the alternative). Nearly flat objects also get the
 // planar starts and the flip and mirror of the best candidates (docs/math.md#sec-7-3).
-// Refinement of a candidate stops early once it is clearly worse than the best found. With n = 4 or 5 points, Omega's null space is not unique (rank(Omega) <=
-// 2n - 3), so more eigenvectors are tried; the Theorem 4 start is unique for n >= 4.
+// Refinement of a candidate stops early once it is clearly worse than the best found. With n = 4
+// or 5 points, Omega's null space is not unique (rank(Omega) <= 2n - 3), so more eigenvectors are
+// tried; the Theorem 4 start is unique for n >= 4.
 // Planar objects take the planar variants (planar.hpp) and, with the iterating methods, report the
 // other local minimum of their two-fold ambiguity in PoseResult::alternatives. LHM is not run on
 // planar objects (kPlanarUnsupported).
@@ -220,16 +221,25 @@ void add_alternative(const View& c, const PerspectiveSystem& sys, const Candidat
   alt.in_front = fit.num_behind == 0;
 }
 
+// The 1 - 1e-6 quantile of Fisher's F(1, k), k = 2n - 6 >= 2 (even): a table to k = 40, then
+// 23.93 + 300 / k + 2800 / k^2 (within 0.3 %; 23.93 is the limit, 4.89^2).
+inline double far_below_statistic(int k) {
+  static constexpr double kQuantile[] = {1e6,   2446,  401.9, 175.8, 110.6, 82.53, 67.54,
+                                         58.39, 52.3,  47.98, 44.77, 42.3,  40.34, 38.76,
+                                         37.44, 36.34, 35.4,  34.59, 33.89, 33.28};
+  if (k <= 40) return kQuantile[(std::max(k, 2) - 2) / 2];
+  return 23.93 + 300.0 / k + 2800.0 / (static_cast<double>(k) * k);
+}
+
 // A candidate with a point behind the camera is far below one in front when the data tell them
-// apart beyond doubt: (J_front - J_behind) / sigma^2 > kFarBelowStatistic, sigma^2 =
+// apart beyond doubt: (J_front - J_behind) / sigma^2 above far_below_statistic(2n - 6), sigma^2 =
 // J_behind / (2n - 6) as in kAmbiguityStatistic (pose.hpp), and by more than the rounding of J.
-// Under Gaussian noise the pose in front, if it were the right one, would lose by that much with a
-// probability below 1e-6 (docs/math.md#sec-7-2); the search has then missed the minimum in front
-// that fits as well, or the data fit no pose in front.
-constexpr double kFarBelowStatistic = 25.0;
+// If the pose in front were the right one, it would lose by that much with a probability of about
+// 1e-6 (docs/math.md#sec-7-2); the search has then missed the minimum in front that fits as well,
+// or the data fit no pose in front.
 inline bool far_below(const Candidate& behind, const Candidate& front, int num_points, double rounding) {
-  const double sigma2 = behind.cost / (2.0 * num_points - 6.0);
-  return front.cost - behind.cost > std::max(kFarBelowStatistic * sigma2, rounding);
+  const int k = 2 * num_points - 6;
+  return front.cost - behind.cost > std::max(far_below_statistic(k) * behind.cost / k, rounding);
 }
 
 // The best candidate is a converged stationary point with every point in front, proven to be the
