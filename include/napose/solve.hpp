@@ -18,6 +18,10 @@
 // Planar objects take the planar variants (planar.hpp) and, with the iterating methods, report the
 // other local minimum of their two-fold ambiguity in PoseResult::alternatives. LHM is not run on
 // planar objects (kPlanarUnsupported).
+// On a nearly flat object, once kAffineIter, kPerspectiveIter or kLhm has converged, the flip and the
+// mirror of its pose are refined too (check_nearly_flat); when one of them in front is far below
+// it, the status is kLocalMinimum, the method's pose is kept and the better one is the alternative
+// (docs/math.md#sec-7-7).
 //
 // Bearings (any central camera): the same methods minimize J = sum w_i ||(I - b_i b_i^T) X_i||^2
 // (cost.hpp), in the working frame of the bearing moments (moments.hpp), and the pose is rotated back
@@ -231,15 +235,45 @@ inline double far_below_statistic(int k) {
   return 23.93 + 300.0 / k + 2800.0 / (static_cast<double>(k) * k);
 }
 
-// A candidate with a point behind the camera is far below one in front when the data tell them
-// apart beyond doubt: (J_front - J_behind) / sigma^2 above far_below_statistic(2n - 6), sigma^2 =
-// J_behind / (2n - 6) as in kAmbiguityStatistic (pose.hpp), and by more than the rounding of J.
-// If the pose in front were the right one, it would lose by that much with a probability of about
-// 1e-6 (docs/math.md#sec-7-2); the search has then missed the minimum in front that fits as well,
-// or the data fit no pose in front.
-inline bool far_below(const Candidate& behind, const Candidate& front, int num_points, double rounding) {
+// A candidate `low` is far below a candidate `high` when the data tell them apart beyond doubt:
+// (J_high - J_low) / sigma^2 above far_below_statistic(2n - 6), sigma^2 = J_low / (2n - 6) as in
+// kAmbiguityStatistic (pose.hpp), and by more than the rounding of J. If `high` were the right pose,
+// it would lose by that much with a probability of about 1e-6 (docs/math.md#sec-7-2). kAuto: `low`
+// behind the camera, `high` in front (the search has then missed the minimum in front that fits as
+// well, or the data fit no pose in front); check_nearly_flat: both in front.
+inline bool far_below(const Candidate& low, const Candidate& high, int num_points, double rounding) {
   const int k = 2 * num_points - 6;
-  return front.cost - behind.cost > std::max(far_below_statistic(k) * behind.cost / k, rounding);
+  return high.cost - low.cost > std::max(far_below_statistic(k) * low.cost / k, rounding);
+}
+
+// A single-start method's converged result r on a nearly flat object (docs/math.md#sec-7-7): refines
+// the flip and the mirror of its pose, and the flip of the best pose behind the camera they reach
+// (the twins kAuto refines). When one of them, with every point in front, is far below r's J (the
+// same rule as kAuto's), r is a local minimum and no success: status kLocalMinimum, r's pose kept
+// (the method's), and the better pose as alternatives[0]. Otherwise r is unchanged.
+template <class View, class MomentsT>
+void check_nearly_flat(const View& c, const MomentsT& m, double tol, int max_iterations, PoseResult* r) {
+  if (r->status != Status::kOk || !nearly_flat(m)) return;
+  PerspectiveSystem sys;
+  if (!build_perspective_system(m, &sys)) return;
+  const Eigen::Matrix3d basis = plane_basis(m);
+  Search search;
+  search.best.R = r->R;
+  search.best.cost = sys.cost(r->R);
+  search.best.in_front = true;
+  search.best.converged = true;
+  const Candidate method_result = search.best;
+  refine_start(c, sys, flipped_rotation(r->R, basis), tol, max_iterations, true, true, &search);
+  refine_start(c, sys, mirrored_rotation(r->R, sys.centred_translation(r->R), basis), tol, max_iterations, true,
+               true, &search);
+  if (search.behind.R.allFinite())
+    refine_start(c, sys, flipped_rotation(search.behind.R, basis), tol, max_iterations, true, true, &search);
+  r->total_iterations += search.total_iterations;
+  if (search.best.in_front &&
+      far_below(search.best, method_result, m.num_effective, kRiseTol * sys.omega.trace())) {
+    r->status = Status::kLocalMinimum;
+    add_alternative(c, sys, search.best, r);
+  }
 }
 
 // The best candidate is a converged stationary point with every point in front, proven to be the
@@ -430,8 +464,10 @@ PoseResult solve_theorems(const View& c, const MomentsT& m, ObjectShape shape, c
   }
   if (method == Method::kAffine || method == Method::kPerspective) return finish(c, R, t, method, Status::kOk, 0);
   const RefineResult refined = refine_theorem6(sys, R, tol, options.max_iterations);
-  return finish(c, refined.R, sys.translation(refined.R), method,
-                refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
+  PoseResult r = finish(c, refined.R, sys.translation(refined.R), method,
+                        refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
+  check_nearly_flat(c, m, tol, options.max_iterations, &r);
+  return r;
 }
 
 }  // namespace detail
@@ -449,7 +485,9 @@ inline PoseResult solve(const Correspondences& c, const SolveOptions& options = 
     if (shape == ObjectShape::kPlanar) return detail::failed_result(method, Status::kPlanarUnsupported);
     const PoseResult r = lhm(c, options.tol > 0.0 ? options.tol : kDefaultLhmTol, options.max_iterations);
     if (!r.success() && r.status != Status::kNotConverged) return detail::failed_result(method, r.status);
-    return detail::finish(c, r.R, r.t, method, r.status, r.iterations);
+    PoseResult result = detail::finish(c, r.R, r.t, method, r.status, r.iterations);
+    detail::check_nearly_flat(c, m, kDefaultTheorem6Tol, options.max_iterations, &result);
+    return result;
   }
   return detail::solve_theorems(c, m, shape, options);
 }

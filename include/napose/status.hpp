@@ -19,6 +19,10 @@ enum class Status : std::uint8_t {
   kNotConverged,
   // The best pose found leaves some points behind the camera (depth <= 0).
   kBehindCamera,
+  // A single-start method (kAffineIter, kPerspectiveIter, kLhm) converged on a nearly flat object
+  // to a local minimum of J far above a pose in front of the camera that its flip or mirror reaches
+  // (docs/math.md#sec-7-7): the method's pose, and the better one as alternatives[0].
+  kLocalMinimum,
 };
 
 constexpr const char* to_string(Status status) {
@@ -29,6 +33,7 @@ constexpr const char* to_string(Status status) {
     case Status::kTooFewPoints: return "too_few_points";
     case Status::kNotConverged: return "not_converged";
     case Status::kBehindCamera: return "behind_camera";
+    case Status::kLocalMinimum: return "local_minimum";
   }
   return "unknown";
 }

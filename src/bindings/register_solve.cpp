@@ -32,7 +32,8 @@ constexpr Method kMethods[] = {Method::kAuto,       Method::kAffine,          Me
                                Method::kAffineIter, Method::kPerspectiveIter, Method::kLhm};
 constexpr Status kStatuses[] = {Status::kOk,           Status::kDegenerate,
                                 Status::kPlanarUnsupported, Status::kTooFewPoints,
-                                Status::kNotConverged, Status::kBehindCamera};
+                                Status::kNotConverged, Status::kBehindCamera,
+                                Status::kLocalMinimum};
 
 using Matrix33View = nb::ndarray<nb::numpy, const double, nb::shape<3, 3>, nb::c_contig>;
 using Vector3View = nb::ndarray<nb::numpy, const double, nb::shape<3>, nb::c_contig>;
@@ -249,7 +250,7 @@ void register_solve(nb::module_& m) {
       .def_prop_ro(
           "status", [](const PyPoseResult& r) { return to_string(r.status); },
           "One of napose.STATUSES: 'ok', 'degenerate', 'planar_unsupported', 'too_few_points', "
-          "'not_converged', 'behind_camera'.")
+          "'not_converged', 'behind_camera', 'local_minimum'.")
       .def_prop_ro(
           "method", [](const PyPoseResult& r) { return to_string(r.method); },
           "The method that produced the pose (one of napose.METHODS).")

@@ -189,7 +189,7 @@ inline void corrupt(Input& in, std::vector<double>* values) {
 inline const double* weights_of(const Scene& s) { return s.weights.empty() ? nullptr : s.weights.data(); }
 
 inline bool valid_status(Status status) {
-  return static_cast<unsigned>(status) <= static_cast<unsigned>(Status::kBehindCamera);
+  return static_cast<unsigned>(status) <= static_cast<unsigned>(Status::kLocalMinimum);
 }
 
 inline void check_rotation(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {

@@ -18,7 +18,7 @@ ALL_METHODS = ("auto", "affine", "perspective", "affine+iter", "perspective+iter
 # The methods that are exact on perspective data (Theorem 6 refines the affine start, too).
 PERSPECTIVE_METHODS = ("auto", "perspective", "perspective+iter", "affine+iter")
 STATUSES = ("ok", "degenerate", "planar_unsupported", "too_few_points", "not_converged",
-            "behind_camera")
+            "behind_camera", "local_minimum")
 
 P2 = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 ZETA = np.array([0.0, 0.0, 1.0])

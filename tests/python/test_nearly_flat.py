@@ -192,3 +192,54 @@ def test_a_pose_in_front_far_above_one_behind_is_no_success():
             assert r.status == "behind_camera"
             assert len(r.alternatives) == 1 and r.alternatives[0].status == "ok"
             assert r.alternatives[0].cost > 2.0 * r.cost
+
+
+# The single-start methods (docs/math.md#sec-7-7) are the paper's: they may converge to a local
+# minimum, but not with status ok when the flip or the mirror of their pose reaches a pose in front
+# far below it (docs/math.md#sec-7-2: J_high - J_low > F(1, k; 1 - 1e-6) J_low / k, k = 2n - 6;
+# the quantile as far_below_statistic, solve.hpp, gives 1.292 at n = 50). Before the fix, 37 of
+# these 160 scenes gave affine+iter (pinhole) an ok above that; 7 perspective+iter, 4 lhm (J 0.3
+# to 6.5, 24 to 470 times the reference or on exact data), and with bearings 36 and 6.
+SINGLE_START_METHODS = ("affine+iter", "perspective+iter", "lhm")
+_K = 2 * N_POINTS - 6
+FAR_BELOW_RATIO = 1.0 + (23.93 + 300.0 / _K + 2800.0 / _K**2) / _K
+# LHM stops at a relative decrease of 1e-5 (objpose.m's TOL), which on exact data leaves its J at
+# up to 1e-8 above 0: the floor of a success's J for LHM.
+LHM_FLOOR = 1e-6
+
+
+def _check_single_start(results, references) -> list[str]:
+    """The scenes whose success costs far more than the reference, and the local minima whose
+    alternative is not a better pose in front."""
+    bad = []
+    for k, (r, (reference, trace)) in enumerate(zip(results, references)):
+        floor = LHM_FLOOR if r.method == "lhm" else ROUNDING * trace
+        if r.success and r.cost > FAR_BELOW_RATIO * reference + floor:
+            bad.append(f"scene {k} (thickness {SCENES[k][3]:.1e}): {r.method} ok with J "
+                       f"{r.cost:.3e}, reference {reference:.3e}")
+        if r.status == "local_minimum":
+            if not (len(r.alternatives) == 1 and r.alternatives[0].status == "ok"
+                    and r.alternatives[0].cost < r.cost):
+                bad.append(f"scene {k}: local_minimum without a better alternative in front")
+    return bad
+
+
+@pytest.mark.parametrize("method", SINGLE_START_METHODS)
+def test_single_start_success_is_never_far_above_the_global_minimum_in_front(
+        method, pinhole_references):
+    results = [napose.solve(p, pixels, K, method=method) for p, pixels, K, _ in SCENES]
+    bad = _check_single_start(results, pinhole_references)
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize("method", ("affine+iter", "perspective+iter"))
+def test_single_start_bearings_success_is_never_far_above_the_global_minimum_in_front(method):
+    rng = np.random.default_rng(132)
+    results, references = [], []
+    for p, pixels, K, _ in SCENES:
+        b = _unit_bearings(pixels, K)
+        B = np.eye(3) - b[:, :, None] * b[:, None, :]
+        references.append(reference_cost(p, B, lambda X, b=b: (X * b).sum(axis=1), rng))
+        results.append(napose.solve_bearings(p, b, method=method))
+    bad = _check_single_start(results, references)
+    assert not bad, "\n".join(bad)
