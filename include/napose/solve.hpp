@@ -9,12 +9,19 @@
 // each with Theorem 6, and keeps the best: a candidate with every point in front of the camera
 // first (J is blind to the sign of depth), then the least J. When no candidate has every point in
 // front (the data then fit no physical pinhole pose), the least J wins and the status says
-// kBehindCamera. Refinement of a candidate stops early once it is clearly worse
-// than the best found. With n = 4 or 5 points, Omega's null space is not unique (rank(Omega) <=
-// 2n - 3), so more eigenvectors are tried; the Theorem 4 start is unique for n >= 4.
+// kBehindCamera, as it does when a candidate behind the camera fits far better than the best in
+// front (far_below; the one in front is then the alternative). Nearly flat objects also get the
+// planar starts and the flip and mirror of the best candidates (docs/math.md#sec-7-3).
+// Refinement of a candidate stops early once it is clearly worse than the best found. With n = 4
+// or 5 points, Omega's null space is not unique (rank(Omega) <= 2n - 3), so more eigenvectors are
+// tried; the Theorem 4 start is unique for n >= 4.
 // Planar objects take the planar variants (planar.hpp) and, with the iterating methods, report the
 // other local minimum of their two-fold ambiguity in PoseResult::alternatives. LHM is not run on
 // planar objects (kPlanarUnsupported).
+// On a nearly flat object, once kAffineIter, kPerspectiveIter or kLhm has converged, the flip and the
+// mirror of its pose are refined too (check_nearly_flat); when one of them in front is far below
+// it, the status is kLocalMinimum, the method's pose is kept and the better one is the alternative
+// (docs/math.md#sec-7-7).
 //
 // Bearings (any central camera): the same methods minimize J = sum w_i ||(I - b_i b_i^T) X_i||^2
 // (cost.hpp), in the working frame of the bearing moments (moments.hpp), and the pose is rotated back
@@ -23,6 +30,7 @@
 // bearings.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -146,10 +154,13 @@ inline bool same_rotation(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return rotation_vector(a * b.transpose()).norm() < 1e-6;
 }
 
-// What a search over starts has found: the best candidate, and where the refined starts ended.
-constexpr int kMaxSearchStarts = 2 * 5 + 1;  // solve_auto's starts
+// What a search over starts has found: the best candidate, the candidate of least J among those
+// with a point behind the camera that cost less than the best (for far_below), and where the
+// refined starts ended.
+constexpr int kMaxSearchStarts = 2 * 5 + 1 + 4 + 2;  // solve_auto's starts (nearly flat objects)
 struct Search {
   Candidate best;
+  Candidate behind;
   std::array<Eigen::Matrix3d, kMaxSearchStarts> minima;
   int num_minima = 0;
   int total_iterations = 0;
@@ -174,6 +185,7 @@ void refine_start(const View& c, const PerspectiveSystem& sys, const Eigen::Matr
   if (refined.abandoned) return;
   if (best.in_front && !(refined.cost < best.cost)) return;  // cannot win: skip the O(n) check
   const Candidate candidate = make_candidate(c, sys, refined);
+  if (!candidate.in_front && candidate.cost < search->behind.cost) search->behind = candidate;
   if (candidate.better_than(best)) best = candidate;
 }
 
@@ -201,6 +213,69 @@ PoseResult finish_candidate(const View& c, const PerspectiveSystem& sys, const C
                         best.converged ? Status::kOk : Status::kNotConverged, best.iterations);
   r.total_iterations = total_iterations;
   return r;
+}
+
+// Adds `other` to r's alternatives.
+template <class View>
+void add_alternative(const View& c, const PerspectiveSystem& sys, const Candidate& other, PoseResult* r) {
+  AlternativePose& alt = r->alternatives[r->num_alternatives++];
+  alt.R = other.R;
+  alt.t = sys.translation(other.R);
+  const PoseFit fit = evaluate_pose(c, alt.R, alt.t);
+  alt.cost = fit.cost;
+  alt.reprojection_rms = fit.reprojection_rms;
+  alt.in_front = fit.num_behind == 0;
+}
+
+// The 1 - 1e-6 quantile of Fisher's F(1, k), k = 2n - 6 >= 2 (even): a table to k = 40, then
+// 23.93 + 300 / k + 2800 / k^2 (within 0.3 %; 23.93 is the limit, 4.89^2).
+inline double far_below_statistic(int k) {
+  static constexpr double kQuantile[] = {1e6,   2446,  401.9, 175.8, 110.6, 82.53, 67.54,
+                                         58.39, 52.3,  47.98, 44.77, 42.3,  40.34, 38.76,
+                                         37.44, 36.34, 35.4,  34.59, 33.89, 33.28};
+  if (k <= 40) return kQuantile[(std::max(k, 2) - 2) / 2];
+  return 23.93 + 300.0 / k + 2800.0 / (static_cast<double>(k) * k);
+}
+
+// A candidate `low` is far below a candidate `high` when the data tell them apart beyond doubt:
+// (J_high - J_low) / sigma^2 above far_below_statistic(2n - 6), sigma^2 = J_low / (2n - 6) as in
+// kAmbiguityStatistic (pose.hpp), and by more than the rounding of J. If `high` were the right pose,
+// it would lose by that much with a probability of about 1e-6 (docs/math.md#sec-7-2). kAuto: `low`
+// behind the camera, `high` in front (the search has then missed the minimum in front that fits as
+// well, or the data fit no pose in front); check_nearly_flat: both in front.
+inline bool far_below(const Candidate& low, const Candidate& high, int num_points, double rounding) {
+  const int k = 2 * num_points - 6;
+  return high.cost - low.cost > std::max(far_below_statistic(k) * low.cost / k, rounding);
+}
+
+// A single-start method's converged result r on a nearly flat object (docs/math.md#sec-7-7): refines
+// the flip and the mirror of its pose, and the flip of the best pose behind the camera they reach
+// (the twins kAuto refines). When one of them, with every point in front, is far below r's J (the
+// same rule as kAuto's), r is a local minimum and no success: status kLocalMinimum, r's pose kept
+// (the method's), and the better pose as alternatives[0]. Otherwise r is unchanged.
+template <class View, class MomentsT>
+void check_nearly_flat(const View& c, const MomentsT& m, double tol, int max_iterations, PoseResult* r) {
+  if (r->status != Status::kOk || !nearly_flat(m)) return;
+  PerspectiveSystem sys;
+  if (!build_perspective_system(m, &sys)) return;
+  const Eigen::Matrix3d basis = plane_basis(m);
+  Search search;
+  search.best.R = r->R;
+  search.best.cost = sys.cost(r->R);
+  search.best.in_front = true;
+  search.best.converged = true;
+  const Candidate method_result = search.best;
+  refine_start(c, sys, flipped_rotation(r->R, basis), tol, max_iterations, true, true, &search);
+  refine_start(c, sys, mirrored_rotation(r->R, sys.centred_translation(r->R), basis), tol, max_iterations, true,
+               true, &search);
+  if (search.behind.R.allFinite())
+    refine_start(c, sys, flipped_rotation(search.behind.R, basis), tol, max_iterations, true, true, &search);
+  r->total_iterations += search.total_iterations;
+  if (search.best.in_front &&
+      far_below(search.best, method_result, m.num_effective, kRiseTol * sys.omega.trace())) {
+    r->status = Status::kLocalMinimum;
+    add_alternative(c, sys, search.best, r);
+  }
 }
 
 // The best candidate is a converged stationary point with every point in front, proven to be the
@@ -241,7 +316,7 @@ PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem&
     if (certified(first.best, sys)) return done(first);
   }
 
-  std::array<Eigen::Matrix3d, 2 * 5 + 1> starts;
+  std::array<Eigen::Matrix3d, kMaxSearchStarts> starts;
   int num_starts = 0;
   const int num_eigenvectors = m.num_effective >= 5 ? 3 : 5;
   const Eigen::SelfAdjointEigenSolver<Matrix9d> eig(sys.omega);
@@ -251,10 +326,39 @@ PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem&
     starts[num_starts++] = nearest_rotation(-A);
   }
   if (have_affine) starts[num_starts++] = affine.R;
+  // A nearly flat object: also the planar starts of its best-fitting plane (docs/math.md#sec-7-3).
+  const bool flat = nearly_flat(m);
+  PlanarSystem planar;
+  if (flat) {
+    planar = build_planar_system(m, sys);
+    for (const Eigen::Matrix3d& R : planar_perspective_rotations(planar, sys)) starts[num_starts++] = R;
+    std::array<Eigen::Matrix3d, 2> R_affine;
+    std::array<Eigen::Vector3d, 2> t_affine;
+    if (planar_affine_poses(affine_moments(m), planar.basis, &R_affine, &t_affine))
+      for (const Eigen::Matrix3d& R : R_affine) starts[num_starts++] = R;
+  }
   Search search;
   best_refined(c, sys, starts, num_starts, tol, max_iterations, true, &search);
   search.total_iterations += first.total_iterations;
   if (first.best.better_than(search.best, kRiseTol * sys.omega.trace())) search.best = first.best;
+  if (first.behind.cost < search.behind.cost) search.behind = first.behind;
+  if (flat) {
+    // The twins of the best candidates: the flip of the best one behind the camera (its image is
+    // nearly the same, every point in front) and the mirror of the best one.
+    if (search.behind.R.allFinite())
+      refine_start(c, sys, flipped_rotation(search.behind.R, planar.basis), tol, max_iterations, true, true,
+                   &search);
+    if (search.best.R.allFinite())
+      refine_start(c, sys, mirrored_rotation(search.best.R, sys.centred_translation(search.best.R), planar.basis),
+                   tol, max_iterations, true, true, &search);
+  }
+  if (search.best.in_front && search.behind.R.allFinite() &&
+      far_below(search.behind, search.best, m.num_effective, kRiseTol * sys.omega.trace())) {
+    // No success: the pose of least J, behind the camera, and the best one in front as its alternative.
+    PoseResult r = finish_candidate(c, sys, search.behind, Method::kAuto, search.total_iterations);
+    add_alternative(c, sys, search.best, &r);
+    return r;
+  }
   return done(search);
 }
 
@@ -332,13 +436,8 @@ PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSyste
       r = finish_candidate(c, sys, other, method, total);
       other = best;
     }
-    AlternativePose& alt = r.alternatives[r.num_alternatives++];
-    alt.R = other.R;
-    alt.t = sys.translation(other.R);
-    const PoseFit fit = evaluate_pose(c, alt.R, alt.t);
-    alt.cost = fit.cost;
-    alt.reprojection_rms = fit.reprojection_rms;
-    alt.in_front = fit.num_behind == 0;
+    add_alternative(c, sys, other, &r);
+    const AlternativePose& alt = r.alternatives[0];
     r.ambiguous = alt.in_front && alt.cost < ambiguous_cost_ratio(m.num_effective) * r.cost;
   }
   return r;
@@ -367,8 +466,10 @@ PoseResult solve_theorems(const View& c, const MomentsT& m, ObjectShape shape, c
   }
   if (method == Method::kAffine || method == Method::kPerspective) return finish(c, R, t, method, Status::kOk, 0);
   const RefineResult refined = refine_theorem6(sys, R, tol, options.max_iterations);
-  return finish(c, refined.R, sys.translation(refined.R), method,
-                refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
+  PoseResult r = finish(c, refined.R, sys.translation(refined.R), method,
+                        refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
+  check_nearly_flat(c, m, tol, options.max_iterations, &r);
+  return r;
 }
 
 }  // namespace detail
@@ -386,7 +487,9 @@ inline PoseResult solve(const Correspondences& c, const SolveOptions& options = 
     if (shape == ObjectShape::kPlanar) return detail::failed_result(method, Status::kPlanarUnsupported);
     const PoseResult r = lhm(c, options.tol > 0.0 ? options.tol : kDefaultLhmTol, options.max_iterations);
     if (!r.success() && r.status != Status::kNotConverged) return detail::failed_result(method, r.status);
-    return detail::finish(c, r.R, r.t, method, r.status, r.iterations);
+    PoseResult result = detail::finish(c, r.R, r.t, method, r.status, r.iterations);
+    detail::check_nearly_flat(c, m, kDefaultTheorem6Tol, options.max_iterations, &result);
+    return result;
   }
   return detail::solve_theorems(c, m, shape, options);
 }
