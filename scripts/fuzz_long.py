@@ -102,16 +102,16 @@ def main() -> int:
     print(f"machine: {machine()}")
     print(f"duration: {duration:.0f} s; calls: {total}; crashes: {crashes}; hangs: {hangs}; "
           f"failed: {sum(o == 'failed' for o in outcome.values())}\n")
-    print("| target | outcome | calls | returned | success | ValueError | TypeError | "
+    print("| target | outcome | calls | returned | success | ValueError | "
           "slowest call (s) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for name in TARGETS:
         s = stats.get(name)
         if s is None:
-            print(f"| {name} | {outcome.get(name, '?')} | | | | | | |")
+            print(f"| {name} | {outcome.get(name, '?')} | | | | | |")
             continue
         print(f"| {name} | {outcome[name]} | {s['calls']} | {s['returned']} | {s['success']} | "
-              f"{s['value_error']} | {s['type_error']} | {s['max_call_seconds']:.3g} |")
+              f"{s['value_error']} | {s['max_call_seconds']:.3g} |")
     for name, o in outcome.items():
         if o != "passed":
             print(f"\n{name}: {o}; its output ends with:\n")

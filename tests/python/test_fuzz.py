@@ -72,7 +72,7 @@ STATS: dict[str, dict[str, float]] = {}
 
 def _stats(name: str) -> dict[str, float]:
     return STATS.setdefault(name, {"calls": 0, "returned": 0, "success": 0, "value_error": 0,
-                                   "type_error": 0, "max_call_seconds": 0.0})
+                                   "max_call_seconds": 0.0})
 
 
 # ----------------------------------------------------------------------------------------------
