@@ -124,10 +124,14 @@ inline bool planar_affine_poses(const AffineMoments& m, const Eigen::Matrix3d& b
 }
 
 // sigma_3 < kNearlyFlat sigma_1 (the singular values of the centred object points, as in
-// classify_object): thin enough for kAuto to add the planar starts (docs/math.md#sec-7-3).
+// classify_object): thin enough for kAuto to add the planar starts (docs/math.md#sec-7-3). First a
+// test without the eigenvalues l1 <= l2 <= l3 of the scatter: l1 = det / (l2 l3) >= 4 det / tr^2
+// and l3 <= tr, so 4 det >= kNearlyFlat^2 tr^3 proves l1 >= kNearlyFlat^2 l3 (most solid objects).
 constexpr double kNearlyFlat = 0.1;
 template <int K>
 bool nearly_flat(const QMoments<K>& m) {
+  const double trace = m.scatter.trace();
+  if (4.0 * m.scatter.determinant() >= kNearlyFlat * kNearlyFlat * trace * trace * trace) return false;
   const Eigen::Vector3d lambda =
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m.scatter, Eigen::EigenvaluesOnly).eigenvalues();
   return lambda(0) < kNearlyFlat * kNearlyFlat * lambda(2);
