@@ -139,6 +139,17 @@ def _unit_bearings(pixels: np.ndarray, K: np.ndarray) -> np.ndarray:
     return b / np.linalg.norm(b, axis=1, keepdims=True)
 
 
+@pytest.fixture(scope="module")
+def bearing_references():
+    rng = np.random.default_rng(132)
+    out = []
+    for p, pixels, K, _ in SCENES:
+        b = _unit_bearings(pixels, K)
+        B = np.eye(3) - b[:, :, None] * b[:, None, :]
+        out.append(reference_cost(p, B, lambda X, b=b: (X * b).sum(axis=1), rng))
+    return out
+
+
 def _false_successes(successes, costs, references) -> list[str]:
     """The scenes whose success costs more than the reference allows."""
     bad = []
@@ -163,15 +174,10 @@ def test_solve_batch_success_is_never_above_the_global_minimum_in_front(pinhole_
     assert not bad, "\n".join(bad)
 
 
-def test_solve_bearings_success_is_never_above_the_global_minimum_in_front():
-    rng = np.random.default_rng(132)
-    results, references = [], []
-    for p, pixels, K, _ in SCENES:
-        b = _unit_bearings(pixels, K)
-        B = np.eye(3) - b[:, :, None] * b[:, None, :]
-        references.append(reference_cost(p, B, lambda X, b=b: (X * b).sum(axis=1), rng))
-        results.append(napose.solve_bearings(p, b))
-    bad = _false_successes([r.success for r in results], [r.cost for r in results], references)
+def test_solve_bearings_success_is_never_above_the_global_minimum_in_front(bearing_references):
+    results = [napose.solve_bearings(p, _unit_bearings(pixels, K)) for p, pixels, K, _ in SCENES]
+    bad = _false_successes([r.success for r in results], [r.cost for r in results],
+                           bearing_references)
     assert not bad, "\n".join(bad)
 
 
@@ -233,13 +239,9 @@ def test_single_start_success_is_never_far_above_the_global_minimum_in_front(
 
 
 @pytest.mark.parametrize("method", ("affine+iter", "perspective+iter"))
-def test_single_start_bearings_success_is_never_far_above_the_global_minimum_in_front(method):
-    rng = np.random.default_rng(132)
-    results, references = [], []
-    for p, pixels, K, _ in SCENES:
-        b = _unit_bearings(pixels, K)
-        B = np.eye(3) - b[:, :, None] * b[:, None, :]
-        references.append(reference_cost(p, B, lambda X, b=b: (X * b).sum(axis=1), rng))
-        results.append(napose.solve_bearings(p, b, method=method))
-    bad = _check_single_start(results, references)
+def test_single_start_bearings_success_is_never_far_above_the_global_minimum_in_front(
+        method, bearing_references):
+    results = [napose.solve_bearings(p, _unit_bearings(pixels, K), method=method)
+               for p, pixels, K, _ in SCENES]
+    bad = _check_single_start(results, bearing_references)
     assert not bad, "\n".join(bad)
