@@ -22,7 +22,7 @@ import napose
 from napose.cli import main
 from napose.reproduce import cli as reproduce_cli
 from napose.reproduce.calibration import TOL_GRID, calibrate
-from napose.reproduce.methods import PAPER_METHODS, PEER_METHODS
+from napose.reproduce.methods import PAPER_METHODS, PEER_METHODS, build_methods
 from napose.reproduce.protocol import Protocol, exp_so3, rotation_error_deg, scene
 from napose.reproduce.runner import make_pool, run_table
 
@@ -218,6 +218,33 @@ def test_calibration_matches_lhm_accuracy():
 # ---------------------------------------------------------------------------------------------
 # the command line: options, peers missing, figures, errors
 # ---------------------------------------------------------------------------------------------
+
+
+def _raise(error: Exception):
+    def call(*args, **kwargs):
+        raise error
+
+    return call
+
+
+def test_opencv_refusing_the_data_is_a_refused_trial(monkeypatch):
+    cv2 = pytest.importorskip("cv2")
+    trial = scene(Protocol(), 0, "I", 0)
+    monkeypatch.setattr(cv2, "solvePnP", _raise(cv2.error("the data")))
+    outcome = build_methods(["opencv-sqpnp"], 1e-6)["opencv-sqpnp"](trial.object_points, trial.image_points)
+    assert outcome.status == "refused" and "the data" in outcome.refusal
+
+
+@pytest.mark.parametrize(("method", "module", "function"), [
+    ("opencv-sqpnp", "cv2", "solvePnP"),
+    ("poselib", "poselib", "estimate_absolute_pose"),
+])
+def test_a_peer_raising_unexpectedly_is_an_error_of_the_command(monkeypatch, method, module, function):
+    peer = pytest.importorskip(module)
+    trial = scene(Protocol(), 0, "I", 0)
+    monkeypatch.setattr(peer, function, _raise(TypeError("an API that changed")))
+    with pytest.raises(TypeError, match="an API that changed"):
+        build_methods([method], 1e-6)[method](trial.object_points, trial.image_points)
 
 
 def test_without_peers(tmp_path, monkeypatch, capsys):

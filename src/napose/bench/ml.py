@@ -111,6 +111,12 @@ def _optional_module(name: str):
         return None
 
 
+def _cv2_error() -> type[Exception] | tuple[()]:
+    """OpenCV's exception type, or an empty tuple (an except clause that catches nothing)."""
+    cv2 = _optional_module("cv2")
+    return () if cv2 is None else cv2.error
+
+
 def _peers() -> dict:
     """The peers' pose functions f(p, pixels, start) -> (R, t) or None, by column name; a missing
     package leaves its columns out."""
@@ -158,10 +164,12 @@ def accuracy(config, trials: int, rng: np.random.Generator, peers: dict) -> dict
         poses = {"napose ml": (ml.R, ml.t) if ml.success else None,
                  "napose auto": (start.R, start.t) if start.success else None}
         for name, peer in peers.items():
+            # OpenCV's refusal of the data (cv2.error) fails the trial (counted); any other
+            # exception of a peer (an API that changed, say) is an error of the command.
             try:
                 poses[name] = peer(p, pixels, start) if start.success or name == "cv2 iterative" \
                     else None
-            except Exception:  # a peer that raises fails the trial (counted)
+            except _cv2_error():
                 poses[name] = None
         for column, name in enumerate(names):
             pose = poses[name]

@@ -115,9 +115,11 @@ def _opencv_method(flag_name: str) -> Method:
     K = np.eye(3)
 
     def solve(object_points: np.ndarray, image_points: np.ndarray) -> Outcome:
+        # cv2.error is OpenCV's refusal of the data (counted, with why); any other exception (an
+        # API that changed, say) is an error of the command, not a refused trial.
         try:
             ok, rvec, tvec = cv2.solvePnP(object_points, image_points, K, None, flags=flag)
-        except Exception as error:  # a peer that raises refuses the trial (counted, with why)
+        except cv2.error as error:
             return _refused(_error_reason(error))
         if not ok:
             return _refused("solvePnP returned false")
@@ -135,12 +137,11 @@ def _poselib_method() -> Method:
     camera = {"model": "PINHOLE", "width": 2, "height": 2, "params": [1.0, 1.0, 0.0, 0.0]}
 
     def solve(object_points: np.ndarray, image_points: np.ndarray) -> Outcome:
-        try:
-            pose, _info = poselib.estimate_absolute_pose(
-                image_points, object_points, camera, POSELIB_RANSAC, POSELIB_BUNDLE
-            )
-        except Exception as error:  # a peer that raises refuses the trial (counted, with why)
-            return _refused(_error_reason(error))
+        # PoseLib 2.x reports bad data in its result and raises on nothing else: an exception
+        # here (an API that changed, say) is an error of the command, not a refused trial.
+        pose, _info = poselib.estimate_absolute_pose(
+            image_points, object_points, camera, POSELIB_RANSAC, POSELIB_BUNDLE
+        )
         R = np.asarray(pose.R, dtype=np.float64)
         t = np.asarray(pose.t, dtype=np.float64).reshape(3)
         if not _finite_pose(R, t):
