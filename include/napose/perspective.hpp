@@ -11,7 +11,7 @@
 // The same holds for bearings (Q_i = w_i (I - b_i b_i^T), J = sum w_i ||(I - b_i b_i^T) X_i||^2),
 // in the working frame of their moments: R and t are then the pose in that frame.
 // Preconditions: sum Q_i invertible (the image points span more than one sight ray); for a unique
-// v, n >= 6 non-coplanar points (rank(Omega) <= min(9, 2n - 3), MATH.md).
+// v, n >= 6 non-coplanar points (rank(Omega) <= min(9, 2n - 3), docs/math.md#sec-4-4).
 #pragma once
 
 #include <array>

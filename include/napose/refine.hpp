@@ -3,9 +3,9 @@
 // At the estimate R_k, look for A = alpha I + hat(w) with the cost of A R_k (t eliminated) least:
 // vec(A R_k) = L(R_k) q, q = [w; alpha], L = [vec(hat(e1) R_k), vec(hat(e2) R_k), vec(hat(e3) R_k),
 // vec(R_k)], so the cost is q^T Omega_k q with Omega_k = L^T Omega L (4x4). This is the paper's
-// G^(k)T G^(k) with the corrected G of MATH.md (row block i = B_i [-hat(p_i) + E, p_i + C]); it is
-// the same minimization because t is free: rotating about the centroid or about the camera centre
-// changes only t. q = the eigenvector of Omega_k's smallest eigenvalue with alpha > 0;
+// G^(k)T G^(k) with the corrected G of docs/math.md#sec-5-4 (row block i = B_i [-hat(p_i) + E,
+// p_i + C]); it is the same minimization because t is free: rotating about the centroid or about
+// the camera centre changes only t. q = the eigenvector of Omega_k's smallest eigenvalue with alpha > 0;
 // R_{k+1} = (the rotation about w/|w| by atan2(|w|, alpha)) R_k (Lemma 1 without an SVD);
 // t_{k+1} = t(R_{k+1}) of (13). Stop when |w| / alpha < tol; a run that stops after its first update
 // counts 1 iteration. Each step is O(1) in n: the points enter only through Omega.

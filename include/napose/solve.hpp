@@ -4,10 +4,10 @@
 // Methods (pose.hpp): the paper's four columns exactly as printed (Theorem 4, Theorem 5 with a
 // single eigenvector, each optionally followed by Theorem 6), Lu-Hager-Mjolsness, and kAuto.
 // kAuto removes Theorem 5's weakness on distant, affine-like scenes, where Omega's smallest
-// eigenvalues nearly coincide and the smallest eigenvector is a mixture (MATH.md): it projects the
-// eigenvectors of the smallest eigenvalues of Omega with both signs, and the Theorem 4 start, refines
-// each with Theorem 6, and keeps the best: a candidate with every point in front of the camera
-// first (J is blind to the sign of depth), then the least J. When no candidate has every point in
+// eigenvalues nearly coincide and the smallest eigenvector is a mixture (docs/math.md#sec-7-1): it
+// projects the eigenvectors of the smallest eigenvalues of Omega with both signs, and the Theorem 4
+// start, refines each with Theorem 6, and keeps the best: a candidate with every point in front of
+// the camera first (J is blind to the sign of depth), then the least J. When no candidate has every point in
 // front (the data then fit no physical pinhole pose), the least J wins and the status says
 // kBehindCamera, as it does when a candidate behind the camera fits far better than the best in
 // front (far_below; the one in front is then the alternative). Nearly flat objects also get the
