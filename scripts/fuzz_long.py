@@ -35,8 +35,10 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return (f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores ({model}), "
-            f"Python {platform.python_version()}")
+    return (
+        f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores ({model}), "
+        f"Python {platform.python_version()}"
+    )
 
 
 def main() -> int:
@@ -44,9 +46,15 @@ def main() -> int:
     parser.add_argument("--examples", type=int, default=20000, help="examples per target")
     parser.add_argument("--seed", type=int, default=0, help="hypothesis seed")
     parser.add_argument("--jobs", type=int, default=2, help="targets fuzzed at the same time")
-    parser.add_argument("--timeout", type=float, default=3 * 3600.0, help="limit of the whole run, s")
-    parser.add_argument("--hang-seconds", type=float, default=10.0,
-                        help="a single call slower than this counts as a hang")
+    parser.add_argument(
+        "--timeout", type=float, default=3 * 3600.0, help="limit of the whole run, s"
+    )
+    parser.add_argument(
+        "--hang-seconds",
+        type=float,
+        default=10.0,
+        help="a single call slower than this counts as a hang",
+    )
     args = parser.parse_args()
 
     start = time.perf_counter()
@@ -61,13 +69,28 @@ def main() -> int:
                 name = pending.pop(0)
                 report = pathlib.Path(tmp) / f"{name}.json"
                 log = open(pathlib.Path(tmp) / f"{name}.log", "w+")
-                env = dict(os.environ, NAPOSE_FUZZ_EXAMPLES=str(args.examples),
-                           NAPOSE_FUZZ_SEED=str(args.seed), NAPOSE_FUZZ_REPORT=str(report))
-                command = [sys.executable, "-m", "pytest",
-                           f"tests/python/test_fuzz.py::test_fuzz[{name}]", "-q",
-                           "-p", "no:cacheprovider"]
-                running[name] = (subprocess.Popen(command, cwd=ROOT, env=env, stdout=log,
-                                                  stderr=subprocess.STDOUT), report, log)
+                env = dict(
+                    os.environ,
+                    NAPOSE_FUZZ_EXAMPLES=str(args.examples),
+                    NAPOSE_FUZZ_SEED=str(args.seed),
+                    NAPOSE_FUZZ_REPORT=str(report),
+                )
+                command = [
+                    sys.executable,
+                    "-m",
+                    "pytest",
+                    f"tests/python/test_fuzz.py::test_fuzz[{name}]",
+                    "-q",
+                    "-p",
+                    "no:cacheprovider",
+                ]
+                running[name] = (
+                    subprocess.Popen(
+                        command, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT
+                    ),
+                    report,
+                    log,
+                )
             time.sleep(1.0)
             over = time.perf_counter() - start > args.timeout
             for name, (child, report, log) in list(running.items()):
@@ -97,21 +120,26 @@ def main() -> int:
     crashes = sum(o.startswith("crash") for o in outcome.values())
     hangs = sum(o.startswith("hang") for o in outcome.values()) + len(slow)
     total = sum(int(s["calls"]) for s in stats.values())
-    print(f"command: scripts/fuzz_long.py --examples {args.examples} --seed {args.seed} "
-          f"--jobs {args.jobs}")
+    print(
+        f"command: scripts/fuzz_long.py --examples {args.examples} --seed {args.seed} "
+        f"--jobs {args.jobs}"
+    )
     print(f"machine: {machine()}")
-    print(f"duration: {duration:.0f} s; calls: {total}; crashes: {crashes}; hangs: {hangs}; "
-          f"failed: {sum(o == 'failed' for o in outcome.values())}\n")
-    print("| target | outcome | calls | returned | success | ValueError | "
-          "slowest call (s) |")
+    print(
+        f"duration: {duration:.0f} s; calls: {total}; crashes: {crashes}; hangs: {hangs}; "
+        f"failed: {sum(o == 'failed' for o in outcome.values())}\n"
+    )
+    print("| target | outcome | calls | returned | success | ValueError | slowest call (s) |")
     print("|---|---|---|---|---|---|---|")
     for name in TARGETS:
         s = stats.get(name)
         if s is None:
             print(f"| {name} | {outcome.get(name, '?')} | | | | | |")
             continue
-        print(f"| {name} | {outcome[name]} | {s['calls']} | {s['returned']} | {s['success']} | "
-              f"{s['value_error']} | {s['max_call_seconds']:.3g} |")
+        print(
+            f"| {name} | {outcome[name]} | {s['calls']} | {s['returned']} | {s['success']} | "
+            f"{s['value_error']} | {s['max_call_seconds']:.3g} |"
+        )
     for name, o in outcome.items():
         if o != "passed":
             print(f"\n{name}: {o}; its output ends with:\n")

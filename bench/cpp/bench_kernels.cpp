@@ -1,20 +1,21 @@
 // bench_kernels: times napose's kernels and whole solves in C++, without Python.
 //
-// For n in 6, 10, 20, 50, 100, 1000, 10000 points (Gaussian object points, sigma 1, 6 units in front
-// of a camera with f = 800 px, 1 px of image noise; a non-planar and a planar object), the median
-// over repeated batches of: the moments pass (accumulate_moments, the Omega accumulation per point),
-// Omega from the moments, the 9x9 eigen-decomposition of Omega, one Theorem 6 update, and whole
-// solves with auto, perspective+iter, affine+iter and lhm, in CPU time of the thread (POSIX
-// CLOCK_THREAD_CPUTIME_ID: on a shared machine, time descheduled is not counted). Prints a table and, with --json FILE,
-// writes the figures. A benchmark, not a test: nothing here passes or fails.
+// For n in 6, 10, 20, 50, 100, 1000, 10000 points (Gaussian object points, sigma 1, 6 units in
+// front of a camera with f = 800 px, 1 px of image noise; a non-planar and a planar object), the
+// median over repeated batches of: the moments pass (accumulate_moments, the Omega accumulation per
+// point), Omega from the moments, the 9x9 eigen-decomposition of Omega, one Theorem 6 update, and
+// whole solves with auto, perspective+iter, affine+iter and lhm, in CPU time of the thread (POSIX
+// CLOCK_THREAD_CPUTIME_ID: on a shared machine, time descheduled is not counted). Prints a table
+// and, with --json FILE, writes the figures. A benchmark, not a test: nothing here passes or fails.
 //
 // Usage: bench_kernels [--json FILE] [--quick] [--only TEXT]
 //   --quick: fewer and shorter batches; --only: time only the rows whose label
-//   "<kernel> <general|planar> n=<n>" contains TEXT (for a profiler, e.g. --only "solve auto general n=10").
+//   "<kernel> <general|planar> n=<n>" contains TEXT (for a profiler, e.g. --only "solve auto
+//   general n=10").
 #include <algorithm>
-#include <ctime>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -139,12 +140,16 @@ int main(int argc, char** argv) {
       napose::build_perspective_system(m, &sys);
       if (!planar) {
         add("moments (Omega accumulation)", [&] { keep(napose::accumulate_moments(c)); }, no_error);
-        add("Omega from the moments", [&] {
+        add(
+            "Omega from the moments",
+            [&] {
               napose::PerspectiveSystem out;
               keep(napose::build_perspective_system(m, &out));
               keep(out);
-            }, no_error);
-        add("9x9 eigen (SelfAdjointEigenSolver)",
+            },
+            no_error);
+        add(
+            "9x9 eigen (SelfAdjointEigenSolver)",
             [&] { keep(Eigen::SelfAdjointEigenSolver<napose::Matrix9d>(sys.omega)); }, no_error);
         add("Theorem 6 update", [&] { keep(napose::theorem6_update(sys.omega, s.R)); }, no_error);
       }
@@ -153,7 +158,9 @@ int main(int argc, char** argv) {
         if (planar && method == napose::Method::kLhm) continue;
         napose::SolveOptions options;
         options.method = method;
-        add(std::string("solve ") + napose::to_string(method), [&] { keep(napose::solve(c, options)); },
+        add(
+            std::string("solve ") + napose::to_string(method),
+            [&] { keep(napose::solve(c, options)); },
             [&] { return napose_test::rotation_error(napose::solve(c, options).R, s.R); });
       }
       std::fprintf(stderr, "bench_kernels: %s n = %d done\n", shape, n);
@@ -163,8 +170,8 @@ int main(int argc, char** argv) {
   std::printf("%-36s %-8s %6s %12s %12s %14s\n", "kernel", "object", "n", "median us", "ns / point",
               "rot. error deg");
   for (const Row& r : rows) {
-    std::printf("%-36s %-8s %6d %12.3f %12.2f", r.name.c_str(), r.planar ? "planar" : "general", r.n,
-                r.ns * 1e-3, r.ns / r.n);
+    std::printf("%-36s %-8s %6d %12.3f %12.2f", r.name.c_str(), r.planar ? "planar" : "general",
+                r.n, r.ns * 1e-3, r.ns / r.n);
     if (r.rotation_error_rad == r.rotation_error_rad)
       std::printf(" %14.4f\n", r.rotation_error_rad * 180.0 / M_PI);
     else
@@ -179,8 +186,8 @@ int main(int argc, char** argv) {
     std::fprintf(f, "[\n");
     for (size_t i = 0; i < rows.size(); ++i) {
       const Row& r = rows[i];
-      std::fprintf(f, "  {\"kernel\": \"%s\", \"object\": \"%s\", \"n\": %d, \"median_ns\": %.1f", r.name.c_str(),
-                   r.planar ? "planar" : "general", r.n, r.ns);
+      std::fprintf(f, "  {\"kernel\": \"%s\", \"object\": \"%s\", \"n\": %d, \"median_ns\": %.1f",
+                   r.name.c_str(), r.planar ? "planar" : "general", r.n, r.ns);
       if (r.rotation_error_rad == r.rotation_error_rad)
         std::fprintf(f, ", \"rotation_error_rad\": %.6g", r.rotation_error_rad);
       std::fprintf(f, "}%s\n", i + 1 < rows.size() ? "," : "");

@@ -57,7 +57,8 @@ struct Outcome {
 
 Problem random_problem(Rng& rng) {
   Problem p;
-  const int n = static_cast<int>(std::lround(std::exp(uniform(rng, std::log(4.0), std::log(200.0)))));
+  const int n =
+      static_cast<int>(std::lround(std::exp(uniform(rng, std::log(4.0), std::log(200.0)))));
   p.planar = uniform(rng, 0.0, 1.0) < 1.0 / 3.0;
   p.depth = std::exp(uniform(rng, std::log(2.0), std::log(1000.0)));
   const double focal[3] = {200.0, 800.0, 5000.0};
@@ -65,7 +66,8 @@ Problem random_problem(Rng& rng) {
   p.noise_px = uniform(rng, 0.0, 1.0) < 0.1 ? 0.0 : uniform(rng, 0.0, 5.0);
   const bool bearings = uniform(rng, 0.0, 1.0) < 0.2;
   for (;;) {
-    const Eigen::Vector3d t(uniform(rng, -0.3, 0.3) * p.depth, uniform(rng, -0.3, 0.3) * p.depth, p.depth);
+    const Eigen::Vector3d t(uniform(rng, -0.3, 0.3) * p.depth, uniform(rng, -0.3, 0.3) * p.depth,
+                            p.depth);
     Scene s = napose_test::random_scene(rng, n, t);
     if (p.planar)
       for (int i = 0; i < n; ++i) s.object[3 * i + 2] = 0.0;
@@ -74,7 +76,8 @@ Problem random_problem(Rng& rng) {
     K << p.focal_px, 0.0, 320.0, 0.0, p.focal_px, 240.0, 0.0, 0.0, 1.0;
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector3d X = s.camera_point(i);
-      s.set_d(i, Eigen::Vector2d(p.focal_px * X.x() / X.z() + 320.0, p.focal_px * X.y() / X.z() + 240.0));
+      s.set_d(i, Eigen::Vector2d(p.focal_px * X.x() / X.z() + 320.0,
+                                 p.focal_px * X.y() / X.z() + 240.0));
     }
     s.add_image_noise(rng, p.noise_px);
     s.normalization = napose::CameraNormalization::from_intrinsics(K);
@@ -164,7 +167,8 @@ int main(int argc, char** argv) {
     }
     Outcome then;
     if (std::fread(&then, sizeof then, 1, f) != 1) {
-      std::fprintf(stderr, "compare_auto: %s has fewer than %ld problems\n", against_path, num_problems);
+      std::fprintf(stderr, "compare_auto: %s has fewer than %ld problems\n", against_path,
+                   num_problems);
       return 1;
     }
     status_changed += now.status != then.status;
@@ -175,30 +179,34 @@ int main(int argc, char** argv) {
     // Beyond J's rounding floor: with each residual of J moved by rounding of up to
     // eps = 1e-14 (distance + 1), J moves by up to (sqrt(J) + sqrt(n) eps)^2 - J.
     const double eps = 1e-14 * (p.depth + 1.0);
-    const double floor = std::pow(std::sqrt(then.cost) + std::sqrt(p.scene.n()) * eps, 2) - then.cost;
+    const double floor =
+        std::pow(std::sqrt(then.cost) + std::sqrt(p.scene.n()) * eps, 2) - then.cost;
     const double rel = (now.cost - then.cost - floor) / std::max(then.cost, 1e-300);
     lower += then.cost - now.cost - floor > 1e-9 * then.cost;
     if (rel > 1e-9 || dR > 1e-6 || now.status != then.status || now.ambiguous != then.ambiguous) {
       exceed += rel > 1e-9;
       worst.push_back({rel, dR, k, p, now, then});
-      std::sort(worst.begin(), worst.end(), [](const Worst& a, const Worst& b) { return a.rel > b.rel; });
+      std::sort(worst.begin(), worst.end(),
+                [](const Worst& a, const Worst& b) { return a.rel > b.rel; });
       if (worst.size() > 20) worst.pop_back();
     }
   }
   std::fclose(f);
-  std::printf("problems: %ld, CPU time of the solves: %.3f s (%.2f us per solve)\n", num_problems, solve_seconds,
-              1e6 * solve_seconds / num_problems);
+  std::printf("problems: %ld, CPU time of the solves: %.3f s (%.2f us per solve)\n", num_problems,
+              solve_seconds, 1e6 * solve_seconds / num_problems);
   if (write_path) return 0;
   std::printf("cost above the other build's by > 1e-9 relative: %ld\n", exceed);
   std::printf("cost below the other build's by > 1e-9 relative: %ld\n", lower);
   std::printf("rotation changed by > 1e-6 (largest entry): %ld\n", rotation_changed);
   std::printf("status changed: %ld, ambiguous changed: %ld\n", status_changed, ambiguous_changed);
   for (const Worst& w : worst)
-    std::printf("  #%ld rel %.3g dR %.2g (cost %.6g vs %.6g) status %d vs %d ambiguous %d vs %d: n %d %s%s depth %.4g "
-                "f %.0f px noise %.3g px\n",
-                w.index, w.rel, w.dR, w.now.cost, w.then.cost, w.now.status, w.then.status, w.now.ambiguous,
-                w.then.ambiguous, w.problem.scene.n(), w.problem.planar ? "planar" : "general",
-                w.problem.bearings.empty() ? "" : " bearings", w.problem.depth, w.problem.focal_px,
-                w.problem.noise_px);
+    std::printf(
+        "  #%ld rel %.3g dR %.2g (cost %.6g vs %.6g) status %d vs %d ambiguous %d vs %d: n %d %s%s "
+        "depth %.4g "
+        "f %.0f px noise %.3g px\n",
+        w.index, w.rel, w.dR, w.now.cost, w.then.cost, w.now.status, w.then.status, w.now.ambiguous,
+        w.then.ambiguous, w.problem.scene.n(), w.problem.planar ? "planar" : "general",
+        w.problem.bearings.empty() ? "" : " bearings", w.problem.depth, w.problem.focal_px,
+        w.problem.noise_px);
   return 0;
 }

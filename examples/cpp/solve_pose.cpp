@@ -2,8 +2,8 @@
 // installed CMake package (find_package(napose), target napose::napose).
 //
 // The points are a fixed set in the world frame; their pixels are made in this program from a
-// known pose cam_from_world (X_cam = R p + t) and intrinsics K. napose solves the pose back from the
-// pixels; the program prints it and its error against the known pose, and exits with status 1
+// known pose cam_from_world (X_cam = R p + t) and intrinsics K. napose solves the pose back from
+// the pixels; the program prints it and its error against the known pose, and exits with status 1
 // when the error is not at the level of rounding (noise-free data: every method of napose but the
 // closed forms on their own is exact).
 #include <cmath>
@@ -17,9 +17,9 @@
 int main() {
   constexpr int n = 8;
   // Object points in the world frame (metres), not coplanar.
-  const double object_points[n * 3] = {
-      -0.5, -0.4, 0.1,  0.6, -0.3, -0.2, 0.4, 0.5,  0.3,  -0.3, 0.6, -0.1,
-      0.1,  0.0,  0.5,  -0.6, 0.1, -0.4, 0.2, -0.6, -0.5, 0.5,  0.2, 0.0};
+  const double object_points[n * 3] = {-0.5, -0.4, 0.1, 0.6,  -0.3, -0.2, 0.4, 0.5,
+                                       0.3,  -0.3, 0.6, -0.1, 0.1,  0.0,  0.5, -0.6,
+                                       0.1,  -0.4, 0.2, -0.6, -0.5, 0.5,  0.2, 0.0};
 
   // The known pose: a rotation of 0.4 rad about (1, 2, 3), the object 5 m in front of the camera.
   const Eigen::Matrix3d R_true =
@@ -31,7 +31,8 @@ int main() {
   // Their pixels: u = K X_cam / z_cam.
   double pixels[n * 2];
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d X = R_true * Eigen::Map<const Eigen::Vector3d>(object_points + 3 * i) + t_true;
+    const Eigen::Vector3d X =
+        R_true * Eigen::Map<const Eigen::Vector3d>(object_points + 3 * i) + t_true;
     const Eigen::Vector3d u = K * (X / X.z());
     pixels[2 * i] = u.x();
     pixels[2 * i + 1] = u.y();

@@ -4,16 +4,17 @@
 //   A = D~ P~^+ = (sum w_i d~_i p~_i^T)(sum w_i p~_i p~_i^T)^-1   (2x3),  A = U [S0 0] V^T,
 //   P2 R = U V1^T = [x^T; y^T],  R = [x^T; y^T; (x cross y)^T],  s = (s1 + s2) / 2,
 //   t_z = 1 / s,  P2 t = d_avg / s - P2 R p_avg                                         (12)
-// (as in (2), t_z is the depth of the object's origin, not of its centroid), with p~_i = p_i - p_avg, d~_i = d_i - d_avg (weighted centroids). Both sums come from the
-// moments (moments.hpp): sum w p~ p~^T = S2[0], sum w d~ p~^T = [m1[1]^T; m1[2]^T] (p~ centred).
-// Exact on data from the affine camera (2). Preconditions: rank(P~) = 3 (non-coplanar points) and
-// A of rank 2.
+// (as in (2), t_z is the depth of the object's origin, not of its centroid), with p~_i = p_i -
+// p_avg, d~_i = d_i - d_avg (weighted centroids). Both sums come from the moments (moments.hpp):
+// sum w p~ p~^T = S2[0], sum w d~ p~^T = [m1[1]^T; m1[2]^T] (p~ centred). Exact on data from the
+// affine camera (2). Preconditions: rank(P~) = 3 (non-coplanar points) and A of rank 2.
 //
 // Bearings: Theorem 4 on their gnomonic image d_i = (bx / bz, by / bz) in the working frame of the
-// moments (z along the principal axis of the bearings), with the weights w_i bz^2, so that every sum
-// is one of the bearing moments: sum w bz^2 = (m0[0] + m0[1] - m0[2]) / 2, likewise for S2 and m1,
-// and sum w bz^2 d p~^T = -[m1[4]^T; m1[5]^T]. A start for Theorem 6, like the pinhole one; points far
-// from the axis weigh little, and a point behind the image plane (bz < 0) enters at its antipode.
+// moments (z along the principal axis of the bearings), with the weights w_i bz^2, so that every
+// sum is one of the bearing moments: sum w bz^2 = (m0[0] + m0[1] - m0[2]) / 2, likewise for S2 and
+// m1, and sum w bz^2 d p~^T = -[m1[4]^T; m1[5]^T]. A start for Theorem 6, like the pinhole one;
+// points far from the axis weigh little, and a point behind the image plane (bz < 0) enters at its
+// antipode.
 #pragma once
 
 #include <Eigen/Core>
@@ -66,7 +67,8 @@ inline bool affine_pose(const AffineMoments& m, AffinePose* out) {
   if (lu.rank() < 3) return false;
   const Eigen::Matrix<double, 2, 3> A = m.DP * lu.inverse();
   if (!A.allFinite()) return false;  // Eigen's SVD leaves its results uninitialized on such input
-  const Eigen::JacobiSVD<Eigen::Matrix<double, 2, 3>> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::JacobiSVD<Eigen::Matrix<double, 2, 3>> svd(
+      A, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector2d sigma = svd.singularValues();
   if (!sigma.allFinite() || !(sigma(1) > 1e-12 * sigma(0))) return false;
   const Eigen::Matrix<double, 2, 3> P2R = svd.matrixU() * svd.matrixV().leftCols<2>().transpose();

@@ -495,16 +495,15 @@ inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X) {
     case Camera::Model::kPinhole: return X_cam(2) > 0.0;
     case Camera::Model::kRadialTangential:
       return X_cam(2) > 0.0 && camera_detail::radtan_in_range(c, X_cam.head<2>() / X_cam(2));
-    case Camera::Model::kFisheye:
-      return std::atan2(X_cam.head<2>().norm(), X_cam(2)) < c.max_theta;
+    case Camera::Model::kFisheye: return std::atan2(X_cam.head<2>().norm(), X_cam(2)) < c.max_theta;
   }
   return false;
 }
 
 // The pixel (u, v) of the camera-frame point X_cam (any length unit: the pixel depends on its
-// direction only) and d pixel / d X_cam (2x3, pixels per unit of X_cam), by the equations at the top
-// of this file. X_cam is first scaled by a power of two (unit_scaled(): exact), so that points of
-// any finite magnitude project (1e-310 or 1e300 as well as 1), and the Jacobian scaled back.
+// direction only) and d pixel / d X_cam (2x3, pixels per unit of X_cam), by the equations at the
+// top of this file. X_cam is first scaled by a power of two (unit_scaled(): exact), so that points
+// of any finite magnitude project (1e-310 or 1e300 as well as 1), and the Jacobian scaled back.
 // Preconditions: c built by make_camera(); X_cam in the valid range (in_valid_range(); elsewhere
 // the value is meaningless). No checks, no exceptions.
 inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vector3d& X,
@@ -530,7 +529,8 @@ inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vecto
       if (jacobian) d_distorted = d_normalized;
     }
   }
-  if (jacobian) *jacobian = (c.K2() * d_distorted).unaryExpr([e](double v) { return std::ldexp(v, -e); });
+  if (jacobian)
+    *jacobian = (c.K2() * d_distorted).unaryExpr([e](double v) { return std::ldexp(v, -e); });
   return Eigen::Vector2d(c.fx * distorted(0) + c.skew * distorted(1) + c.cx,
                          c.fy * distorted(1) + c.cy);
 }
@@ -543,8 +543,8 @@ inline Eigen::Vector2d project(const Camera& c, const Eigen::Vector3d& X_cam) {
 namespace camera_detail {
 
 // unproject() (below) but for its last check.
-inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel, Eigen::Vector3d* bearing,
-                              const UnprojectOptions& options) {
+inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
+                              Eigen::Vector3d* bearing, const UnprojectOptions& options) {
   constexpr double kRoundoff = 4.0 * std::numeric_limits<double>::epsilon();
   bearing->setConstant(std::numeric_limits<double>::quiet_NaN());
   if (!pixel.allFinite()) return UnprojectStatus::kOutOfRange;
@@ -583,10 +583,9 @@ inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel, Eig
         const Eigen::Matrix2d Js = J / scale;
         const double det = camera_detail::determinant(Js);
         if (!(det > 0.0)) return UnprojectStatus::kOutOfRange;
-        const Eigen::Vector2d step =
-            -Eigen::Vector2d(Js(1, 1) * error(0) - Js(0, 1) * error(1),
-                             -Js(1, 0) * error(0) + Js(0, 0) * error(1)) /
-            det / scale;
+        const Eigen::Vector2d step = -Eigen::Vector2d(Js(1, 1) * error(0) - Js(0, 1) * error(1),
+                                                      -Js(1, 0) * error(0) + Js(0, 0) * error(1)) /
+                                     det / scale;
         // Converged: the residual meets the tolerance, or (far outside any image, where the
         // pixel's own rounding exceeds it) the Newton step is below the rounding of x.
         if (residual <= options.tol_px || step.norm() <= kRoundoff * x.norm()) {
@@ -717,11 +716,12 @@ struct UnprojectFailure {
 // jacobians is not null, d pixel / d X_cam of project() at each bearing (row-major n x 6, one 2x3
 // block per point). Stops at the first pixel unproject() refuses (rows from it on are not written).
 // Allocates nothing.
-inline UnprojectFailure unproject_rows(const Camera& c, const double* pixels, int n, double* bearings,
-                                       double* jacobians = nullptr) {
+inline UnprojectFailure unproject_rows(const Camera& c, const double* pixels, int n,
+                                       double* bearings, double* jacobians = nullptr) {
   for (int i = 0; i < n; ++i) {
     Eigen::Vector3d b;
-    const UnprojectStatus status = unproject(c, Eigen::Map<const Eigen::Vector2d>(pixels + 2 * i), &b);
+    const UnprojectStatus status =
+        unproject(c, Eigen::Map<const Eigen::Vector2d>(pixels + 2 * i), &b);
     if (status != UnprojectStatus::kOk) return UnprojectFailure{i, status};
     Eigen::Map<Eigen::Vector3d>(bearings + 3 * i) = b;
     if (jacobians != nullptr) {
@@ -734,7 +734,8 @@ inline UnprojectFailure unproject_rows(const Camera& c, const double* pixels, in
 }
 
 // sqrt(sum w_i |project(camera, R p_i + t) - u_i|^2 / sum w_i) over the points of positive weight,
-// with the pixels u_i in c.image_points; infinite when such a point leaves the camera's valid range.
+// with the pixels u_i in c.image_points; infinite when such a point leaves the camera's valid
+// range.
 inline double camera_reprojection_rms(const Camera& camera, const Correspondences& c,
                                       const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
   double sum_w = 0.0, sum_sq = 0.0;

@@ -26,8 +26,9 @@
 // shows A >= 0 only when A v_f = 0; with a residual r = A v_f it shows, for every R in O(3) with
 // vec(R) = alpha v_f + u (u orthogonal to v_f, |alpha| <= 1), J(R) - J(R_f) >= mu |u|^2 - 2 |u| |r|
 // (mu the least eigenvalue of A on the complement of v_f): no rotation beyond |u| = 2 |r| / mu of
-// R_f costs less, and none costs less than J(R_f) - |r|^2 / mu. A non-stationary R_f near the global
-// minimum (the true pose of noisy data, say) may therefore pass: it lies in that minimum's basin.
+// R_f costs less, and none costs less than J(R_f) - |r|^2 / mu. A non-stationary R_f near the
+// global minimum (the true pose of noisy data, say) may therefore pass: it lies in that minimum's
+// basin.
 //
 // Nothing is allocated; the checks cost a 9x9 (6x6) Cholesky factorization.
 #pragma once
@@ -48,7 +49,8 @@ bool positive_semidefinite_with_null_vector(const Eigen::Matrix<double, N, N>& A
                                             const Eigen::Matrix<double, N, 1>& v) {
   const double trace = omega.trace();
   if (!(trace > 0.0) || !A.allFinite()) return false;
-  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(A + (trace / v.squaredNorm()) * v * v.transpose());
+  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(A +
+                                                    (trace / v.squaredNorm()) * v * v.transpose());
   return llt.info() == Eigen::Success;
 }
 
@@ -68,7 +70,8 @@ inline bool certified_global_minimum(const Matrix9d& omega, const Eigen::Matrix3
 
 // Planar: true when M (3x2, the first two columns of R in the plane frame, M = R [e1 e2]) is proven
 // to minimize J = c^T omega c (c: the rows of M stacked) over every M with orthonormal columns.
-inline bool certified_global_minimum(const Eigen::Matrix<double, 6, 6>& omega, const Eigen::Matrix<double, 3, 2>& M) {
+inline bool certified_global_minimum(const Eigen::Matrix<double, 6, 6>& omega,
+                                     const Eigen::Matrix<double, 3, 2>& M) {
   Eigen::Matrix<double, 6, 1> c;
   c << M.row(0).transpose(), M.row(1).transpose(), M.row(2).transpose();
   const Eigen::Matrix<double, 6, 1> y = omega * c;

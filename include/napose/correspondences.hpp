@@ -1,6 +1,6 @@
 // napose/correspondences.hpp: non-owning views of n correspondences: object points with their image
-// points (pinhole camera; with the map from pixels to normalized image coordinates), or object points
-// with their bearing vectors (any central camera: fisheye, omnidirectional).
+// points (pinhole camera; with the map from pixels to normalized image coordinates), or object
+// points with their bearing vectors (any central camera: fisheye, omnidirectional).
 //
 // Frames and units: object points p_i are in the world (object) frame, in any length unit; image
 // points are either normalized coordinates d_i = (x/z, y/z) of the camera frame (f = 1), or pixels
@@ -19,7 +19,8 @@
 
 namespace napose {
 
-// Pixels -> normalized coordinates: d = A [u; v] + b, the top two rows of K^-1 (K upper triangular).
+// Pixels -> normalized coordinates: d = A [u; v] + b, the top two rows of K^-1 (K upper
+// triangular).
 struct CameraNormalization {
   Eigen::Matrix2d A = Eigen::Matrix2d::Identity();
   Eigen::Vector2d b = Eigen::Vector2d::Zero();
@@ -43,8 +44,9 @@ struct CameraNormalization {
 
 struct Correspondences {
   const double* object_points = nullptr;  // n x 3, row-major
-  const double* image_points = nullptr;   // n x 2, row-major (pixels or normalized, see normalization)
-  const double* weights = nullptr;        // n, or nullptr for w_i = 1
+  const double* image_points =
+      nullptr;                      // n x 2, row-major (pixels or normalized, see normalization)
+  const double* weights = nullptr;  // n, or nullptr for w_i = 1
   int n = 0;
   CameraNormalization normalization;
 

@@ -1,12 +1,12 @@
 // napose/cost.hpp: what a pose makes of the data, point by point: the cost J that the solvers
 // minimize, the reprojection error, and which points lie in front of the camera.
 //
-// Pinhole (Correspondences): J of (4), J = sum w_i || P2 X_i - z_i d_i ||^2 (normalized, f = 1); the
-// reprojection error is that of the image points (pixels when a K was given); a point is in front
-// when its depth z_i > 0.
-// Bearings (BearingCorrespondences): J = sum w_i || (I - b_i b_i^T) X_i ||^2 = sum w_i |b_i x X_i|^2,
-// the object-space error (units of the object points squared); the reprojection error of a point is
-// the angle between b_i and X_i in radians; a point is in front when b_i . X_i > 0.
+// Pinhole (Correspondences): J of (4), J = sum w_i || P2 X_i - z_i d_i ||^2 (normalized, f = 1);
+// the reprojection error is that of the image points (pixels when a K was given); a point is in
+// front when its depth z_i > 0. Bearings (BearingCorrespondences): J = sum w_i || (I - b_i b_i^T)
+// X_i ||^2 = sum w_i |b_i x X_i|^2, the object-space error (units of the object points squared);
+// the reprojection error of a point is the angle between b_i and X_i in radians; a point is in
+// front when b_i . X_i > 0.
 #pragma once
 
 #include <cmath>
@@ -19,16 +19,17 @@
 namespace napose {
 
 struct PoseFit {
-  double cost = 0.0;              // J (see above)
-  // Pinhole: sqrt(sum w_i |K2 (P2 X_i / z_i - d_i)|^2 / sum w_i), pixels with K; infinite when a point
-  // is behind. Bearings: sqrt(sum w_i angle_i^2 / sum w_i), radians, over every point.
+  double cost = 0.0;  // J (see above)
+  // Pinhole: sqrt(sum w_i |K2 (P2 X_i / z_i - d_i)|^2 / sum w_i), pixels with K; infinite when a
+  // point is behind. Bearings: sqrt(sum w_i angle_i^2 / sum w_i), radians, over every point.
   double reprojection_rms = 0.0;
-  int num_behind = 0;             // points of positive weight not in front (see above)
+  int num_behind = 0;  // points of positive weight not in front (see above)
 };
 
 // One pass over the points at X_i = R p_i + t, the weights scaled by weight_scale() while summed
 // (correspondences.hpp): the cost is that of the weights given.
-inline PoseFit evaluate_pose(const Correspondences& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+inline PoseFit evaluate_pose(const Correspondences& c, const Eigen::Matrix3d& R,
+                             const Eigen::Vector3d& t) {
   const WeightScale scale = weight_scale(c);
   PoseFit fit;
   double sum_w = 0.0, sum_sq = 0.0;
@@ -46,7 +47,8 @@ inline PoseFit evaluate_pose(const Correspondences& c, const Eigen::Matrix3d& R,
     sum_w += w;
   }
   fit.cost = scale.unscale(fit.cost);
-  fit.reprojection_rms = fit.num_behind ? std::numeric_limits<double>::infinity() : std::sqrt(sum_sq / sum_w);
+  fit.reprojection_rms =
+      fit.num_behind ? std::numeric_limits<double>::infinity() : std::sqrt(sum_sq / sum_w);
   return fit;
 }
 
@@ -75,14 +77,16 @@ inline PoseFit evaluate_pose(const BearingCorrespondences& c, const Eigen::Matri
 
 // The points of positive weight that are not in front at X_i = R p_i + t (num_behind of
 // evaluate_pose(), without the rest).
-inline int count_behind(const Correspondences& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+inline int count_behind(const Correspondences& c, const Eigen::Matrix3d& R,
+                        const Eigen::Vector3d& t) {
   int behind = 0;
   for (int i = 0; i < c.n; ++i)
     if (c.w(i) != 0.0) behind += !(Eigen::Vector3d(R * c.p(i) + t).z() > 0.0);
   return behind;
 }
 
-inline int count_behind(const BearingCorrespondences& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+inline int count_behind(const BearingCorrespondences& c, const Eigen::Matrix3d& R,
+                        const Eigen::Vector3d& t) {
   int behind = 0;
   for (int i = 0; i < c.n; ++i)
     if (c.w(i) != 0.0) behind += !(c.b(i).dot(R * c.p(i) + t) > 0.0);

@@ -95,13 +95,13 @@ constexpr const char* to_string(FinalRefinement refinement) {
 }
 
 struct RobustOptions {
-  double max_error_px = 4.0;     // inlier threshold in pixels (pinhole K, or bearings with Jacobians)
-  double max_error_rad = 5e-3;   // inlier threshold in radians (bearings without Jacobians)
-  double confidence = 0.9999;    // probability of drawing at least one all-inlier sample, in (0, 1)
-  int min_trials = 20;           // samples drawn at least ...
-  int max_trials = 10000;        // ... and at most (>= min_trials)
-  int min_inliers = 6;           // fewer inliers: no success (see the top of this file)
-  std::uint64_t seed = 0;        // of the sampler: the same seed gives the same answer
+  double max_error_px = 4.0;  // inlier threshold in pixels (pinhole K, or bearings with Jacobians)
+  double max_error_rad = 5e-3;  // inlier threshold in radians (bearings without Jacobians)
+  double confidence = 0.9999;   // probability of drawing at least one all-inlier sample, in (0, 1)
+  int min_trials = 20;          // samples drawn at least ...
+  int max_trials = 10000;       // ... and at most (>= min_trials)
+  int min_inliers = 6;          // fewer inliers: no success (see the top of this file)
+  std::uint64_t seed = 0;       // of the sampler: the same seed gives the same answer
   FinalRefinement final_refinement = FinalRefinement::kMl;  // on the inliers of the best pose
 };
 
@@ -111,18 +111,20 @@ constexpr int kMaxLocalSteps = 4;
 // times in all.
 constexpr int kMaxRefineSteps = 4;
 
-// The threshold in use is named by `angular` (max_error_rad) or not (max_error_px); the other is not
-// checked. Errors name the option.
+// The threshold in use is named by `angular` (max_error_rad) or not (max_error_px); the other is
+// not checked. Errors name the option.
 inline std::optional<InputError> validate(const RobustOptions& o, bool angular) {
   const double threshold = angular ? o.max_error_rad : o.max_error_px;
   if (!(std::isfinite(threshold) && threshold > 0.0))
-    return InputError{angular ? "max_error_rad" : "max_error_px", "must be a finite number > 0", -1};
+    return InputError{angular ? "max_error_rad" : "max_error_px", "must be a finite number > 0",
+                      -1};
   if (!(o.confidence > 0.0 && o.confidence < 1.0))
     return InputError{"confidence", "must lie in the open interval (0, 1)", -1};
   if (o.min_trials < 1) return InputError{"min_trials", "must be >= 1", -1};
   if (o.max_trials < o.min_trials) return InputError{"max_trials", "must be >= min_trials", -1};
   if (o.min_inliers < 3) return InputError{"min_inliers", "must be >= 3", -1};
-  if (o.final_refinement != FinalRefinement::kNone && o.final_refinement != FinalRefinement::kObjectSpace &&
+  if (o.final_refinement != FinalRefinement::kNone &&
+      o.final_refinement != FinalRefinement::kObjectSpace &&
       o.final_refinement != FinalRefinement::kMl)
     return InputError{"final_refinement", "must be none, object_space or ml", -1};
   return std::nullopt;
@@ -135,9 +137,10 @@ struct RobustResult {
   // steps tried for kMl, 0 for kNone).
   PoseResult pose;
   int num_inliers = 0;
-  int num_trials = 0;          // samples drawn, degenerate ones included
+  int num_trials = 0;  // samples drawn, degenerate ones included
   int num_local_optimizations = 0;
-  int num_unprojectable = 0;   // pixels the camera could not unproject: outliers (estimate_camera.hpp)
+  int num_unprojectable =
+      0;  // pixels the camera could not unproject: outliers (estimate_camera.hpp)
   double score = std::numeric_limits<double>::infinity();  // MSAC score of the returned pose
 
   bool success() const { return pose.success(); }
@@ -145,10 +148,10 @@ struct RobustResult {
 
 // Per-point buffers of estimate(), reused across calls.
 struct RobustWorkspace {
-  std::vector<double> points2;    // n x 2: image points K2 d_i (pinhole)
-  std::vector<double> bearings;   // n x 3: unit bearings (bearings)
-  std::vector<double> weights;    // n: w_i times the current inlier mask
-  std::vector<int> candidates;    // the points of positive weight, sampled from
+  std::vector<double> points2;   // n x 2: image points K2 d_i (pinhole)
+  std::vector<double> bearings;  // n x 3: unit bearings (bearings)
+  std::vector<double> weights;   // n: w_i times the current inlier mask
+  std::vector<int> candidates;   // the points of positive weight, sampled from
 
   void resize(int n, bool pinhole) {
     (pinhole ? points2 : bearings).resize(static_cast<std::size_t>(n) * (pinhole ? 2 : 3));
@@ -183,7 +186,9 @@ class Sampler {
     return result;
   }
   // Uniform in [0, m), m < 2^32 (multiply-shift on the top 32 bits; bias below 2^-32 m).
-  int below(int m) { return static_cast<int>(((next() >> 32) * static_cast<std::uint64_t>(m)) >> 32); }
+  int below(int m) {
+    return static_cast<int>(((next() >> 32) * static_cast<std::uint64_t>(m)) >> 32);
+  }
 
  private:
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
@@ -214,8 +219,8 @@ struct PinholeProblem {
 
 // The first-order pixel residual of a bearing through the camera's Jacobian J_i (2x3) at b_i:
 // r_i = J_i X_i / (b_i . X_i) (J_i b_i = 0, so this is J_i (X_i / (b_i . X_i) - b_i)), and
-// d r_i / dX = (J_i - r_i b_i^T) / (b_i . X_i). False when the point is not in front (b_i . X_i <= 0).
-// The Residual interface of ml_refine.hpp.
+// d r_i / dX = (J_i - r_i b_i^T) / (b_i . X_i). False when the point is not in front (b_i . X_i <=
+// 0). The Residual interface of ml_refine.hpp.
 struct JacobianPixelResidual {
   const BearingCorrespondences& view;  // unit bearings, identity frame
   const double* jacobians;             // n x 6 (2x3 row-major)
@@ -239,7 +244,9 @@ struct BearingProblem {
   const double* jacobians;  // n x 6 (2x3 row-major) or nullptr
 
   Eigen::Vector3d p(int i) const { return view.p(i); }
-  Eigen::Vector3d bearing(int i) const { return Eigen::Map<const Eigen::Vector3d>(view.bearings + 3 * i); }
+  Eigen::Vector3d bearing(int i) const {
+    return Eigen::Map<const Eigen::Vector3d>(view.bearings + 3 * i);
+  }
   double squared_error(const Eigen::Matrix3d& R, const Eigen::Vector3d& t, int i) const {
     const Eigen::Vector3d X = R * view.p(i) + t;
     const double along = bearing(i).dot(X);
@@ -253,7 +260,8 @@ struct BearingProblem {
   // (ml_refine.hpp), over the points of positive weight in the view.
   MlRefineResult ml_refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
     if (jacobians)
-      return ml_detail::refine(view, JacobianPixelResidual{view, jacobians}, R, t, MlRefineOptions{});
+      return ml_detail::refine(view, JacobianPixelResidual{view, jacobians}, R, t,
+                               MlRefineOptions{});
     return napose::ml_refine(view, R, t);
   }
 };
@@ -279,8 +287,8 @@ double score(const Problem& problem, const Eigen::Matrix3d& R, const Eigen::Vect
 // Writes the inlier mask of (R, t) and the weights w_i mask_i into the problem's view; returns the
 // inlier count, and in *changed (if given) whether the mask differs from the one it overwrote.
 template <class Problem>
-int mark_inliers(const Problem& problem, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, double T2,
-                 std::uint8_t* mask, double* weights, bool* changed = nullptr) {
+int mark_inliers(const Problem& problem, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                 double T2, std::uint8_t* mask, double* weights, bool* changed = nullptr) {
   int count = 0;
   bool differs = false;
   for (int i = 0; i < problem.view.n; ++i) {
@@ -308,12 +316,13 @@ struct Best {
 // Theorem 6 on the current inliers (the weights in the view), started from the hypothesis (R0):
 // the local optimization's step. Returns false when the inliers do not determine a pose (too few,
 // degenerate) or the iteration gave no finite pose.
-inline bool theorem6_from(const Correspondences& view, const Eigen::Matrix3d& R0, Eigen::Matrix3d* R,
-                          Eigen::Vector3d* t) {
+inline bool theorem6_from(const Correspondences& view, const Eigen::Matrix3d& R0,
+                          Eigen::Matrix3d* R, Eigen::Vector3d* t) {
   const Moments m = accumulate_moments(view);
   ObjectShape shape;
   PerspectiveSystem sys;
-  if (detail::check_geometry(m, Method::kAuto, &shape) != Status::kOk || !build_perspective_system(m, &sys))
+  if (detail::check_geometry(m, Method::kAuto, &shape) != Status::kOk ||
+      !build_perspective_system(m, &sys))
     return false;
   *R = refine_theorem6(sys, R0, kDefaultTheorem6Tol, SolveOptions{}.max_iterations,
                        std::numeric_limits<double>::infinity(), true)
@@ -323,18 +332,20 @@ inline bool theorem6_from(const Correspondences& view, const Eigen::Matrix3d& R0
 }
 
 // Bearings: in the working frame F of the bearing moments (b_work = F b), as solve() works, from
-// R0_work = F R0, and back: R = F^T R_work, t = F^T t_work. Precondition: view.frame is the identity.
-inline bool theorem6_from(const BearingCorrespondences& view, const Eigen::Matrix3d& R0, Eigen::Matrix3d* R,
-                          Eigen::Vector3d* t) {
+// R0_work = F R0, and back: R = F^T R_work, t = F^T t_work. Precondition: view.frame is the
+// identity.
+inline bool theorem6_from(const BearingCorrespondences& view, const Eigen::Matrix3d& R0,
+                          Eigen::Matrix3d* R, Eigen::Vector3d* t) {
   const BearingMoments m = accumulate_moments(view);
   ObjectShape shape;
   PerspectiveSystem sys;
-  if (detail::check_geometry(m, Method::kAuto, &shape) != Status::kOk || !build_perspective_system(m, &sys))
+  if (detail::check_geometry(m, Method::kAuto, &shape) != Status::kOk ||
+      !build_perspective_system(m, &sys))
     return false;
-  const Eigen::Matrix3d R_work = refine_theorem6(sys, m.frame * R0, kDefaultTheorem6Tol,
-                                                 SolveOptions{}.max_iterations,
-                                                 std::numeric_limits<double>::infinity(), true)
-                                     .R;
+  const Eigen::Matrix3d R_work =
+      refine_theorem6(sys, m.frame * R0, kDefaultTheorem6Tol, SolveOptions{}.max_iterations,
+                      std::numeric_limits<double>::infinity(), true)
+          .R;
   *R = m.frame.transpose() * R_work;
   *t = m.frame.transpose() * sys.translation(R_work);
   return R->allFinite() && t->allFinite();
@@ -344,7 +355,8 @@ inline bool theorem6_from(const BearingCorrespondences& view, const Eigen::Matri
 // rescored; the best is updated and the mask rewritten when the score falls. Returns whether it
 // fell.
 template <class Problem>
-bool improve_locally(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
+bool improve_locally(const Problem& problem, double T2, std::uint8_t* mask, double* weights,
+                     Best* best) {
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
   if (!theorem6_from(problem.view, best->R, &R, &t)) return false;
@@ -363,7 +375,8 @@ bool improve_locally(const Problem& problem, double T2, std::uint8_t* mask, doub
 // step that gives no finite pose ends it with the pose before; the mask and the score are always
 // those of the pose returned.
 template <class Problem>
-void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
+void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights,
+                       Best* best) {
   const PoseResult r = napose::solve(problem.view, SolveOptions{});
   if (!(r.R.allFinite() && r.t.allFinite()) || r.status == Status::kTooFewPoints ||
       r.status == Status::kDegenerate)
@@ -379,7 +392,8 @@ void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, do
     best->score = score(problem, best->R, best->t, T2, std::numeric_limits<double>::infinity());
     Eigen::Matrix3d R;
     Eigen::Vector3d t;
-    if (!changed || step == kMaxRefineSteps || !theorem6_from(problem.view, best->R, &R, &t)) return;
+    if (!changed || step == kMaxRefineSteps || !theorem6_from(problem.view, best->R, &R, &t))
+      return;
     best->R = R;
     best->t = t;
   }
@@ -391,7 +405,8 @@ void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, do
 // on the inlier set before). A refinement that ends in another status than kOk ends it with that
 // status (kNotConverged: its pose is kept; kDegenerate: the inliers do not determine the pose).
 template <class Problem>
-void ml_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights, Best* best) {
+void ml_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights,
+                   Best* best) {
   for (int step = 0; step < kMaxRefineSteps; ++step) {
     const MlRefineResult r = problem.ml_refine(best->R, best->t);
     best->iterations += r.iterations;
@@ -446,9 +461,10 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
     c += c >= lo;
     c += c >= hi;
     const std::array<int, 3> sample = {candidates[a], candidates[b], candidates[c]};
-    const std::array<Eigen::Vector3d, 3> x = {problem.p(sample[0]), problem.p(sample[1]), problem.p(sample[2])};
-    const std::array<Eigen::Vector3d, 3> y = {problem.bearing(sample[0]), problem.bearing(sample[1]),
-                                              problem.bearing(sample[2])};
+    const std::array<Eigen::Vector3d, 3> x = {problem.p(sample[0]), problem.p(sample[1]),
+                                              problem.p(sample[2])};
+    const std::array<Eigen::Vector3d, 3> y = {
+        problem.bearing(sample[0]), problem.bearing(sample[1]), problem.bearing(sample[2])};
     const P3PSolutions solutions = p3p(x, y);
     if (solutions.status != Status::kOk) continue;  // degenerate sample
     for (int k = 0; k < solutions.num_solutions; ++k) {
@@ -462,7 +478,8 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
         ++result.num_local_optimizations;
         if (!improve_locally(problem, T2, inlier_mask, weights, &best)) break;
       }
-      needed = needed_trials(static_cast<double>(best.num_inliers) / m, options.confidence, options.max_trials);
+      needed = needed_trials(static_cast<double>(best.num_inliers) / m, options.confidence,
+                             options.max_trials);
     }
   }
   result.num_trials = trials;
@@ -477,7 +494,8 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
     ml_on_inliers(problem, T2, inlier_mask, weights, &best);
 
   // The pose with its cost and reprojection error over the inliers (the weights in the view).
-  result.pose = detail::finish(problem.view, best.R, best.t, Method::kAuto, best.status, best.iterations);
+  result.pose =
+      detail::finish(problem.view, best.R, best.t, Method::kAuto, best.status, best.iterations);
   result.pose.total_iterations = best.total_iterations;
   if (best.num_inliers < options.min_inliers) result.pose.status = Status::kTooFewPoints;
   result.num_inliers = best.num_inliers;
@@ -489,11 +507,12 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
 
 // Pinhole correspondences: c.normalization maps pixels to normalized coordinates (K), the
 // threshold is options.max_error_px (in the units of c.image_points: pixels with a K).
-inline RobustResult estimate(const Correspondences& c, const RobustOptions& options, RobustWorkspace* ws,
-                             std::uint8_t* inlier_mask) {
+inline RobustResult estimate(const Correspondences& c, const RobustOptions& options,
+                             RobustWorkspace* ws, std::uint8_t* inlier_mask) {
   ws->resize(c.n, true);
   const Eigen::Matrix2d& K2 = c.normalization.K2;
-  for (int i = 0; i < c.n; ++i) Eigen::Map<Eigen::Vector2d>(ws->points2.data() + 2 * i) = K2 * c.d(i);
+  for (int i = 0; i < c.n; ++i)
+    Eigen::Map<Eigen::Vector2d>(ws->points2.data() + 2 * i) = K2 * c.d(i);
   estimate_detail::PinholeProblem problem;
   problem.view = c;
   problem.view.image_points = ws->points2.data();
@@ -511,7 +530,8 @@ inline RobustResult estimate(const Correspondences& c, const RobustOptions& opti
 // row-major), the threshold is options.max_error_px; without (nullptr), options.max_error_rad.
 // c.frame is applied (the pose is in the frame of c.b(i)).
 inline RobustResult estimate(const BearingCorrespondences& c, const double* pixel_jacobians,
-                             const RobustOptions& options, RobustWorkspace* ws, std::uint8_t* inlier_mask) {
+                             const RobustOptions& options, RobustWorkspace* ws,
+                             std::uint8_t* inlier_mask) {
   ws->resize(c.n, false);
   for (int i = 0; i < c.n; ++i) Eigen::Map<Eigen::Vector3d>(ws->bearings.data() + 3 * i) = c.b(i);
   estimate_detail::BearingProblem problem;
@@ -521,8 +541,9 @@ inline RobustResult estimate(const BearingCorrespondences& c, const double* pixe
   problem.view.frame.setIdentity();
   problem.user_weights = c.weights;
   problem.jacobians = pixel_jacobians;
-  return estimate_detail::run(problem, options, pixel_jacobians ? options.max_error_px : options.max_error_rad,
-                              ws, inlier_mask);
+  return estimate_detail::run(problem, options,
+                              pixel_jacobians ? options.max_error_px : options.max_error_rad, ws,
+                              inlier_mask);
 }
 
 }  // namespace napose

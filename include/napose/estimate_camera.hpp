@@ -34,8 +34,9 @@ struct CameraRobustWorkspace {
 // pixels the camera cannot unproject are outliers (weight 0, num_unprojectable counts them);
 // reprojection_rms is measured through the camera model, in pixels, over the inliers.
 // Preconditions: validate(c) and validate(options) hold; inlier_mask has room for c.n entries.
-inline RobustResult estimate(const Correspondences& c, const Camera& camera, const RobustOptions& options,
-                             CameraRobustWorkspace* ws, std::uint8_t* inlier_mask) {
+inline RobustResult estimate(const Correspondences& c, const Camera& camera,
+                             const RobustOptions& options, CameraRobustWorkspace* ws,
+                             std::uint8_t* inlier_mask) {
   const auto n = static_cast<std::size_t>(c.n);
   ws->bearings.resize(3 * n);
   ws->jacobians.resize(6 * n);
@@ -45,7 +46,8 @@ inline RobustResult estimate(const Correspondences& c, const Camera& camera, con
     Eigen::Vector3d b;
     Eigen::Matrix<double, 2, 3> J;
     double w = c.w(i);
-    if (unproject(camera, Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i), &b) == UnprojectStatus::kOk) {
+    if (unproject(camera, Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i), &b) ==
+        UnprojectStatus::kOk) {
       project_with_jacobian(camera, b, &J);
     } else {
       ++unprojectable;

@@ -1,17 +1,19 @@
 // napose/lhm.hpp: the orthogonal iteration of Lu, Hager and Mjolsness, the paper's baseline.
 //
-// Reference: C.-P. Lu, G. D. Hager, E. Mjolsness, "Fast and globally convergent pose estimation from
-// video images", IEEE Transactions on Pattern Analysis and Machine Intelligence 22(6), 610-622, 2000,
-// as their objpose.m runs it with the SVD absolute-orientation kernel and no initial rotation. It is
-// the baseline of the paper's Tables I and II, so it is kept faithful to objpose.m and not tuned.
+// Reference: C.-P. Lu, G. D. Hager, E. Mjolsness, "Fast and globally convergent pose estimation
+// from video images", IEEE Transactions on Pattern Analysis and Machine Intelligence 22(6),
+// 610-622, 2000, as their objpose.m runs it with the SVD absolute-orientation kernel and no initial
+// rotation. It is the baseline of the paper's Tables I and II, so it is kept faithful to objpose.m
+// and not tuned.
 //
 // Equations (normalized image coordinates d_i, f = 1; weights w_i >= 0, W = sum w_i):
 //   sight rays   v_i = (d_i,x, d_i,y, 1),  projectors V_i = v_i v_i^T / (v_i^T v_i);
 //   centring     p_i <- p_i - p_mean,  p_mean = sum w_i p_i / W;
 //   error        E(R, t) = sum w_i ||(I - V_i)(R p_i + t)||^2   (object space, absolute: object
 //                units squared);
-//   translation  t(R) = G sum w_i V_i R p_i,  G = (sum w_i (I - V_i))^-1, the minimizer of E over t;
-//   one step     from (R, t): q_i = V_i (R p_i + t); absolute orientation of the p_i onto the q_i:
+//   translation  t(R) = G sum w_i V_i R p_i,  G = (sum w_i (I - V_i))^-1, the minimizer of E over
+//   t; one step     from (R, t): q_i = V_i (R p_i + t); absolute orientation of the p_i onto the
+//   q_i:
 //                q_avg = sum w_i q_i / W,  M = sum w_i p_i (q_i - q_avg)^T = U S V^T (SVD),
 //                R' = V U^T, and if det(R') < 0 the third column of V is negated first;
 //                t' = t(R'),  E' = E(R', t').
@@ -20,18 +22,19 @@
 //   stop         after a step, unless |E_old - E_new| / E_old > tol and E_new > kLhmEpsilon.
 //   result       R and t - R p_mean (the translation of the un-centred object): cam_from_world,
 //                X_cam = R p + t.
-// With all w_i = 1 this is objpose.m itself: W = n and G = (1/n) (I - (1/n) sum V_i)^-1. A point with
-// w_i = 0 is removed. kLhmEpsilon is absolute, like objpose.m's EPSILON: the accuracy it stops at
-// depends on the unit of the object points.
+// With all w_i = 1 this is objpose.m itself: W = n and G = (1/n) (I - (1/n) sum V_i)^-1. A point
+// with w_i = 0 is removed. kLhmEpsilon is absolute, like objpose.m's EPSILON: the accuracy it stops
+// at depends on the unit of the object points.
 //
 // Preconditions: validate(c) holds (finite coordinates, weights >= 0); max_iterations >= 1.
-// Status: kTooFewPoints when fewer than 3 points have w_i > 0. kDegenerate when sum w_i (I - V_i) is
-// (nearly) singular (all sight rays alike), when an M has rank < 2 (identical or collinear object
-// points) or when a value is not finite. kNotConverged when max_iterations steps (the start
+// Status: kTooFewPoints when fewer than 3 points have w_i > 0. kDegenerate when sum w_i (I - V_i)
+// is (nearly) singular (all sight rays alike), when an M has rank < 2 (identical or collinear
+// object points) or when a value is not finite. kNotConverged when max_iterations steps (the start
 // included) did not meet the stopping rule; the pose of the last step is returned. Otherwise kOk.
 // Fills R, t, status, method = Method::kLhm and iterations (the count objpose.m returns as it);
 // cost and reprojection_rms are left to the caller (solve() fills them).
-// Allocates nothing: only sums over the points are kept, and the V_i are applied afresh in each pass.
+// Allocates nothing: only sums over the points are kept, and the V_i are applied afresh in each
+// pass.
 #pragma once
 
 #include <cmath>
@@ -48,9 +51,9 @@ namespace napose {
 
 namespace detail {
 
-// Relative rank threshold of the LHM kernels: sum w_i (I - V_i) counts as singular when its smallest
-// eigenvalue is below this fraction of its largest (the sight rays then span less than about 1e-5
-// rad), M when its second singular value is below this fraction of its first.
+// Relative rank threshold of the LHM kernels: sum w_i (I - V_i) counts as singular when its
+// smallest eigenvalue is below this fraction of its largest (the sight rays then span less than
+// about 1e-5 rad), M when its second singular value is below this fraction of its first.
 constexpr double kLhmRankTol = 1e-10;
 
 inline Eigen::Vector3d lhm_sight_ray(const Correspondences& c, int i) {
@@ -70,7 +73,8 @@ struct LhmPass {
 };
 
 // M = sum w_i p_i (q_i - q_avg)^T, accumulated as sum w_i p_i q_i^T - (sum w_i p_i) q_avg^T.
-inline Eigen::Matrix3d lhm_centred_cross(const Eigen::Matrix3d& sum_wpq, const Eigen::Vector3d& sum_wp,
+inline Eigen::Matrix3d lhm_centred_cross(const Eigen::Matrix3d& sum_wpq,
+                                         const Eigen::Vector3d& sum_wp,
                                          const Eigen::Vector3d& sum_wq, double W) {
   return sum_wpq - sum_wp * (sum_wq / W).transpose();
 }
@@ -141,8 +145,8 @@ inline Eigen::Vector3d lhm_translation(const Correspondences& c, const Eigen::Ve
   return G * sum;
 }
 
-// G = (sum w_i (I - V_i))^-1. False when that symmetric positive semi-definite matrix is not finite or
-// (nearly) singular.
+// G = (sum w_i (I - V_i))^-1. False when that symmetric positive semi-definite matrix is not finite
+// or (nearly) singular.
 inline bool lhm_translation_factor(const Correspondences& c, double W, Eigen::Matrix3d& G) {
   Eigen::Matrix3d A = W * Eigen::Matrix3d::Identity();
   for (int i = 0; i < c.n; ++i) {

@@ -25,8 +25,8 @@
 //   R <- exp(hat(dw)) R,  t_c <- t_c + dt_c,
 // dw a rotation vector (radians) and dt_c a translation (unit of the object points), both in the
 // camera frame. Then dX_i/dy = [-hat(R (p_i - c)), I]: the columns of dw scale with the object's
-// size, not with |c|, so the conditioning of J^T W J (and the degeneracy test below) does not depend
-// on where the world origin is (about R p_i itself, as |c| grows the rotation columns become
+// size, not with |c|, so the conditioning of J^T W J (and the degeneracy test below) does not
+// depend on where the world origin is (about R p_i itself, as |c| grows the rotation columns become
 // combinations of the translation columns: world coordinates 1e5 from the origin made good data
 // degenerate). At the end, t = t_c - R c.
 //
@@ -54,16 +54,16 @@
 // points with W_i > 0) (NaN covariance when dof = 0). The camera centre C = -R^T t = c - R^T t_c
 // moves by dC = -R^T hat(t) dw - R^T dt = -R^T hat(t_c) dw - R^T dt_c, so its covariance is
 // G Sigma G^T = G_c Sigma_c G_c^T with G_c = [-R^T hat(t_c), -R^T] (world frame; computed in the
-// chart, where no entry grows with |c|). For the robust losses this is the usual IRLS approximation (the weights held
-// fixed at their values at the optimum).
+// chart, where no entry grows with |c|). For the robust losses this is the usual IRLS approximation
+// (the weights held fixed at their values at the optimum).
 //
 // Preconditions: a valid view (validate.hpp), R a rotation (validate_rotation(); the start is its
 // nearest rotation), t finite, the options valid (MlRefineOptions::validate()).
 // Statuses: kTooFewPoints (fewer than 3 points of positive weight), kBehindCamera (at the start, a
 // point of positive weight is behind the camera or outside the camera model's valid range,
-// in_valid_range(); bearings: b_i . X_i <= 0; steps that would move one there are rejected), kDegenerate (J^T W J singular, see well_conditioned(): the
-// points do not determine the pose, or every IRLS weight is zero), kNotConverged (see above).
-// No exceptions, no heap allocation.
+// in_valid_range(); bearings: b_i . X_i <= 0; steps that would move one there are rejected),
+// kDegenerate (J^T W J singular, see well_conditioned(): the points do not determine the pose, or
+// every IRLS weight is zero), kNotConverged (see above). No exceptions, no heap allocation.
 #pragma once
 
 #include <cmath>
@@ -97,7 +97,7 @@ constexpr const char* to_string(Loss loss) {
 
 struct MlRefineOptions {
   Loss loss = Loss::kSquared;
-  double loss_scale = 1.0;  // c of the robust losses, in the residual's unit (pixels / tangent)
+  double loss_scale = 1.0;   // c of the robust losses, in the residual's unit (pixels / tangent)
   int max_iterations = 100;  // Levenberg-Marquardt steps tried
   double step_tol = 1e-10;   // radians, and relative to the points' distance for dt
   double cost_tol = 1e-12;   // relative decrease of F
@@ -133,8 +133,8 @@ struct MlRefineResult {
   // positive weight (pixels / tangent units). NaN for kTooFewPoints, +inf for kBehindCamera.
   double cost = std::numeric_limits<double>::quiet_NaN();
   double reprojection_rms = std::numeric_limits<double>::quiet_NaN();
-  int num_inliers = 0;  // points with final IRLS weight W_i > 0
-  int dof = 0;          // 2 num_inliers - 6
+  int num_inliers = 0;                                      // points with final IRLS weight W_i > 0
+  int dof = 0;                                              // 2 num_inliers - 6
   double sigma = std::numeric_limits<double>::quiet_NaN();  // the sigma of the covariance
   bool sigma_estimated = false;
   Matrix6d covariance = Matrix6d::Constant(std::numeric_limits<double>::quiet_NaN());
@@ -170,9 +170,7 @@ inline double loss_value(Loss loss, double c, double s, double* derivative) {
         return 2.0 * c * root - c2;
       }
     case Loss::kCauchy: *derivative = 1.0 / (1.0 + s / c2); return c2 * std::log1p(s / c2);
-    case Loss::kTruncated:
-      *derivative = s < c2 ? 1.0 : 0.0;
-      return s < c2 ? s : c2;
+    case Loss::kTruncated: *derivative = s < c2 ? 1.0 : 0.0; return s < c2 ? s : c2;
   }
   *derivative = 0.0;
   return 0.0;
@@ -242,11 +240,11 @@ bool pose_residual(const Residual& residual, int i, const Eigen::Vector3d& p,
 // What one pass over the points makes of a pose.
 struct Accumulated {
   bool in_range = true;
-  double cost = 0.0;       // F
-  double sum_w_sq = 0.0;   // sum w_i |r_i|^2
+  double cost = 0.0;      // F
+  double sum_w_sq = 0.0;  // sum w_i |r_i|^2
   double sum_w = 0.0;
-  double sum_W_sq = 0.0;   // sum W_i |r_i|^2
-  int num_inliers = 0;     // W_i > 0
+  double sum_W_sq = 0.0;  // sum W_i |r_i|^2
+  int num_inliers = 0;    // W_i > 0
   Matrix6d H = Matrix6d::Zero();
   Vector6d g = Vector6d::Zero();
 };
@@ -387,7 +385,8 @@ MlRefineResult refine(const View& c, const Residual& residual, const Eigen::Matr
   if (converged && current.cost > 0.0 && result.iterations < options.max_iterations) {
     ++result.iterations;
     const Eigen::LLT<Matrix6d> llt(current.H);
-    const Vector6d x = llt.info() == Eigen::Success ? Vector6d(-llt.solve(current.g)) : Vector6d::Zero();
+    const Vector6d x =
+        llt.info() == Eigen::Success ? Vector6d(-llt.solve(current.g)) : Vector6d::Zero();
     if (llt.info() == Eigen::Success && x.allFinite()) {
       const Eigen::Matrix3d R_trial = rotation_from_vector(x.head<3>()) * result.R;
       const Eigen::Vector3d t_trial = t_c + x.tail<3>();

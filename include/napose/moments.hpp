@@ -3,11 +3,12 @@
 // Every sum the solvers need, sum Q_i, sum Q_i N_i and sum N_i^T Q_i N_i (Theorem 5),
 // sum w_i p_i p_i^T and sum w_i d_i p_i^T (Theorem 4), is a linear combination of the moments
 //   S2[k] = sum_i a_ik p~_i p~_i^T,  m1[k] = sum_i a_ik p~_i,  m0[k] = sum_i a_ik,
-// where Q_i = B_i^T B_i = sum_k a_ik E_k in a basis of constant matrices E_k of the camera model, and
-// p~_i = p_i - c are the points about their weighted centroid c (centring keeps the sums well
+// where Q_i = B_i^T B_i = sum_k a_ik E_k in a basis of constant matrices E_k of the camera model,
+// and p~_i = p_i - c are the points about their weighted centroid c (centring keeps the sums well
 // conditioned and leaves Omega unchanged).
 //
-// Pinhole (Moments, 4 terms): with B_i = sqrt(w_i) [P2 - d_i z^T] (Theorem 5, f = 1, d_i = (u_i, v_i)),
+// Pinhole (Moments, 4 terms): with B_i = sqrt(w_i) [P2 - d_i z^T] (Theorem 5, f = 1, d_i = (u_i,
+// v_i)),
 //   Q_i = w_i (E_0 + u_i E_u + v_i E_v + (u_i^2 + v_i^2) E_r),
 //   E_0 = diag(1, 1, 0), E_u = -(e1 e3^T + e3 e1^T), E_v = -(e2 e3^T + e3 e2^T), E_r = e3 e3^T,
 // so a_i = w_i (1, u_i, v_i, u_i^2 + v_i^2), and m1[0] = 0. The spread of the image points about
@@ -15,9 +16,9 @@
 // as s -> 0, and computing s from m0 would cancel (m0[3] - |m0[1..2]|^2 / m0[0]).
 // Cost: one pass for the centroids, one pass of about 45 multiply-adds per point.
 //
-// Bearings (BearingMoments, 6 terms): with B_i = sqrt(w_i) times a 2x3 orthonormal basis of the plane
-// orthogonal to the unit bearing b_i, Q_i = w_i (I - b_i b_i^T), in the basis E = e1 e1^T, e2 e2^T,
-// e3 e3^T, e1 e2^T + e2 e1^T, e1 e3^T + e3 e1^T, e2 e3^T + e3 e2^T with
+// Bearings (BearingMoments, 6 terms): with B_i = sqrt(w_i) times a 2x3 orthonormal basis of the
+// plane orthogonal to the unit bearing b_i, Q_i = w_i (I - b_i b_i^T), in the basis E = e1 e1^T, e2
+// e2^T, e3 e3^T, e1 e2^T + e2 e1^T, e1 e3^T + e3 e1^T, e2 e3^T + e3 e2^T with
 //   a_i = w_i (by^2 + bz^2, bx^2 + bz^2, bx^2 + by^2, -bx by, -bx bz, -by bz)
 // (the diagonal so, not as 1 - b^2, which would cancel). The bearings are read in a working frame
 // whose z axis is the principal axis of sum w_i b_i b_i^T, signed towards the mean bearing
@@ -115,7 +116,8 @@ inline Eigen::Matrix<double, 10, 1> point_monomials(const Eigen::Vector3d& p) {
 
 // The working frame of the bearings: rows e_x, e_y, e_z, with e_z the eigenvector of the largest
 // eigenvalue of sum_wbb = sum w_i b_i b_i^T (sign: towards sum_wb = sum w_i b_i).
-inline Eigen::Matrix3d bearing_frame(const Eigen::Matrix3d& sum_wbb, const Eigen::Vector3d& sum_wb) {
+inline Eigen::Matrix3d bearing_frame(const Eigen::Matrix3d& sum_wbb,
+                                     const Eigen::Vector3d& sum_wb) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(sum_wbb);
   Eigen::Vector3d z = eig.eigenvectors().col(2);
   if (z.dot(sum_wb) < 0.0) z = -z;
@@ -201,7 +203,8 @@ inline BearingMoments accumulate_moments(const BearingCorrespondences& c) {
 }
 
 // The view the bearing moments describe: c with its bearings in the working frame.
-inline BearingCorrespondences working_view(const BearingCorrespondences& c, const BearingMoments& m) {
+inline BearingCorrespondences working_view(const BearingCorrespondences& c,
+                                           const BearingMoments& m) {
   BearingCorrespondences working = c;
   working.frame = m.frame * c.frame;
   return working;

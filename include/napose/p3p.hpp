@@ -6,7 +6,8 @@
 // every pose cam_from_world (R, t) with lambda_i y_i = R x_i + t, lambda_i > 0.
 // Since R preserves distances, the depths Lambda = (lambda_1, lambda_2, lambda_3) satisfy (3), (4):
 //   Lambda^T M_ij Lambda = a_ij,   a_ij = |x_i - x_j|^2,   b_ij = y_i . y_j,
-//   M_12 = [1 -b12 0; -b12 1 0; 0 0 0], M_13 = [1 0 -b13; 0 0 0; -b13 0 1], M_23 = [0 0 0; 0 1 -b23; 0 -b23 1].
+//   M_12 = [1 -b12 0; -b12 1 0; 0 0 0], M_13 = [1 0 -b13; 0 0 0; -b13 0 1], M_23 = [0 0 0; 0 1
+//   -b23; 0 -b23 1].
 // Eliminating the right-hand sides gives two homogeneous conics in Lambda,
 //   D_1 = a_23 M_12 - a_12 M_23,   D_2 = a_23 M_13 - a_13 M_23,   Lambda^T D_k Lambda = 0,
 // whose common points are the solutions. A degenerate member D_0 = D_1 + gamma D_2 of the pencil
@@ -50,7 +51,8 @@ struct P3PSolutions {
   std::array<Eigen::Matrix3d, kMaxP3PSolutions> R;
   std::array<Eigen::Vector3d, kMaxP3PSolutions> t;
   int num_solutions = 0;
-  Status status = Status::kDegenerate;  // kOk when the sample is not degenerate (even with 0 solutions)
+  Status status =
+      Status::kDegenerate;  // kOk when the sample is not degenerate (even with 0 solutions)
 };
 
 namespace p3p_detail {
@@ -74,7 +76,8 @@ inline int monic_cubic_roots(double b, double c, double d, std::array<double, 3>
     const double arg = m > 0.0 ? std::fmax(-1.0, std::fmin(1.0, -0.5 * q / (m * m * m))) : 0.0;
     const double phi = std::acos(arg);
     constexpr double kTwoPiThirds = 2.0943951023931954923;
-    for (int k = 0; k < 3; ++k) (*roots)[k] = 2.0 * m * std::cos(phi / 3.0 - kTwoPiThirds * k) - shift;
+    for (int k = 0; k < 3; ++k)
+      (*roots)[k] = 2.0 * m * std::cos(phi / 3.0 - kTwoPiThirds * k) - shift;
     count = 3;
   }
   for (int k = 0; k < count; ++k) {
@@ -93,7 +96,8 @@ inline int monic_cubic_roots(double b, double c, double d, std::array<double, 3>
 }
 
 // Residuals of (4) at Lambda.
-inline Eigen::Vector3d residuals(const Eigen::Vector3d& L, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+inline Eigen::Vector3d residuals(const Eigen::Vector3d& L, const Eigen::Vector3d& a,
+                                 const Eigen::Vector3d& b) {
   return {L(0) * L(0) + L(1) * L(1) - 2.0 * b(0) * L(0) * L(1) - a(0),
           L(0) * L(0) + L(2) * L(2) - 2.0 * b(1) * L(0) * L(2) - a(1),
           L(1) * L(1) + L(2) * L(2) - 2.0 * b(2) * L(1) * L(2) - a(2)};
@@ -104,15 +108,16 @@ inline Eigen::Vector3d residuals(const Eigen::Vector3d& L, const Eigen::Vector3d
 // root Newton converges only linearly, hence the generous cap; well-separated roots take 1 or 2.
 constexpr int kPolishSteps = 30;
 
-inline Eigen::Vector3d polish(Eigen::Vector3d L, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+inline Eigen::Vector3d polish(Eigen::Vector3d L, const Eigen::Vector3d& a,
+                              const Eigen::Vector3d& b) {
   Eigen::Vector3d r = residuals(L, a, b);
   double r2 = r.squaredNorm();
   const double tiny = 1e-32 * a.squaredNorm();
   for (int it = 0; it < kPolishSteps && r2 > tiny; ++it) {
     Eigen::Matrix3d J;
-    J << 2.0 * (L(0) - b(0) * L(1)), 2.0 * (L(1) - b(0) * L(0)), 0.0,
-         2.0 * (L(0) - b(1) * L(2)), 0.0, 2.0 * (L(2) - b(1) * L(0)),
-         0.0, 2.0 * (L(1) - b(2) * L(2)), 2.0 * (L(2) - b(2) * L(1));
+    J << 2.0 * (L(0) - b(0) * L(1)), 2.0 * (L(1) - b(0) * L(0)), 0.0, 2.0 * (L(0) - b(1) * L(2)),
+        0.0, 2.0 * (L(2) - b(1) * L(0)), 0.0, 2.0 * (L(1) - b(2) * L(2)),
+        2.0 * (L(2) - b(2) * L(1));
     if (!(std::fabs(J.determinant()) > 0.0)) break;
     const Eigen::Vector3d step = J.inverse() * r;
     bool lowered = false;
@@ -136,7 +141,8 @@ inline Eigen::Vector3d polish(Eigen::Vector3d L, const Eigen::Vector3d& a, const
 }  // namespace p3p_detail
 
 // Every pose with lambda_i y_i = R x_i + t (see the top of this file). y: unit bearings.
-inline P3PSolutions p3p(const std::array<Eigen::Vector3d, 3>& x, const std::array<Eigen::Vector3d, 3>& y) {
+inline P3PSolutions p3p(const std::array<Eigen::Vector3d, 3>& x,
+                        const std::array<Eigen::Vector3d, 3>& y) {
   P3PSolutions out;
   const Eigen::Vector3d dx12 = x[0] - x[1], dx13 = x[0] - x[2], dx23 = x[1] - x[2];
   const Eigen::Vector3d a(dx12.squaredNorm(), dx13.squaredNorm(), dx23.squaredNorm());
@@ -204,7 +210,8 @@ inline P3PSolutions p3p(const std::array<Eigen::Vector3d, 3>& x, const std::arra
   if (!found) return out;
 
   // An orthonormal frame of the world triangle (the first edge, the normal, their cross product);
-  // R maps it onto the same frame of the camera triangle, so R is a rotation even on thin triangles.
+  // R maps it onto the same frame of the camera triangle, so R is a rotation even on thin
+  // triangles.
   const auto triangle_frame = [](const Eigen::Vector3d& d12, const Eigen::Vector3d& d13) {
     Eigen::Matrix3d F;
     F.col(0) = d12.normalized();
@@ -220,10 +227,12 @@ inline P3PSolutions p3p(const std::array<Eigen::Vector3d, 3>& x, const std::arra
     const Eigen::Vector3d n = e1 + sign * ratio * e2;
     // Orthonormal basis (u, v) of the plane n^T Lambda = 0.
     const Eigen::Vector3d nn = n.normalized();
-    Eigen::Vector3d u = std::fabs(nn(0)) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    Eigen::Vector3d u =
+        std::fabs(nn(0)) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
     u = (u - nn * nn.dot(u)).normalized();
     const Eigen::Vector3d v = nn.cross(u);
-    // Lambda = alpha u + beta v on the plane: Lambda^T D2 Lambda = A alpha^2 + 2 B alpha beta + C beta^2.
+    // Lambda = alpha u + beta v on the plane: Lambda^T D2 Lambda = A alpha^2 + 2 B alpha beta + C
+    // beta^2.
     const double A = u.dot(D2 * u), B = u.dot(D2 * v), C = v.dot(D2 * v);
     const double disc = B * B - A * C;
     if (disc < 0.0) continue;
@@ -258,7 +267,8 @@ inline P3PSolutions p3p(const std::array<Eigen::Vector3d, 3>& x, const std::arra
       if (!R.allFinite()) continue;
       // Two lines of the two planes can coincide (a double root): keep distinct poses only.
       bool duplicate = false;
-      for (int k = 0; k < out.num_solutions && !duplicate; ++k) duplicate = (out.R[k] - R).norm() < 1e-9;
+      for (int k = 0; k < out.num_solutions && !duplicate; ++k)
+        duplicate = (out.R[k] - R).norm() < 1e-9;
       if (duplicate || out.num_solutions == kMaxP3PSolutions) continue;
       out.R[out.num_solutions] = R;
       out.t[out.num_solutions] = c1p - R * x[0];

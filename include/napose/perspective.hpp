@@ -45,8 +45,8 @@ inline Eigen::Matrix3d unvec_rows(const Vector9d& v) {
 struct PerspectiveSystem {
   Matrix9d omega;
   Eigen::Matrix<double, 3, 9> T;
-  Eigen::Matrix3d beta;       // (sum Q_i)^-1
-  Eigen::Vector3d centroid;   // of the object points (world frame)
+  Eigen::Matrix3d beta;      // (sum Q_i)^-1
+  Eigen::Vector3d centroid;  // of the object points (world frame)
 
   // (13) for the centred points: X_i = R (p_i - c) + t_centred.
   Eigen::Vector3d centred_translation(const Eigen::Matrix3d& R) const {
@@ -64,9 +64,9 @@ struct PerspectiveSystem {
 };
 
 // beta = (sum Q_i)^-1 in closed form. With W = m0[0] and s = image_spread / W,
-// sum Q_i = W [I2, -d_avg; -d_avg^T, s + |d_avg|^2], whose inverse by blocks (Schur complement s) is
-// beta = [I2 + d_avg d_avg^T / s, d_avg / s; d_avg^T / s, 1 / s] / W. Inverting sum Q_i numerically
-// instead loses the digits of s on distant scenes, where s is tiny beside |d_avg|^2.
+// sum Q_i = W [I2, -d_avg; -d_avg^T, s + |d_avg|^2], whose inverse by blocks (Schur complement s)
+// is beta = [I2 + d_avg d_avg^T / s, d_avg / s; d_avg^T / s, 1 / s] / W. Inverting sum Q_i
+// numerically instead loses the digits of s on distant scenes, where s is tiny beside |d_avg|^2.
 // Returns false when s vanishes (all image points on one sight ray).
 inline bool sum_q_inverse(const Moments& m, Eigen::Matrix3d* beta) {
   const double W = m.m0[0];
@@ -108,7 +108,8 @@ inline bool sum_q_inverse(const BearingMoments& m, Eigen::Matrix3d* beta) {
 
 // The Gram matrix of Theorem 5 with t eliminated, for points in D coordinates (D = 3, or 2 for the
 // in-plane coordinates of a planar object) and the K-term basis E of a camera model: M (3 x D) maps
-// them into the camera frame, vec(M) stacks its rows, and min_t J(M, t) = vec(M)^T omega vec(M) with
+// them into the camera frame, vec(M) stacks its rows, and min_t J(M, t) = vec(M)^T omega vec(M)
+// with
 //   omega = sum_k E_k (x) S2[k] - T^T beta T,  T = sum_k E_k (x) m1[k]^T,  t(M) = -beta T vec(M).
 template <int D, std::size_t K>
 void reduced_gram(const std::array<Eigen::Matrix3d, K>& E,

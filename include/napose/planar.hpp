@@ -1,18 +1,18 @@
 // napose/planar.hpp: planar objects (markers, chessboards), which the paper does not treat.
 //
 // When the centred object points are coplanar, p~_i = a_i e1 + b_i e2 in an orthonormal frame
-// [e1 e2 e3] of their plane (e3 the normal, from the scatter S2[0]), and R p~_i = M (a_i, b_i)^T with
-// M = R [e1 e2] (3x2, orthonormal columns). The elimination of Theorem 5 then gives a 6x6 Omega'
-// in vec(M) (reduced_gram<2> of the in-plane moments); rank(Omega') <= min(6, 2n - 3), so n >= 4
-// coplanar points fix M up to scale. The eigenvector of its smallest eigenvalue is projected on the
-// nearest matrix with orthonormal columns (Lemma 1 transposed: U V^T of its SVD), completed by
-// r3 = m1 x m2, with the sign that puts the centroid in front of the camera (z > 0; for bearings, in
-// their working frame, whose z axis points towards the mean bearing).
+// [e1 e2 e3] of their plane (e3 the normal, from the scatter S2[0]), and R p~_i = M (a_i, b_i)^T
+// with M = R [e1 e2] (3x2, orthonormal columns). The elimination of Theorem 5 then gives a 6x6
+// Omega' in vec(M) (reduced_gram<2> of the in-plane moments); rank(Omega') <= min(6, 2n - 3), so n
+// >= 4 coplanar points fix M up to scale. The eigenvector of its smallest eigenvalue is projected
+// on the nearest matrix with orthonormal columns (Lemma 1 transposed: U V^T of its SVD), completed
+// by r3 = m1 x m2, with the sign that puts the centroid in front of the camera (z > 0; for
+// bearings, in their working frame, whose z axis points towards the mean bearing).
 //
-// The affine case: A = D~ P~'^+ (2x2) = s P2 M. Completing its columns (a, b) to s times orthonormal
-// 3-vectors needs s^2 = ((|a|^2 + |b|^2) + sqrt((|a|^2 - |b|^2)^2 + 4 (a.b)^2)) / 2 and depth components
-// z1 = sqrt(s^2 - |a|^2) / s, z2 = -sign(a.b) sqrt(s^2 - |b|^2) / s, or both negated: the two-fold
-// ambiguity of a planar target under weak perspective.
+// The affine case: A = D~ P~'^+ (2x2) = s P2 M. Completing its columns (a, b) to s times
+// orthonormal 3-vectors needs s^2 = ((|a|^2 + |b|^2) + sqrt((|a|^2 - |b|^2)^2 + 4 (a.b)^2)) / 2 and
+// depth components z1 = sqrt(s^2 - |a|^2) / s, z2 = -sign(a.b) sqrt(s^2 - |b|^2) / s, or both
+// negated: the two-fold ambiguity of a planar target under weak perspective.
 //
 // The mirror of a pose: reflecting M through the plane orthogonal to the centroid's sight ray v,
 // M' = (I - 2 v v^T) M, is exactly the other affine solution; under perspective it is a start from
@@ -52,7 +52,8 @@ Eigen::Matrix3d plane_basis(const QMoments<K>& m) {
 
 // The rotation whose first two columns, in the plane frame, are closest to M: R = [C, c1 x c2] B^T,
 // C = U V^T from the SVD of M.
-inline Eigen::Matrix3d rotation_from_plane_columns(const Matrix32d& M, const Eigen::Matrix3d& basis) {
+inline Eigen::Matrix3d rotation_from_plane_columns(const Matrix32d& M,
+                                                   const Eigen::Matrix3d& basis) {
   // NaN for a non-finite M: Eigen's SVD would leave U and V uninitialized.
   if (!M.allFinite()) return Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
   const Eigen::JacobiSVD<Matrix32d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -101,7 +102,8 @@ inline std::array<Eigen::Matrix3d, 2> planar_perspective_rotations(const PlanarS
 // Planar Theorem 4 (affine.hpp's sums): the two weak-perspective poses. Returns false when A is
 // (numerically) zero or not finite.
 inline bool planar_affine_poses(const AffineMoments& m, const Eigen::Matrix3d& basis,
-                                std::array<Eigen::Matrix3d, 2>* R, std::array<Eigen::Vector3d, 2>* t) {
+                                std::array<Eigen::Matrix3d, 2>* R,
+                                std::array<Eigen::Vector3d, 2>* t) {
   const Eigen::Matrix<double, 3, 2> B2 = basis.leftCols<2>();
   const Eigen::Matrix2d P = B2.transpose() * m.P * B2;
   const Eigen::Matrix2d DP = m.DP * B2;
@@ -131,16 +133,18 @@ constexpr double kNearlyFlat = 0.1;
 template <int K>
 bool nearly_flat(const QMoments<K>& m) {
   const double trace = m.scatter.trace();
-  if (4.0 * m.scatter.determinant() >= kNearlyFlat * kNearlyFlat * trace * trace * trace) return false;
+  if (4.0 * m.scatter.determinant() >= kNearlyFlat * kNearlyFlat * trace * trace * trace)
+    return false;
   const Eigen::Vector3d lambda =
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m.scatter, Eigen::EigenvaluesOnly).eigenvalues();
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m.scatter, Eigen::EigenvaluesOnly)
+          .eigenvalues();
   return lambda(0) < kNearlyFlat * kNearlyFlat * lambda(2);
 }
 
 // The flip of a pose: R B diag(-1, -1, 1) B^T maps a centred point a e1 + b e2 + c e3 to
-// -(a R e1 + b R e2) + c R e3. With t_centred negated, a nearly flat object is reflected through the
-// camera centre (the images of its points change only by their offsets c from the plane), and every
-// depth changes sign.
+// -(a R e1 + b R e2) + c R e3. With t_centred negated, a nearly flat object is reflected through
+// the camera centre (the images of its points change only by their offsets c from the plane), and
+// every depth changes sign.
 inline Eigen::Matrix3d flipped_rotation(const Eigen::Matrix3d& R, const Eigen::Matrix3d& basis) {
   return R * basis * Eigen::Vector3d(-1.0, -1.0, 1.0).asDiagonal() * basis.transpose();
 }

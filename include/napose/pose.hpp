@@ -10,12 +10,12 @@
 namespace napose {
 
 enum class Method : std::uint8_t {
-  kAuto = 0,          // napose's default: several Theorem 5 / Theorem 4 starts, each refined (solve.hpp)
-  kAffine,            // Theorem 4 alone
-  kPerspective,       // Theorem 5 alone, as printed in the paper (single eigenvector, sign by det)
-  kAffineIter,        // Theorem 4, then Theorem 6
-  kPerspectiveIter,   // Theorem 5, then Theorem 6
-  kLhm,               // Lu-Hager-Mjolsness orthogonal iteration (the paper's baseline)
+  kAuto = 0,     // napose's default: several Theorem 5 / Theorem 4 starts, each refined (solve.hpp)
+  kAffine,       // Theorem 4 alone
+  kPerspective,  // Theorem 5 alone, as printed in the paper (single eigenvector, sign by det)
+  kAffineIter,   // Theorem 4, then Theorem 6
+  kPerspectiveIter,  // Theorem 5, then Theorem 6
+  kLhm,              // Lu-Hager-Mjolsness orthogonal iteration (the paper's baseline)
 };
 
 constexpr const char* to_string(Method method) {
@@ -51,18 +51,19 @@ struct AlternativePose {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   double cost = 0.0;
   double reprojection_rms = 0.0;
-  bool in_front = false;  // every point of positive weight in front (depth > 0; bearings: b_i . X_i > 0)
+  bool in_front =
+      false;  // every point of positive weight in front (depth > 0; bearings: b_i . X_i > 0)
 };
 constexpr int kMaxAlternatives = 1;
 
 // A planar pose is ambiguous when its alternative has every point in front and the data cannot
 // tell the two apart: the cost difference, against the noise variance estimated from the best fit,
-// sigma^2 = J_best / (2 n - 6) (n points of positive weight, 2 residuals each, 6 pose parameters), is
-// below kAmbiguityStatistic: (J_alt - J_best) / sigma^2 < 6, the likelihood-ratio statistic of the
-// two poses under Gaussian noise (6 is about chi2(1)'s 98.6 % quantile). Equivalently
-// J_alt < (1 + 6 / (2 n - 6)) J_best: a cost ratio of 4 on a 4-point marker, 1.09 on a 35-point
-// board. A fixed cost ratio does not scale with n: with ratio 4, far 35-point boards were flagged in
-// 98-100 % of views even at 75 degrees of tilt, where 99.8 % of the picks were right
+// sigma^2 = J_best / (2 n - 6) (n points of positive weight, 2 residuals each, 6 pose parameters),
+// is below kAmbiguityStatistic: (J_alt - J_best) / sigma^2 < 6, the likelihood-ratio statistic of
+// the two poses under Gaussian noise (6 is about chi2(1)'s 98.6 % quantile). Equivalently J_alt <
+// (1 + 6 / (2 n - 6)) J_best: a cost ratio of 4 on a 4-point marker, 1.09 on a 35-point board. A
+// fixed cost ratio does not scale with n: with ratio 4, far 35-point boards were flagged in 98-100
+// % of views even at 75 degrees of tilt, where 99.8 % of the picks were right
 // (`napose bench planar`, docs/planar.md).
 constexpr double kAmbiguityStatistic = 6.0;
 inline double ambiguous_cost_ratio(int num_points) {
@@ -77,13 +78,14 @@ struct PoseResult {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   Status status = Status::kDegenerate;
   Method method = Method::kAuto;
-  int iterations = 0;         // Theorem 6 updates (or LHM steps, counted as objpose.m counts them)
-  int total_iterations = 0;   // all Theorem 6 updates over every candidate refined by kAuto
+  int iterations = 0;        // Theorem 6 updates (or LHM steps, counted as objpose.m counts them)
+  int total_iterations = 0;  // all Theorem 6 updates over every candidate refined by kAuto
   // J at (R, t), with the weights: pinhole, J of eq. (4) in normalized coordinates; bearings,
   // sum w_i ||(I - b_i b_i^T) X_i||^2 (object-space, units of the object points squared).
   double cost = 0.0;
-  // sqrt(sum w_i |e_i|^2 / sum w_i): pinhole, e_i the reprojection error, in pixels when K was given
-  // (infinite when a point is behind the camera); bearings, e_i the angle between b_i and X_i, radians.
+  // sqrt(sum w_i |e_i|^2 / sum w_i): pinhole, e_i the reprojection error, in pixels when K was
+  // given (infinite when a point is behind the camera); bearings, e_i the angle between b_i and
+  // X_i, radians.
   double reprojection_rms = 0.0;
   // Planar targets, iterating methods: the other local minimum, sorted by cost after this one.
   std::array<AlternativePose, kMaxAlternatives> alternatives;

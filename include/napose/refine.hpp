@@ -5,19 +5,20 @@
 // vec(R_k)], so the cost is q^T Omega_k q with Omega_k = L^T Omega L (4x4). This is the paper's
 // G^(k)T G^(k) with the corrected G of docs/math.md#sec-5-4 (row block i = B_i [-hat(p_i) + E,
 // p_i + C]); it is the same minimization because t is free: rotating about the centroid or about
-// the camera centre changes only t. q = the eigenvector of Omega_k's smallest eigenvalue with alpha > 0;
-// R_{k+1} = (the rotation about w/|w| by atan2(|w|, alpha)) R_k (Lemma 1 without an SVD);
-// t_{k+1} = t(R_{k+1}) of (13). Stop when |w| / alpha < tol; a run that stops after its first update
-// counts 1 iteration. Each step is O(1) in n: the points enter only through Omega.
+// the camera centre changes only t. q = the eigenvector of Omega_k's smallest eigenvalue with alpha
+// > 0; R_{k+1} = (the rotation about w/|w| by atan2(|w|, alpha)) R_k (Lemma 1 without an SVD);
+// t_{k+1} = t(R_{k+1}) of (13). Stop when |w| / alpha < tol; a run that stops after its first
+// update counts 1 iteration. Each step is O(1) in n: the points enter only through Omega.
 //
-// Why it can fail, and the safeguard (`descent`, used by kAuto). Near R_k, with R(w) = exp(hat(w)) R_k,
+// Why it can fail, and the safeguard (`descent`, used by kAuto). Near R_k, with R(w) = exp(hat(w))
+// R_k,
 //   J(w) = J_k + 2 g^T w + w^T H w + O(|w|^3),  H = A + sym(Y R_k^T) - J_k I,
 // where Omega_k = [A g; g^T J_k], y = Omega vec(R_k) and Y = unvec(y) (the second-order term of exp
 // gives y^T vec(hat(w)^2 R_k) = w^T Y R_k^T w - J_k |w|^2). Theorem 6's q solves
 // (A - lambda I) w = -alpha g, lambda the smallest eigenvalue of Omega_k: a Newton step with
 // A - lambda I in place of H. Where J_k is small (data that fit), the two agree and Theorem 6
-// converges fast; where J_k is large beside A's eigenvalues (few points, strong noise, wide fields of
-// view), alpha can vanish (huge steps) or the iteration oscillates about the minimum without
+// converges fast; where J_k is large beside A's eigenvalues (few points, strong noise, wide fields
+// of view), alpha can vanish (huge steps) or the iteration oscillates about the minimum without
 // converging. With `descent`, a Theorem 6 step that raises J by more than the rounding error of J
 // (kRiseTol trace(Omega)), that is no less than half the previous one while above 1e-6 (no
 // convergence), or that is below 1e-6 and above tol without lowering J (an oscillation about the
@@ -48,14 +49,15 @@ struct RefineResult {
   double cost = 0.0;       // vec(R)^T Omega vec(R) = min_t J(R, t)
 };
 
-// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite N x N matrix M by
-// inverse iteration on M + mu I (mu = 1e-12 trace(M), so that M may be singular, as on noise-free
-// data), from `start`. Accepted, with q of unit length, when the residual |M q - (q^T M q) q| is
-// below tol trace(M); false (use a full eigen-decomposition) when it is not within
+// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite N x N matrix M
+// by inverse iteration on M + mu I (mu = 1e-12 trace(M), so that M may be singular, as on
+// noise-free data), from `start`. Accepted, with q of unit length, when the residual |M q - (q^T M
+// q) q| is below tol trace(M); false (use a full eigen-decomposition) when it is not within
 // kInverseIterations solves, as where the two smallest eigenvalues are close. The residual bounds
-// the angle to the eigenvector by residual / gap, as for a full decomposition at its rounding error.
-// Theorem 6 (4x4) starts from e4 with tol = kInverseIterationTol: near a fixed point the update is
-// q ~ e4 and the ratio of the two smallest eigenvalues is tiny, so one or two solves suffice.
+// the angle to the eigenvector by residual / gap, as for a full decomposition at its rounding
+// error. Theorem 6 (4x4) starts from e4 with tol = kInverseIterationTol: near a fixed point the
+// update is q ~ e4 and the ratio of the two smallest eigenvalues is tiny, so one or two solves
+// suffice.
 constexpr int kInverseIterations = 6;
 constexpr double kInverseIterationTol = 1e-14;
 template <int N>
@@ -65,7 +67,8 @@ bool smallest_eigenvector_by_inverse_iteration(const Eigen::Matrix<double, N, N>
   using Vector = Eigen::Matrix<double, N, 1>;
   const double trace = M.trace();
   if (!(trace > 0.0) || !std::isfinite(trace)) return false;
-  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(M + 1e-12 * trace * Eigen::Matrix<double, N, N>::Identity());
+  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(
+      M + 1e-12 * trace * Eigen::Matrix<double, N, N>::Identity());
   if (llt.info() != Eigen::Success) return false;
   Vector v = start;
   for (int k = 0; k < kInverseIterations; ++k) {
@@ -88,12 +91,13 @@ inline Eigen::Vector4d theorem6_update(const Matrix9d& omega, const Eigen::Matri
   Eigen::Matrix<double, 9, 4> L;
   for (int j = 0; j < 3; ++j) L.col(j) = vec_rows(hat(Eigen::Vector3d::Unit(j)) * R);
   L.col(3) = vec_rows(R);
-  // lazyProduct: coefficient-wise products of these small fixed sizes (Eigen would otherwise take its
-  // blocked matrix-matrix path, whose set-up costs more than the products).
+  // lazyProduct: coefficient-wise products of these small fixed sizes (Eigen would otherwise take
+  // its blocked matrix-matrix path, whose set-up costs more than the products).
   const Eigen::Matrix<double, 9, 4> omega_L = omega.lazyProduct(L);
   const Eigen::Matrix4d omega_k = L.transpose().lazyProduct(omega_L);
   Eigen::Vector4d q;
-  if (!smallest_eigenvector_by_inverse_iteration<4>(omega_k, Eigen::Vector4d::UnitW(), kInverseIterationTol, &q)) {
+  if (!smallest_eigenvector_by_inverse_iteration<4>(omega_k, Eigen::Vector4d::UnitW(),
+                                                    kInverseIterationTol, &q)) {
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(omega_k);
     q = eig.eigenvectors().col(0);
   }
@@ -115,8 +119,8 @@ inline Eigen::Vector3d newton_step(const Matrix9d& omega, const Eigen::Matrix3d&
   const Eigen::Vector3d g = L.transpose() * y;
   const Eigen::Matrix3d M = unvec_rows(y) * R.transpose();
   const Eigen::Matrix3d H =
-      L.transpose().lazyProduct(Eigen::Matrix<double, 9, 3>(omega.lazyProduct(L))) + 0.5 * (M + M.transpose()) -
-      v.dot(y) * Eigen::Matrix3d::Identity();
+      L.transpose().lazyProduct(Eigen::Matrix<double, 9, 3>(omega.lazyProduct(L))) +
+      0.5 * (M + M.transpose()) - v.dot(y) * Eigen::Matrix3d::Identity();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(H);
   const Eigen::Vector3d lambda = eig.eigenvalues().cwiseAbs();
   const double floor = 1e-12 * lambda.maxCoeff();
@@ -134,8 +138,8 @@ inline Eigen::Vector3d newton_step(const Matrix9d& omega, const Eigen::Matrix3d&
 // Newton's steps, whose decrease may be cut by halving). `descent`: the safeguard above; each
 // update, Theorem 6's or Newton's, counts one iteration, and steps are |w| / alpha or |w| (radians,
 // the tangent of the angle or the angle).
-inline RefineResult refine_theorem6(const PerspectiveSystem& sys, const Eigen::Matrix3d& R0, double tol,
-                                    int max_iterations,
+inline RefineResult refine_theorem6(const PerspectiveSystem& sys, const Eigen::Matrix3d& R0,
+                                    double tol, int max_iterations,
                                     double abandon_cost = std::numeric_limits<double>::infinity(),
                                     bool descent = false) {
   RefineResult r;
@@ -158,7 +162,8 @@ inline RefineResult refine_theorem6(const PerspectiveSystem& sys, const Eigen::M
         step = q.head<3>().norm() / q(3);
         r.R = rotation_from_alpha_w(q(3), q.head<3>()) * R_previous;
         r.cost = sys.cost(r.R);
-        if (descent && (r.cost > previous_cost + rise_tol || (step > 1e-6 && step >= 0.5 * last_step))) {
+        if (descent &&
+            (r.cost > previous_cost + rise_tol || (step > 1e-6 && step >= 0.5 * last_step))) {
           newton = true;
           r.R = R_previous;
           r.cost = previous_cost;

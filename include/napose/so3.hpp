@@ -33,8 +33,9 @@ inline Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& A) {
 }
 
 // The rotation closest to alpha I + hat(w) for alpha > 0: the rotation about w / |w| by the angle
-// atan2(|w|, alpha). (alpha I + hat(w) = sqrt(alpha^2 + |w|^2) times that rotation restricted to the
-// plane orthogonal to w, and alpha along w, so its polar factor is this rotation; no SVD needed.)
+// atan2(|w|, alpha). (alpha I + hat(w) = sqrt(alpha^2 + |w|^2) times that rotation restricted to
+// the plane orthogonal to w, and alpha along w, so its polar factor is this rotation; no SVD
+// needed.)
 inline Eigen::Matrix3d rotation_from_alpha_w(double alpha, const Eigen::Vector3d& w) {
   const double norm_w = w.norm();
   if (norm_w == 0.0) return Eigen::Matrix3d::Identity();

@@ -7,8 +7,8 @@
 // eigenvalues nearly coincide and the smallest eigenvector is a mixture (docs/math.md#sec-7-1): it
 // projects the eigenvectors of the smallest eigenvalues of Omega with both signs, and the Theorem 4
 // start, refines each with Theorem 6, and keeps the best: a candidate with every point in front of
-// the camera first (J is blind to the sign of depth), then the least J. When no candidate has every point in
-// front (the data then fit no physical pinhole pose), the least J wins and the status says
+// the camera first (J is blind to the sign of depth), then the least J. When no candidate has every
+// point in front (the data then fit no physical pinhole pose), the least J wins and the status says
 // kBehindCamera, as it does when a candidate behind the camera fits far better than the best in
 // front (far_below; the one in front is then the alternative). Nearly flat objects also get the
 // planar starts and the flip and mirror of the best candidates (docs/math.md#sec-7-3).
@@ -18,16 +18,16 @@
 // Planar objects take the planar variants (planar.hpp) and, with the iterating methods, report the
 // other local minimum of their two-fold ambiguity in PoseResult::alternatives. LHM is not run on
 // planar objects (kPlanarUnsupported).
-// On a nearly flat object, once kAffineIter, kPerspectiveIter or kLhm has converged, the flip and the
-// mirror of its pose are refined too (check_nearly_flat); when one of them in front is far below
-// it, the status is kLocalMinimum, the method's pose is kept and the better one is the alternative
-// (docs/math.md#sec-7-7).
+// On a nearly flat object, once kAffineIter, kPerspectiveIter or kLhm has converged, the flip and
+// the mirror of its pose are refined too (check_nearly_flat); when one of them in front is far
+// below it, the status is kLocalMinimum, the method's pose is kept and the better one is the
+// alternative (docs/math.md#sec-7-7).
 //
 // Bearings (any central camera): the same methods minimize J = sum w_i ||(I - b_i b_i^T) X_i||^2
-// (cost.hpp), in the working frame of the bearing moments (moments.hpp), and the pose is rotated back
-// into the camera frame of the view at the end. A point is in front when b_i . X_i > 0. The affine
-// methods use Theorem 4 on the gnomonic image of the bearings (affine.hpp). LHM is not available for
-// bearings.
+// (cost.hpp), in the working frame of the bearing moments (moments.hpp), and the pose is rotated
+// back into the camera frame of the view at the end. A point is in front when b_i . X_i > 0. The
+// affine methods use Theorem 4 on the gnomonic image of the bearings (affine.hpp). LHM is not
+// available for bearings.
 #pragma once
 
 #include <algorithm>
@@ -62,12 +62,14 @@ enum class ObjectShape : std::uint8_t { kDegenerate, kPlanar, kGeneral };
 // coordinates), so that the test does not depend on the unit of the object points.
 template <int K>
 ObjectShape classify_object(const QMoments<K>& m) {
-  const Eigen::Vector3d lambda = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m.scatter, Eigen::EigenvaluesOnly)
-                                     .eigenvalues()
-                                     .cwiseMax(0.0);
+  const Eigen::Vector3d lambda =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m.scatter, Eigen::EigenvaluesOnly)
+          .eigenvalues()
+          .cwiseMax(0.0);
   const double spread = std::sqrt(lambda(2) / m.weight_sum);
   const double scale = m.centroid.norm();
-  if (!(spread > 1e-12 * scale) || !(lambda(1) > 1e-12 * lambda(2))) return ObjectShape::kDegenerate;
+  if (!(spread > 1e-12 * scale) || !(lambda(1) > 1e-12 * lambda(2)))
+    return ObjectShape::kDegenerate;
   if (!(lambda(0) > 1e-10 * lambda(2))) return ObjectShape::kPlanar;
   return ObjectShape::kGeneral;
 }
@@ -135,7 +137,8 @@ struct Candidate {
   // Every point in front first (J is blind to the sign of depth), then the least J (by more than
   // `margin`).
   bool better_than(const Candidate& other, double margin = 0.0) const {
-    return (in_front && !other.in_front) || (in_front == other.in_front && cost < other.cost - margin);
+    return (in_front && !other.in_front) ||
+           (in_front == other.in_front && cost < other.cost - margin);
   }
 };
 
@@ -172,14 +175,15 @@ struct Search {
 // abandoned (refine.hpp).
 constexpr double kSameBasinRad = 0.1;
 template <class View>
-void refine_start(const View& c, const PerspectiveSystem& sys, const Eigen::Matrix3d& start, double tol,
-                  int max_iterations, bool descent, bool may_abandon, Search* search) {
+void refine_start(const View& c, const PerspectiveSystem& sys, const Eigen::Matrix3d& start,
+                  double tol, int max_iterations, bool descent, bool may_abandon, Search* search) {
   for (int j = 0; j < search->num_minima; ++j)
     if (rotation_vector(start * search->minima[j].transpose()).norm() < kSameBasinRad) return;
   Candidate& best = search->best;
   const double abandon_cost =
       may_abandon && best.in_front ? best.cost : std::numeric_limits<double>::infinity();
-  const RefineResult refined = refine_theorem6(sys, start, tol, max_iterations, abandon_cost, descent);
+  const RefineResult refined =
+      refine_theorem6(sys, start, tol, max_iterations, abandon_cost, descent);
   search->total_iterations += refined.iterations;
   search->minima[search->num_minima++] = refined.R;
   if (refined.abandoned) return;
@@ -191,8 +195,9 @@ void refine_start(const View& c, const PerspectiveSystem& sys, const Eigen::Matr
 
 // Refines the starts (refine_start), the one of least cost first.
 template <class View, std::size_t N>
-void best_refined(const View& c, const PerspectiveSystem& sys, const std::array<Eigen::Matrix3d, N>& starts,
-                  int num_starts, double tol, int max_iterations, bool descent, Search* search) {
+void best_refined(const View& c, const PerspectiveSystem& sys,
+                  const std::array<Eigen::Matrix3d, N>& starts, int num_starts, double tol,
+                  int max_iterations, bool descent, Search* search) {
   std::array<int, N> order;
   std::array<double, N> start_cost;
   for (int k = 0; k < num_starts; ++k) {
@@ -217,7 +222,8 @@ PoseResult finish_candidate(const View& c, const PerspectiveSystem& sys, const C
 
 // Adds `other` to r's alternatives.
 template <class View>
-void add_alternative(const View& c, const PerspectiveSystem& sys, const Candidate& other, PoseResult* r) {
+void add_alternative(const View& c, const PerspectiveSystem& sys, const Candidate& other,
+                     PoseResult* r) {
   AlternativePose& alt = r->alternatives[r->num_alternatives++];
   alt.R = other.R;
   alt.t = sys.translation(other.R);
@@ -239,22 +245,24 @@ inline double far_below_statistic(int k) {
 
 // A candidate `low` is far below a candidate `high` when the data tell them apart beyond doubt:
 // (J_high - J_low) / sigma^2 above far_below_statistic(2n - 6), sigma^2 = J_low / (2n - 6) as in
-// kAmbiguityStatistic (pose.hpp), and by more than the rounding of J. If `high` were the right pose,
-// it would lose by that much with a probability of about 1e-6 (docs/math.md#sec-7-2). kAuto: `low`
-// behind the camera, `high` in front (the search has then missed the minimum in front that fits as
-// well, or the data fit no pose in front); check_nearly_flat: both in front.
-inline bool far_below(const Candidate& low, const Candidate& high, int num_points, double rounding) {
+// kAmbiguityStatistic (pose.hpp), and by more than the rounding of J. If `high` were the right
+// pose, it would lose by that much with a probability of about 1e-6 (docs/math.md#sec-7-2). kAuto:
+// `low` behind the camera, `high` in front (the search has then missed the minimum in front that
+// fits as well, or the data fit no pose in front); check_nearly_flat: both in front.
+inline bool far_below(const Candidate& low, const Candidate& high, int num_points,
+                      double rounding) {
   const int k = 2 * num_points - 6;
   return high.cost - low.cost > std::max(far_below_statistic(k) * low.cost / k, rounding);
 }
 
-// A single-start method's converged result r on a nearly flat object (docs/math.md#sec-7-7): refines
-// the flip and the mirror of its pose, and the flip of the best pose behind the camera they reach
-// (the twins kAuto refines). When one of them, with every point in front, is far below r's J (the
-// same rule as kAuto's), r is a local minimum and no success: status kLocalMinimum, r's pose kept
-// (the method's), and the better pose as alternatives[0]. Otherwise r is unchanged.
+// A single-start method's converged result r on a nearly flat object (docs/math.md#sec-7-7):
+// refines the flip and the mirror of its pose, and the flip of the best pose behind the camera they
+// reach (the twins kAuto refines). When one of them, with every point in front, is far below r's J
+// (the same rule as kAuto's), r is a local minimum and no success: status kLocalMinimum, r's pose
+// kept (the method's), and the better pose as alternatives[0]. Otherwise r is unchanged.
 template <class View, class MomentsT>
-void check_nearly_flat(const View& c, const MomentsT& m, double tol, int max_iterations, PoseResult* r) {
+void check_nearly_flat(const View& c, const MomentsT& m, double tol, int max_iterations,
+                       PoseResult* r) {
   if (r->status != Status::kOk || !nearly_flat(m)) return;
   PerspectiveSystem sys;
   if (!build_perspective_system(m, &sys)) return;
@@ -266,10 +274,11 @@ void check_nearly_flat(const View& c, const MomentsT& m, double tol, int max_ite
   search.best.converged = true;
   const Candidate method_result = search.best;
   refine_start(c, sys, flipped_rotation(r->R, basis), tol, max_iterations, true, true, &search);
-  refine_start(c, sys, mirrored_rotation(r->R, sys.centred_translation(r->R), basis), tol, max_iterations, true,
-               true, &search);
+  refine_start(c, sys, mirrored_rotation(r->R, sys.centred_translation(r->R), basis), tol,
+               max_iterations, true, true, &search);
   if (search.behind.R.allFinite())
-    refine_start(c, sys, flipped_rotation(search.behind.R, basis), tol, max_iterations, true, true, &search);
+    refine_start(c, sys, flipped_rotation(search.behind.R, basis), tol, max_iterations, true, true,
+                 &search);
   r->total_iterations += search.total_iterations;
   if (search.best.in_front &&
       far_below(search.best, method_result, m.num_effective, kRiseTol * sys.omega.trace())) {
@@ -285,7 +294,8 @@ inline bool certified(const Candidate& best, const PerspectiveSystem& sys) {
 }
 
 // Theorem 5's eigenvector only starts Theorem 6, whose result the certificate checks: an angle of
-// residual / gap is harmless, and a residual of 1e-8 trace(Omega) is reached in two or three solves.
+// residual / gap is harmless, and a residual of 1e-8 trace(Omega) is reached in two or three
+// solves.
 constexpr double kStartEigenTol = 1e-8;
 
 // kAuto on a non-planar object. With n >= 6 points (Omega's null space unique on exact data), first
@@ -301,11 +311,13 @@ template <class View, class MomentsT>
 PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem& sys, double tol,
                       int max_iterations) {
   Search first;
-  auto done = [&](const Search& s) { return finish_candidate(c, sys, s.best, Method::kAuto, s.total_iterations); };
+  auto done = [&](const Search& s) {
+    return finish_candidate(c, sys, s.best, Method::kAuto, s.total_iterations);
+  };
   const bool two_starts = m.num_effective >= 6;
   Vector9d v;
-  if (two_starts && smallest_eigenvector_by_inverse_iteration<9>(sys.omega, Vector9d::Constant(1.0 / 3.0),
-                                                                 kStartEigenTol, &v)) {
+  if (two_starts && smallest_eigenvector_by_inverse_iteration<9>(
+                        sys.omega, Vector9d::Constant(1.0 / 3.0), kStartEigenTol, &v)) {
     refine_start(c, sys, rotation_from_eigenvector(v), tol, max_iterations, true, false, &first);
     if (certified(first.best, sys)) return done(first);
   }
@@ -331,7 +343,8 @@ PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem&
   PlanarSystem planar;
   if (flat) {
     planar = build_planar_system(m, sys);
-    for (const Eigen::Matrix3d& R : planar_perspective_rotations(planar, sys)) starts[num_starts++] = R;
+    for (const Eigen::Matrix3d& R : planar_perspective_rotations(planar, sys))
+      starts[num_starts++] = R;
     std::array<Eigen::Matrix3d, 2> R_affine;
     std::array<Eigen::Vector3d, 2> t_affine;
     if (planar_affine_poses(affine_moments(m), planar.basis, &R_affine, &t_affine))
@@ -346,15 +359,18 @@ PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem&
     // The twins of the best candidates: the flip of the best one behind the camera (its image is
     // nearly the same, every point in front) and the mirror of the best one.
     if (search.behind.R.allFinite())
-      refine_start(c, sys, flipped_rotation(search.behind.R, planar.basis), tol, max_iterations, true, true,
-                   &search);
+      refine_start(c, sys, flipped_rotation(search.behind.R, planar.basis), tol, max_iterations,
+                   true, true, &search);
     if (search.best.R.allFinite())
-      refine_start(c, sys, mirrored_rotation(search.best.R, sys.centred_translation(search.best.R), planar.basis),
-                   tol, max_iterations, true, true, &search);
+      refine_start(
+          c, sys,
+          mirrored_rotation(search.best.R, sys.centred_translation(search.best.R), planar.basis),
+          tol, max_iterations, true, true, &search);
   }
   if (search.best.in_front && search.behind.R.allFinite() &&
       far_below(search.behind, search.best, m.num_effective, kRiseTol * sys.omega.trace())) {
-    // No success: the pose of least J, behind the camera, and the best one in front as its alternative.
+    // No success: the pose of least J, behind the camera, and the best one in front as its
+    // alternative.
     PoseResult r = finish_candidate(c, sys, search.behind, Method::kAuto, search.total_iterations);
     add_alternative(c, sys, search.best, &r);
     return r;
@@ -367,8 +383,8 @@ PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem&
 // kPerspectiveIter, both signs of planar Theorem 5 and both planar Theorem 4 poses for kAuto),
 // then refine the mirror of the best pose, and report the other local minimum as the alternative.
 template <class View, class MomentsT>
-PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSystem& sys, Method method,
-                        double tol, int max_iterations) {
+PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSystem& sys,
+                        Method method, double tol, int max_iterations) {
   const PlanarSystem planar = build_planar_system(m, sys);
   const bool affine_start = method == Method::kAffine || method == Method::kAffineIter;
   std::array<Eigen::Matrix3d, 4> starts;
@@ -414,7 +430,8 @@ PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSyste
       Search search;
       best_refined(c, sys, starts, num_starts, tol, max_iterations, descent, &search);
       search.total_iterations += first.total_iterations;
-      if (!first.best.better_than(search.best, kRiseTol * sys.omega.trace())) first.best = search.best;
+      if (!first.best.better_than(search.best, kRiseTol * sys.omega.trace()))
+        first.best = search.best;
       first.total_iterations = search.total_iterations;
     }
   } else {
@@ -424,8 +441,8 @@ PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSyste
   PoseResult r = finish_candidate(c, sys, best, method, first.total_iterations);
   if (!r.R.allFinite()) return r;
   const RefineResult mirror =
-      refine_theorem6(sys, mirrored_rotation(best.R, sys.centred_translation(best.R), planar.basis), tol,
-                      max_iterations, std::numeric_limits<double>::infinity(), descent);
+      refine_theorem6(sys, mirrored_rotation(best.R, sys.centred_translation(best.R), planar.basis),
+                      tol, max_iterations, std::numeric_limits<double>::infinity(), descent);
   r.total_iterations += mirror.iterations;
   if (mirror.converged && !same_rotation(mirror.R, best.R)) {
     // The mirror may be the better of the two minima: then it is the result.
@@ -445,12 +462,14 @@ PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSyste
 
 // Theorems 4 to 6 (every method but LHM) once the geometry has passed check_geometry().
 template <class View, class MomentsT>
-PoseResult solve_theorems(const View& c, const MomentsT& m, ObjectShape shape, const SolveOptions& options) {
+PoseResult solve_theorems(const View& c, const MomentsT& m, ObjectShape shape,
+                          const SolveOptions& options) {
   const Method method = options.method;
   PerspectiveSystem sys;
   if (!build_perspective_system(m, &sys)) return failed_result(method, Status::kDegenerate);
   const double tol = options.tol > 0.0 ? options.tol : kDefaultTheorem6Tol;
-  if (shape == ObjectShape::kPlanar) return solve_planar(c, m, sys, method, tol, options.max_iterations);
+  if (shape == ObjectShape::kPlanar)
+    return solve_planar(c, m, sys, method, tol, options.max_iterations);
   if (method == Method::kAuto) return solve_auto(c, m, sys, tol, options.max_iterations);
 
   Eigen::Matrix3d R;
@@ -464,10 +483,12 @@ PoseResult solve_theorems(const View& c, const MomentsT& m, ObjectShape shape, c
     R = perspective_rotation(sys);
     t = sys.translation(R);
   }
-  if (method == Method::kAffine || method == Method::kPerspective) return finish(c, R, t, method, Status::kOk, 0);
+  if (method == Method::kAffine || method == Method::kPerspective)
+    return finish(c, R, t, method, Status::kOk, 0);
   const RefineResult refined = refine_theorem6(sys, R, tol, options.max_iterations);
-  PoseResult r = finish(c, refined.R, sys.translation(refined.R), method,
-                        refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
+  PoseResult r =
+      finish(c, refined.R, sys.translation(refined.R), method,
+             refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
   check_nearly_flat(c, m, tol, options.max_iterations, &r);
   return r;
 }
@@ -484,9 +505,12 @@ inline PoseResult solve(const Correspondences& c, const SolveOptions& options = 
   if (geometry != Status::kOk) return detail::failed_result(method, geometry);
 
   if (method == Method::kLhm) {
-    if (shape == ObjectShape::kPlanar) return detail::failed_result(method, Status::kPlanarUnsupported);
-    const PoseResult r = lhm(c, options.tol > 0.0 ? options.tol : kDefaultLhmTol, options.max_iterations);
-    if (!r.success() && r.status != Status::kNotConverged) return detail::failed_result(method, r.status);
+    if (shape == ObjectShape::kPlanar)
+      return detail::failed_result(method, Status::kPlanarUnsupported);
+    const PoseResult r =
+        lhm(c, options.tol > 0.0 ? options.tol : kDefaultLhmTol, options.max_iterations);
+    if (!r.success() && r.status != Status::kNotConverged)
+      return detail::failed_result(method, r.status);
     PoseResult result = detail::finish(c, r.R, r.t, method, r.status, r.iterations);
     detail::check_nearly_flat(c, m, kDefaultTheorem6Tol, options.max_iterations, &result);
     return result;
@@ -496,9 +520,9 @@ inline PoseResult solve(const Correspondences& c, const SolveOptions& options = 
 
 // Bearings (BearingCorrespondences): the pose cam_from_world in the camera frame of the view
 // (X_cam = R p + t, b_i along X_i), minimizing J = sum w_i ||(I - b_i b_i^T) X_i||^2; cost and
-// reprojection_rms as in cost.hpp (object units squared; radians). Preconditions: validate(c) holds;
-// options.method is not Method::kLhm (LHM is not available for bearings: the result is then kDegenerate
-// without a pose). Never throws.
+// reprojection_rms as in cost.hpp (object units squared; radians). Preconditions: validate(c)
+// holds; options.method is not Method::kLhm (LHM is not available for bearings: the result is then
+// kDegenerate without a pose). Never throws.
 inline PoseResult solve(const BearingCorrespondences& c, const SolveOptions& options = {}) {
   const Method method = options.method;
   if (method == Method::kLhm) return detail::failed_result(method, Status::kDegenerate);

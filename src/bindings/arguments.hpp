@@ -20,9 +20,8 @@ namespace nb = nanobind;
 
 [[noreturn]] inline void raise_argument_error(nb::handle value, const char* name,
                                               const char* expected) {
-  throw nb::value_error((std::string(name) + ": must be " + expected + ", got " +
-                         nb::repr(value).c_str())
-                            .c_str());
+  throw nb::value_error(
+      (std::string(name) + ": must be " + expected + ", got " + nb::repr(value).c_str()).c_str());
 }
 
 namespace detail {
@@ -93,19 +92,22 @@ inline std::optional<double> optional_real_number(nb::handle value, const char* 
 
 // A required integer that fits in an int.
 inline int integer(nb::handle value, const char* name) {
-  if (value.is_none() || !detail::is_integer(value)) raise_argument_error(value, name, "an integer");
+  if (value.is_none() || !detail::is_integer(value))
+    raise_argument_error(value, name, "an integer");
   return detail::integer_in<int>(value, name, "an integer that fits in 32 bits");
 }
 
 // A required integer in [0, 2**64).
 inline std::uint64_t unsigned_integer(nb::handle value, const char* name) {
-  if (value.is_none() || !detail::is_integer(value)) raise_argument_error(value, name, "an integer");
+  if (value.is_none() || !detail::is_integer(value))
+    raise_argument_error(value, name, "an integer");
   return detail::integer_in<std::uint64_t>(value, name, "an integer in [0, 2**64)");
 }
 
 // A required bool.
 inline bool flag(nb::handle value, const char* name) {
-  if (value.is_none() || !detail::is_bool(value)) raise_argument_error(value, name, "True or False");
+  if (value.is_none() || !detail::is_bool(value))
+    raise_argument_error(value, name, "True or False");
   return PyObject_IsTrue(value.ptr()) == 1;
 }
 

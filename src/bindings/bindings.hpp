@@ -65,7 +65,8 @@ RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle
 // "image_points: cannot be unprojected by the camera (<status>) (row i)" as a ValueError.
 [[noreturn]] inline void raise_unproject_error(const UnprojectFailure& failure) {
   throw nb::value_error(("image_points: cannot be unprojected by the camera (" +
-                         std::string(to_string(failure.status)) + ") (row " + std::to_string(failure.row) + ")")
+                         std::string(to_string(failure.status)) + ") (row " +
+                         std::to_string(failure.row) + ")")
                             .c_str());
 }
 

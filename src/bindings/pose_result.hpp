@@ -43,7 +43,8 @@ struct PyPoseResult {
         cost(r.cost),
         reprojection_rms(r.reprojection_rms),
         ambiguous(r.ambiguous) {
-    for (int k = 0; k < r.num_alternatives; ++k) alternatives.emplace_back(r.alternatives[k], r.method);
+    for (int k = 0; k < r.num_alternatives; ++k)
+      alternatives.emplace_back(r.alternatives[k], r.method);
   }
 
   // An alternative local minimum: 'ok' when every point is in front of the camera.
@@ -69,9 +70,9 @@ std::array<double, N> flat(const double* data) {
 
 // The pickled state of a PyPoseResult (its __getstate__ and __setstate__, register_solve.cpp):
 // every field, the status and the method by name.
-using PoseState = std::tuple<std::array<double, 9>, std::array<double, 3>, std::array<double, 3>,
-                             std::string, std::string, int, int, double, double, bool,
-                             std::vector<PyPoseResult>>;
+using PoseState =
+    std::tuple<std::array<double, 9>, std::array<double, 3>, std::array<double, 3>, std::string,
+               std::string, int, int, double, double, bool, std::vector<PyPoseResult>>;
 PoseState pose_state(const PyPoseResult& r);
 void set_pose_state(PyPoseResult* r, const PoseState& state);
 

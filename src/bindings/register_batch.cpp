@@ -20,9 +20,9 @@
 #include <thread>
 #include <vector>
 
-#include <Eigen/Core>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string_view.h>
+#include <Eigen/Core>
 
 #include "arguments.hpp"
 #include "bindings.hpp"
@@ -35,7 +35,8 @@ namespace napose::bindings {
 namespace {
 
 using Offsets = nb::ndarray<const std::int64_t, nb::shape<-1>, nb::c_contig, nb::device::cpu>;
-using IntrinsicsBatch = nb::ndarray<const double, nb::shape<-1, 3, 3>, nb::c_contig, nb::device::cpu>;
+using IntrinsicsBatch =
+    nb::ndarray<const double, nb::shape<-1, 3, 3>, nb::c_contig, nb::device::cpu>;
 
 template <class T, int... Shape>
 using OutArray = nb::ndarray<nb::numpy, T, nb::shape<Shape...>>;
@@ -79,7 +80,8 @@ struct Batch {
 };
 
 Batch make_batch(const ObjectPoints& object_points, const ImagePoints& image_points,
-                 const Offsets& offsets, const std::optional<IntrinsicsBatch>& K, nb::handle threads_arg) {
+                 const Offsets& offsets, const std::optional<IntrinsicsBatch>& K,
+                 nb::handle threads_arg) {
   Batch batch;
   if (offsets.shape(0) < 1) throw nb::value_error("offsets: must have at least one entry");
   const std::int64_t B = batch.B = static_cast<std::int64_t>(offsets.shape(0)) - 1;
@@ -93,20 +95,24 @@ Batch make_batch(const ObjectPoints& object_points, const ImagePoints& image_poi
     throw nb::value_error("offsets: must start at 0 and end at the number of rows");
   for (std::int64_t b = 0; b < B; ++b)
     if (offset[b + 1] < offset[b] || offset[b + 1] - offset[b] > std::numeric_limits<int>::max())
-      throw nb::value_error(("offsets: problem " + std::to_string(b) + " has a negative or too large size").c_str());
+      throw nb::value_error(
+          ("offsets: problem " + std::to_string(b) + " has a negative or too large size").c_str());
   if (K && K->shape(0) != 1 && static_cast<std::int64_t>(K->shape(0)) != B)
-    throw nb::value_error(("K: expected one intrinsic matrix or one per problem (" + std::to_string(B) +
-                           "), got " + std::to_string(K->shape(0)))
+    throw nb::value_error(("K: expected one intrinsic matrix or one per problem (" +
+                           std::to_string(B) + "), got " + std::to_string(K->shape(0)))
                               .c_str());
   // threads: an integer >= 1, or None for the hardware concurrency.
   const int threads = threads_arg.is_none() ? 0 : integer(threads_arg, "threads");
   if (!threads_arg.is_none() && threads < 1)
-    throw nb::value_error(("threads: must be an integer >= 1 or None, got " + std::to_string(threads)).c_str());
-  batch.threads = threads > 0 ? threads : static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+    throw nb::value_error(
+        ("threads: must be an integer >= 1 or None, got " + std::to_string(threads)).c_str());
+  batch.threads =
+      threads > 0 ? threads : static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
 
   batch.normalizations.resize(K ? K->shape(0) : 1);
   for (std::size_t k = 0; k < batch.normalizations.size() && K; ++k) {
-    const Eigen::Matrix3d intrinsics = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K->data() + 9 * k);
+    const Eigen::Matrix3d intrinsics =
+        Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K->data() + 9 * k);
     if (const auto error = validate_intrinsics(intrinsics)) {
       throw nb::value_error(("K[" + std::to_string(k) + "]: " + error->problem).c_str());
     }
@@ -117,7 +123,8 @@ Batch make_batch(const ObjectPoints& object_points, const ImagePoints& image_poi
 
 // The number of workers for B problems: one per chunk, at most `threads`.
 int worker_count(const Batch& batch) {
-  return static_cast<int>(std::clamp<std::int64_t>((batch.B + kChunk - 1) / kChunk, 1, batch.threads));
+  return static_cast<int>(
+      std::clamp<std::int64_t>((batch.B + kChunk - 1) / kChunk, 1, batch.threads));
 }
 
 // solve_one(worker, b) for every problem b on worker_count() threads with the GIL released (the
@@ -152,8 +159,8 @@ void for_each_problem(const Batch& batch, const SolveOne& solve_one) {
   for (const ProblemError& e : errors)
     if (e.problem >= 0 && (!first || e.problem < first->problem)) first = &e;
   if (first) {
-    std::string message = std::string(first->error.argument) + "[" + std::to_string(first->problem) +
-                          "]: " + first->error.problem;
+    std::string message = std::string(first->error.argument) + "[" +
+                          std::to_string(first->problem) + "]: " + first->error.problem;
     if (first->error.index >= 0) message += " (row " + std::to_string(first->error.index) + ")";
     throw nb::value_error(message.c_str());
   }
@@ -214,9 +221,8 @@ nb::tuple estimate_batch(const ObjectPoints& object_points, const ImagePoints& i
                          nb::handle confidence, nb::handle min_trials, nb::handle max_trials,
                          nb::handle min_inliers, nb::handle seed, std::string_view final_refinement,
                          nb::handle threads) {
-  const RobustOptions options =
-      make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
-                          final_refinement);
+  const RobustOptions options = make_robust_options(
+      max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, final_refinement);
   const Batch batch = make_batch(object_points, image_points, offsets, K, threads);
   const auto count = static_cast<std::size_t>(batch.B);
   const PoseArrays out(count);
@@ -228,14 +234,16 @@ nb::tuple estimate_batch(const ObjectPoints& object_points, const ImagePoints& i
     const Correspondences c = batch.problem(object_points, image_points, b);
     if (c.n < 3) return InputError{"object_points", "at least 3 points are needed", -1};
     if (const auto error = validate(c)) return error;
-    const RobustResult r = napose::estimate(c, options, &workspaces[static_cast<std::size_t>(worker)],
-                                            reinterpret_cast<std::uint8_t*>(mask.data + batch.offset[b]));
+    const RobustResult r =
+        napose::estimate(c, options, &workspaces[static_cast<std::size_t>(worker)],
+                         reinterpret_cast<std::uint8_t*>(mask.data + batch.offset[b]));
     out.store(b, r.pose);
     num_inliers.data[b] = r.num_inliers;
     num_trials.data[b] = r.num_trials;
     return std::nullopt;
   });
-  return nb::make_tuple(out.arrays(), OutArray<std::int32_t, -1>(num_inliers.data, {count}, num_inliers.owner),
+  return nb::make_tuple(out.arrays(),
+                        OutArray<std::int32_t, -1>(num_inliers.data, {count}, num_inliers.owner),
                         OutArray<std::int32_t, -1>(num_trials.data, {count}, num_trials.owner),
                         OutArray<const bool, -1>(mask.data, {rows}, mask.owner));
 }
@@ -244,12 +252,15 @@ nb::tuple estimate_batch(const ObjectPoints& object_points, const ImagePoints& i
 
 void register_batch(nb::module_& m) {
   m.def("solve_batch", &solve_batch, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("offsets"), nb::arg("K").none(), nb::arg("method").none(), nb::arg("threads").none(),
-        "Many poses from concatenated float64 arrays, on a pool of threads; see napose.solve_batch().");
+        nb::arg("offsets"), nb::arg("K").none(), nb::arg("method").none(),
+        nb::arg("threads").none(),
+        "Many poses from concatenated float64 arrays, on a pool of threads; see "
+        "napose.solve_batch().");
   m.def("estimate_batch", &estimate_batch, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("offsets"), nb::arg("K"), nb::arg("max_error_px").none(), nb::arg("confidence").none(),
-        nb::arg("min_trials").none(), nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(),
-        nb::arg("final_refinement"), nb::arg("threads").none(),
+        nb::arg("offsets"), nb::arg("K"), nb::arg("max_error_px").none(),
+        nb::arg("confidence").none(), nb::arg("min_trials").none(), nb::arg("max_trials").none(),
+        nb::arg("min_inliers").none(), nb::arg("seed").none(), nb::arg("final_refinement"),
+        nb::arg("threads").none(),
         "Many robust poses from concatenated float64 arrays, on a pool of threads; see "
         "napose.estimate_batch().");
 }

@@ -9,11 +9,11 @@
 #include <tuple>
 #include <vector>
 
-#include <Eigen/Core>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/string_view.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
+#include <Eigen/Core>
 
 #include "arguments.hpp"
 #include "bindings.hpp"
@@ -65,9 +65,9 @@ nb::object as_float64_array(nb::handle array, const char* name) {
   nb::handle dtype = array.attr("dtype");
   const std::string kind = nb::cast<std::string>(dtype.attr("kind"));
   if (kind != "i" && kind != "u" && kind != "f")
-    throw nb::value_error((std::string(name) + ": must hold real numbers, got dtype " +
-                           nb::str(dtype).c_str())
-                              .c_str());
+    throw nb::value_error(
+        (std::string(name) + ": must hold real numbers, got dtype " + nb::str(dtype).c_str())
+            .c_str());
   nb::module_ np = nb::module_::import_("numpy");
   return np.attr("ascontiguousarray")(array, "dtype"_a = "float64");
 }
@@ -105,8 +105,7 @@ Camera build_camera(Model model, double fx, double fy, double cx, double cy, dou
                     const double* coefficients, std::size_t num_coefficients) {
   Camera camera;
   const int count = num_coefficients > 8 ? 9 : static_cast<int>(num_coefficients);
-  if (const auto error =
-          make_camera(model, fx, fy, cx, cy, skew, coefficients, count, &camera))
+  if (const auto error = make_camera(model, fx, fy, cx, cy, skew, coefficients, count, &camera))
     raise_camera_error(*error, num_coefficients);
   return camera;
 }
@@ -121,9 +120,8 @@ Camera build_camera(Model model, double fx, double fy, double cx, double cy, dou
   std::size_t non_unit = 0;
   for (nb::handle extent : shape) non_unit += nb::cast<std::size_t>(extent) != 1;
   if (shape.size() == 0 || shape.size() > 2 || non_unit > 1)
-    throw nb::value_error(("dist: expected a vector of coefficients, got shape " +
-                           shape_string(shape))
-                              .c_str());
+    throw nb::value_error(
+        ("dist: expected a vector of coefficients, got shape " + shape_string(shape)).c_str());
   nb::object flat = as_float64_array(array, "dist").attr("ravel")();
   const Coefficients coefficients = nb::cast<Coefficients>(flat);
   return build_camera(model, fx, fy, cx, cy, skew, coefficients.data(), coefficients.shape(0));
@@ -141,8 +139,8 @@ Camera from_K(nb::handle K, nb::handle dist, nb::handle model_name) {
       throw nb::value_error(("K: expected shape (3, 3), got " + shape_string(shape)).c_str());
     matrix = nb::cast<Intrinsics>(as_float64_array(array, "K"));
   }
-  const Eigen::Matrix3d k = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
-      matrix.data());
+  const Eigen::Matrix3d k =
+      Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(matrix.data());
   if (const auto error = validate_intrinsics(k)) raise_input_error(*error);
   return build_camera(model, k(0, 0), k(1, 1), k(0, 2), k(1, 2), k(0, 1), dist);
 }
@@ -270,8 +268,7 @@ std::string repr(const Camera& c) {
     text += "None";
   } else {
     text += "[";
-    for (int i = 0; i < c.num_coefficients; ++i)
-      text += (i > 0 ? ", " : "") + format_float(c.k[i]);
+    for (int i = 0; i < c.num_coefficients; ++i) text += (i > 0 ? ", " : "") + format_float(c.k[i]);
     text += "]";
   }
   return text + ", model='" + to_string(c.model) + "')";
@@ -294,7 +291,8 @@ void register_camera(nb::module_& m) {
       "k6]])\n"
       "or OpenCV's fisheye model (model='fisheye', dist = k1 k2 k3 k4). project() maps "
       "camera-frame\n"
-      "points to pixels, unproject() pixels to unit bearings. Immutable, picklable, comparable (==) and hashable.")
+      "points to pixels, unproject() pixels to unit bearings. Immutable, picklable, comparable "
+      "(==) and hashable.")
       .def(
           "__init__",
           [](Camera* self, nb::handle fx, nb::handle fy, nb::handle cx, nb::handle cy,
@@ -315,11 +313,16 @@ void register_camera(nb::module_& m) {
                   "1],\n"
                   "fx, fy > 0; K[0, 1] is the skew) and optional distortion coefficients, as "
                   "Camera().")
-      .def_prop_ro("fx", [](const Camera& c) { return c.fx; }, "Focal length along u, pixels.")
-      .def_prop_ro("fy", [](const Camera& c) { return c.fy; }, "Focal length along v, pixels.")
-      .def_prop_ro("cx", [](const Camera& c) { return c.cx; }, "Principal point u, pixels.")
-      .def_prop_ro("cy", [](const Camera& c) { return c.cy; }, "Principal point v, pixels.")
-      .def_prop_ro("skew", [](const Camera& c) { return c.skew; }, "K[0, 1], pixels.")
+      .def_prop_ro(
+          "fx", [](const Camera& c) { return c.fx; }, "Focal length along u, pixels.")
+      .def_prop_ro(
+          "fy", [](const Camera& c) { return c.fy; }, "Focal length along v, pixels.")
+      .def_prop_ro(
+          "cx", [](const Camera& c) { return c.cx; }, "Principal point u, pixels.")
+      .def_prop_ro(
+          "cy", [](const Camera& c) { return c.cy; }, "Principal point v, pixels.")
+      .def_prop_ro(
+          "skew", [](const Camera& c) { return c.skew; }, "K[0, 1], pixels.")
       .def_prop_ro(
           "K",
           [](const Camera& c) {
@@ -350,13 +353,15 @@ void register_camera(nb::module_& m) {
           "one-to-one (it ends where r * g(r) stops increasing, where the rational denominator\n"
           "vanishes or where the tangential terms fold the plane); for fisheye, where\n"
           "theta_d(theta) stops increasing, at most pi.")
-      .def("project", &project, "points_cam"_a.none(), nb::kw_only(), "return_mask"_a.none() = false,
+      .def("project", &project, "points_cam"_a.none(), nb::kw_only(),
+           "return_mask"_a.none() = false,
            "Pixels (n, 2) of camera-frame points (n, 3) (any non-zero length; only the direction\n"
            "matters). A point with NaN / Inf or zero length raises ValueError; so does a point\n"
            "outside the model's valid range (pinhole and radtan: z <= 0 or where the distortion\n"
            "folds; fisheye: beyond max_angle), unless return_mask=True: then the result is\n"
            "(pixels, ok) with ok (n,) bool and NaN pixels where ok is False.")
-      .def("unproject", &unproject, "pixels"_a.none(), nb::kw_only(), "return_mask"_a.none() = false,
+      .def("unproject", &unproject, "pixels"_a.none(), nb::kw_only(),
+           "return_mask"_a.none() = false,
            "Unit bearings (n, 3) of pixels (n, 2): the exact inverse of project() (Newton's\n"
            "method to 1e-10 px of reprojection residual). NaN / Inf raises ValueError; so does a\n"
            "pixel that did not converge, lies outside the model's valid range or so close to the\n"

@@ -1,9 +1,9 @@
 // register_diagnostics.cpp: internals of the solvers exposed for tests and experiments.
 #include <optional>
 
-#include <Eigen/Core>
 #include <nanobind/eigen/dense.h>
 #include <nanobind/stl/optional.h>
+#include <Eigen/Core>
 
 #include "bindings.hpp"
 #include "napose/perspective.hpp"
@@ -31,8 +31,8 @@ Matrix99 perspective_omega(const ObjectPoints& object_points, const ImagePoints&
 }  // namespace
 
 void register_diagnostics(nb::module_& m) {
-  m.def("perspective_omega", &perspective_omega, nb::arg("object_points"),
-        nb::arg("image_points"), nb::arg("weights") = nb::none(),
+  m.def("perspective_omega", &perspective_omega, nb::arg("object_points"), nb::arg("image_points"),
+        nb::arg("weights") = nb::none(),
         "The 9x9 matrix Omega of Theorem 5 (equal to F^T F of the paper) for normalized image\n"
         "coordinates (f = 1): object_points (n, 3), image_points (n, 2), weights (n,) or None.");
 }

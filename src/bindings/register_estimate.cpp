@@ -10,13 +10,13 @@
 #include <utility>
 #include <vector>
 
-#include <Eigen/Core>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
-#include <nanobind/stl/array.h>
 #include <nanobind/stl/string_view.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
+#include <Eigen/Core>
 
 #include "arguments.hpp"
 #include "bindings.hpp"
@@ -29,8 +29,8 @@ namespace napose::bindings {
 
 namespace {
 
-constexpr FinalRefinement kFinalRefinements[] = {FinalRefinement::kNone, FinalRefinement::kObjectSpace,
-                                                FinalRefinement::kMl};
+constexpr FinalRefinement kFinalRefinements[] = {
+    FinalRefinement::kNone, FinalRefinement::kObjectSpace, FinalRefinement::kMl};
 
 FinalRefinement parse_final_refinement(std::string_view name) {
   std::string names;
@@ -99,10 +99,12 @@ using ReadMask = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::
 using RobustState = std::tuple<PoseState, Mask, int, int, int>;
 
 RobustState robust_state(const PyRobustResult& r) {
-  return RobustState(pose_state(r), r.inlier_mask, r.num_inliers, r.num_trials, r.num_unprojectable);
+  return RobustState(pose_state(r), r.inlier_mask, r.num_inliers, r.num_trials,
+                     r.num_unprojectable);
 }
 
-void set_robust_state(PyRobustResult* r, const std::tuple<PoseState, ReadMask, int, int, int>& state) {
+void set_robust_state(PyRobustResult* r,
+                      const std::tuple<PoseState, ReadMask, int, int, int>& state) {
   const auto& [pose, mask, num_inliers, num_trials, num_unprojectable] = state;
   set_pose_state(r, pose);
   MaskBuffer copy(mask.shape(0));
@@ -115,7 +117,8 @@ void set_robust_state(PyRobustResult* r, const std::tuple<PoseState, ReadMask, i
 
 void require_three(int n) {
   if (n < 3)
-    throw nb::value_error(("object_points: at least 3 points are needed, got " + std::to_string(n)).c_str());
+    throw nb::value_error(
+        ("object_points: at least 3 points are needed, got " + std::to_string(n)).c_str());
 }
 
 // At least 3 points, validate(c), then run(c, workspace, mask) with the GIL released, the mask
@@ -136,20 +139,22 @@ PyRobustResult validated_estimate(const View& c, const Run& run) {
   return PyRobustResult(r, mask.array);
 }
 
-PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& image_points, const Intrinsics& K,
-                        const std::optional<Weights>& weights, nb::handle max_error_px, nb::handle confidence,
-                        nb::handle min_trials, nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
+PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& image_points,
+                        const Intrinsics& K, const std::optional<Weights>& weights,
+                        nb::handle max_error_px, nb::handle confidence, nb::handle min_trials,
+                        nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
                         std::string_view final_refinement) {
-  const RobustOptions options =
-      make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
-                          final_refinement);
+  const RobustOptions options = make_robust_options(
+      max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, final_refinement);
   Correspondences c = make_correspondences(object_points, image_points, weights);
-  const Eigen::Matrix3d intrinsics = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K.data());
+  const Eigen::Matrix3d intrinsics =
+      Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K.data());
   if (const auto error = validate_intrinsics(intrinsics)) raise_input_error(*error);
   c.normalization = CameraNormalization::from_intrinsics(intrinsics);
-  return validated_estimate(c, [&](const Correspondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
-    return napose::estimate(view, options, ws, mask);
-  });
+  return validated_estimate(
+      c, [&](const Correspondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
+        return napose::estimate(view, options, ws, mask);
+      });
 }
 
 // Pixels of a camera with distortion (napose/estimate_camera.hpp): a pixel the camera cannot
@@ -157,32 +162,32 @@ PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& im
 // camera model, in pixels, over the inliers.
 PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
                                const Camera& camera, const std::optional<Weights>& weights,
-                               nb::handle max_error_px, nb::handle confidence, nb::handle min_trials,
-                               nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
-                               std::string_view final_refinement) {
-  const RobustOptions options =
-      make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed,
-                          final_refinement);
+                               nb::handle max_error_px, nb::handle confidence,
+                               nb::handle min_trials, nb::handle max_trials, nb::handle min_inliers,
+                               nb::handle seed, std::string_view final_refinement) {
+  const RobustOptions options = make_robust_options(
+      max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, final_refinement);
   const Correspondences c = make_correspondences(object_points, image_points, weights);
   const Camera cam = camera;
-  return validated_estimate(c, [&](const Correspondences& view, RobustWorkspace*, std::uint8_t* mask) {
-    CameraRobustWorkspace ws;
-    return napose::estimate(view, cam, options, &ws, mask);
-  });
+  return validated_estimate(c,
+                            [&](const Correspondences& view, RobustWorkspace*, std::uint8_t* mask) {
+                              CameraRobustWorkspace ws;
+                              return napose::estimate(view, cam, options, &ws, mask);
+                            });
 }
 
 PyRobustResult estimate_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
                                  const std::optional<Weights>& weights, nb::handle max_error_rad,
-                                 nb::handle confidence, nb::handle min_trials, nb::handle max_trials,
-                                 nb::handle min_inliers, nb::handle seed,
+                                 nb::handle confidence, nb::handle min_trials,
+                                 nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
                                  std::string_view final_refinement) {
-  const RobustOptions options =
-      make_robust_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed,
-                          final_refinement);
+  const RobustOptions options = make_robust_options(
+      max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed, final_refinement);
   const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
-  return validated_estimate(c, [&](const BearingCorrespondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
-    return napose::estimate(view, nullptr, options, ws, mask);
-  });
+  return validated_estimate(
+      c, [&](const BearingCorrespondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
+        return napose::estimate(view, nullptr, options, ws, mask);
+      });
 }
 
 }  // namespace
@@ -192,7 +197,8 @@ void register_estimate(nb::module_& m) {
       m, "RobustResult",
       "A PoseResult from robust estimation (napose.estimate), with its inliers. Read-only.")
       .def_prop_ro(
-          "inlier_mask", [](const PyRobustResult& r) { return r.inlier_mask; }, nb::rv_policy::automatic,
+          "inlier_mask", [](const PyRobustResult& r) { return r.inlier_mask; },
+          nb::rv_policy::automatic,
           "(n,) bool, read-only: True for the inliers of the returned pose.")
       .def_ro("num_inliers", &PyRobustResult::num_inliers, "The number of inliers.")
       .def_ro("num_trials", &PyRobustResult::num_trials,
@@ -200,29 +206,36 @@ void register_estimate(nb::module_& m) {
       .def_ro("num_unprojectable", &PyRobustResult::num_unprojectable,
               "Pixels the camera could not unproject (outside its valid range): outliers, never "
               "sampled nor inliers; 0 without distortion.")
-      .def("__repr__", [](const PyRobustResult& r) {
-        return "RobustResult(success=" + std::string(r.status == Status::kOk ? "True" : "False") + ", status='" +
-               to_string(r.status) + "', num_inliers=" + std::to_string(r.num_inliers) + " of " +
-               std::to_string(r.inlier_mask.shape(0)) + ", num_trials=" + std::to_string(r.num_trials) +
-               ", num_unprojectable=" + std::to_string(r.num_unprojectable) +
-               ", reprojection_rms=" + std::to_string(r.reprojection_rms) + ")";
-      })
+      .def("__repr__",
+           [](const PyRobustResult& r) {
+             return "RobustResult(success=" +
+                    std::string(r.status == Status::kOk ? "True" : "False") + ", status='" +
+                    to_string(r.status) + "', num_inliers=" + std::to_string(r.num_inliers) +
+                    " of " + std::to_string(r.inlier_mask.shape(0)) +
+                    ", num_trials=" + std::to_string(r.num_trials) +
+                    ", num_unprojectable=" + std::to_string(r.num_unprojectable) +
+                    ", reprojection_rms=" + std::to_string(r.reprojection_rms) + ")";
+           })
       .def("__getstate__", &robust_state)
-      .def("__setstate__", [](PyRobustResult* self, const std::tuple<PoseState, ReadMask, int, int, int>& state) {
-        set_robust_state(new (self) PyRobustResult(), state);
-      });
+      .def("__setstate__",
+           [](PyRobustResult* self, const std::tuple<PoseState, ReadMask, int, int, int>& state) {
+             set_robust_state(new (self) PyRobustResult(), state);
+           });
 
   m.def("estimate", &estimate, nb::arg("object_points"), nb::arg("image_points"), nb::arg("K"),
-        nb::arg("weights").none(), nb::arg("max_error_px").none(), nb::arg("confidence").none(), nb::arg("min_trials").none(),
-        nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(), nb::arg("final_refinement"),
+        nb::arg("weights").none(), nb::arg("max_error_px").none(), nb::arg("confidence").none(),
+        nb::arg("min_trials").none(), nb::arg("max_trials").none(), nb::arg("min_inliers").none(),
+        nb::arg("seed").none(), nb::arg("final_refinement"),
         "Robust pose from pixels of a pinhole K; see napose.estimate().");
   m.def("estimate_camera", &estimate_camera, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("camera"), nb::arg("weights").none(), nb::arg("max_error_px").none(), nb::arg("confidence").none(),
-        nb::arg("min_trials").none(), nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(),
-        nb::arg("final_refinement"), "Robust pose from pixels of a napose.Camera; see napose.estimate().");
+        nb::arg("camera"), nb::arg("weights").none(), nb::arg("max_error_px").none(),
+        nb::arg("confidence").none(), nb::arg("min_trials").none(), nb::arg("max_trials").none(),
+        nb::arg("min_inliers").none(), nb::arg("seed").none(), nb::arg("final_refinement"),
+        "Robust pose from pixels of a napose.Camera; see napose.estimate().");
   m.def("estimate_bearings", &estimate_bearings, nb::arg("object_points"), nb::arg("bearings"),
-        nb::arg("weights").none(), nb::arg("max_error_rad").none(), nb::arg("confidence").none(), nb::arg("min_trials").none(),
-        nb::arg("max_trials").none(), nb::arg("min_inliers").none(), nb::arg("seed").none(), nb::arg("final_refinement"),
+        nb::arg("weights").none(), nb::arg("max_error_rad").none(), nb::arg("confidence").none(),
+        nb::arg("min_trials").none(), nb::arg("max_trials").none(), nb::arg("min_inliers").none(),
+        nb::arg("seed").none(), nb::arg("final_refinement"),
         "Robust pose from object points and bearings; see napose.estimate_bearings().");
 }
 

@@ -10,12 +10,12 @@
 #include <tuple>
 #include <utility>
 
-#include <Eigen/Core>
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/string_view.h>
 #include <nanobind/stl/tuple.h>
+#include <Eigen/Core>
 
 #include "arguments.hpp"
 #include "bindings.hpp"
@@ -98,8 +98,9 @@ Loss parse_loss(std::string_view name) {
 
 // The options from the Python arguments (arguments.hpp), checked; errors name the Python
 // argument (loss_scale_px / sigma_px for pixels, loss_scale_rad / sigma_rad for bearings).
-MlRefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg, nb::handle max_iterations_arg,
-                             nb::handle sigma_arg, const char* unit) {
+MlRefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg,
+                             nb::handle max_iterations_arg, nb::handle sigma_arg,
+                             const char* unit) {
   const std::string scale_name = "loss_scale_" + std::string(unit);
   const std::string sigma_name = "sigma_" + std::string(unit);
   MlRefineOptions options;
@@ -177,15 +178,13 @@ PyRefineResult refine(const ObjectPoints& object_points, const ImagePoints& imag
                       const std::optional<Weights>& weights, nb::handle loss,
                       nb::handle loss_scale_px, nb::handle max_iterations, nb::handle sigma_px,
                       nb::object start) {
-  const MlRefineOptions options =
-      make_options(loss, loss_scale_px, max_iterations, sigma_px, "px");
+  const MlRefineOptions options = make_options(loss, loss_scale_px, max_iterations, sigma_px, "px");
   const Correspondences c = make_correspondences(object_points, image_points, weights);
   const Camera cam = camera;
-  return run(c, R, t, options, false, std::move(start),
-             [&cam](const Correspondences& view, const Eigen::Matrix3d& R0,
-                    const Eigen::Vector3d& t0, const MlRefineOptions& o) {
-               return ml_refine(view, cam, R0, t0, o);
-             });
+  return run(
+      c, R, t, options, false, std::move(start),
+      [&cam](const Correspondences& view, const Eigen::Matrix3d& R0, const Eigen::Vector3d& t0,
+             const MlRefineOptions& o) { return ml_refine(view, cam, R0, t0, o); });
 }
 
 PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
@@ -196,11 +195,10 @@ PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPo
   const MlRefineOptions options =
       make_options(loss, loss_scale_rad, max_iterations, sigma_rad, "rad");
   const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
-  return run(c, R, t, options, true, std::move(start),
-             [](const BearingCorrespondences& view, const Eigen::Matrix3d& R0,
-                const Eigen::Vector3d& t0, const MlRefineOptions& o) {
-               return ml_refine(view, R0, t0, o);
-             });
+  return run(
+      c, R, t, options, true, std::move(start),
+      [](const BearingCorrespondences& view, const Eigen::Matrix3d& R0, const Eigen::Vector3d& t0,
+         const MlRefineOptions& o) { return ml_refine(view, R0, t0, o); });
 }
 
 // The pickled state of a PyRefineResult: every field, the status and the loss by name.
@@ -246,8 +244,8 @@ std::string repr(const PyRefineResult& r) {
                 "RefineResult(success=%s, status='%s', loss='%s', iterations=%d, cost=%.6g, "
                 "reprojection_rms=%.6g, sigma=%.6g (%s), dof=%d, rvec=[%.6g, %.6g, %.6g], "
                 "t=[%.6g, %.6g, %.6g])",
-                r.status == Status::kOk ? "True" : "False", to_string(r.status),
-                to_string(r.loss), r.iterations, r.cost, r.reprojection_rms, r.sigma,
+                r.status == Status::kOk ? "True" : "False", to_string(r.status), to_string(r.loss),
+                r.iterations, r.cost, r.reprojection_rms, r.sigma,
                 r.sigma_estimated ? "estimated" : "given", r.dof, r.rvec(0), r.rvec(1), r.rvec(2),
                 r.t(0), r.t(1), r.t(2));
   return buffer;

@@ -10,23 +10,23 @@
 #include <string_view>
 #include <vector>
 
-#include <Eigen/Core>
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/string_view.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
+#include <Eigen/Core>
 
 #include "arguments.hpp"
 #include "bindings.hpp"
 #include "input_array.hpp"
-#include "pose_result.hpp"
 #include "napose/camera.hpp"
 #include "napose/pose.hpp"
 #include "napose/so3.hpp"
 #include "napose/solve.hpp"
 #include "napose/status.hpp"
+#include "pose_result.hpp"
 
 namespace napose::bindings {
 
@@ -34,10 +34,9 @@ namespace {
 
 constexpr Method kMethods[] = {Method::kAuto,       Method::kAffine,          Method::kPerspective,
                                Method::kAffineIter, Method::kPerspectiveIter, Method::kLhm};
-constexpr Status kStatuses[] = {Status::kOk,           Status::kDegenerate,
-                                Status::kPlanarUnsupported, Status::kTooFewPoints,
-                                Status::kNotConverged, Status::kBehindCamera,
-                                Status::kLocalMinimum};
+constexpr Status kStatuses[] = {
+    Status::kOk,           Status::kDegenerate,   Status::kPlanarUnsupported, Status::kTooFewPoints,
+    Status::kNotConverged, Status::kBehindCamera, Status::kLocalMinimum};
 
 using Matrix33View = nb::ndarray<nb::numpy, const double, nb::shape<3, 3>, nb::c_contig>;
 using Vector3View = nb::ndarray<nb::numpy, const double, nb::shape<3>, nb::c_contig>;
@@ -73,8 +72,8 @@ Method parse_method(std::string_view name, bool bearings) {
                                   .c_str());
       return method;
     }
-  throw nb::value_error(("method: unknown method '" + std::string(name) +
-                         "' (expected one of " + methods_list(bearings) + ")")
+  throw nb::value_error(("method: unknown method '" + std::string(name) + "' (expected one of " +
+                         methods_list(bearings) + ")")
                             .c_str());
 }
 
@@ -117,9 +116,8 @@ SolveOptions make_options(nb::handle method_arg, nb::handle tol_arg, nb::handle 
   const int max_iterations = integer(max_iterations_arg, "max_iterations");
   if (tol) {
     if (!(std::isfinite(*tol) && *tol > 0.0))
-      throw nb::value_error(("tol: must be a finite number > 0 (got " + format_number(*tol) +
-                             ")")
-                                .c_str());
+      throw nb::value_error(
+          ("tol: must be a finite number > 0 (got " + format_number(*tol) + ")").c_str());
     options.tol = *tol;
   }
   if (max_iterations < 1)
@@ -251,8 +249,8 @@ std::string repr(const PyPoseResult& r) {
                 "total_iterations=%d, cost=%.6g, reprojection_rms=%.6g, "
                 "rvec=[%.6g, %.6g, %.6g], t=[%.6g, %.6g, %.6g])",
                 r.status == Status::kOk ? "True" : "False", to_string(r.status),
-                to_string(r.method), r.iterations, r.total_iterations, r.cost,
-                r.reprojection_rms, r.rvec(0), r.rvec(1), r.rvec(2), r.t(0), r.t(1), r.t(2));
+                to_string(r.method), r.iterations, r.total_iterations, r.cost, r.reprojection_rms,
+                r.rvec(0), r.rvec(1), r.rvec(2), r.t(0), r.t(1), r.t(2));
   return buffer;
 }
 

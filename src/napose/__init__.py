@@ -143,8 +143,9 @@ def solve(
     camera = K
     if isinstance(K, Camera):
         if K.model != "pinhole":
-            result = _core.solve_camera(object_points, image_points, K, weights, method, tol,
-                                        max_iterations)
+            result = _core.solve_camera(
+                object_points, image_points, K, weights, method, tol, max_iterations
+            )
             return _refine_solved(result, refine, object_points, image_points, camera, weights)
         K = K.K
     if K is not None:
@@ -168,8 +169,9 @@ def _refine_solved(result, refine, object_points, image_points, camera, weights)
     """The solve's result, or (refine="ml") its maximum-likelihood refinement."""
     if refine is None:
         return result
-    return _core.refine(object_points, image_points, camera, result.R, result.t, weights,
-                        start=result)
+    return _core.refine(
+        object_points, image_points, camera, result.R, result.t, weights, start=result
+    )
 
 
 def solve_bearings(
@@ -225,16 +227,25 @@ def solve_bearings(
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
     result = _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
-    return _core.refine_bearings(object_points, bearings, result.R, result.t, weights,
-                                 start=result)
+    return _core.refine_bearings(object_points, bearings, result.R, result.t, weights, start=result)
 
 
 # The final refinements of estimate() in C++ (RobustOptions::final_refinement), by refine= name.
 _FINAL_REFINEMENTS = ("ml", "object_space", "none")
 
 
-def _robust_arguments(object_points, points, name, weights, confidence, min_trials, max_trials,
-                      min_inliers, seed, refine) -> tuple:
+def _robust_arguments(
+    object_points,
+    points,
+    name,
+    weights,
+    confidence,
+    min_trials,
+    max_trials,
+    min_inliers,
+    seed,
+    refine,
+) -> tuple:
     """The arrays (object points, image points or bearings, weights) and the options of
     estimate() and estimate_bearings() (the numbers are checked in C++, src/bindings/arguments.hpp,
     with errors that name them)."""
@@ -243,8 +254,17 @@ def _robust_arguments(object_points, points, name, weights, confidence, min_tria
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
     refinement = final_refinement(refine, _FINAL_REFINEMENTS)
-    return (object_points, points, weights, confidence, min_trials, max_trials, min_inliers, seed,
-            refinement)
+    return (
+        object_points,
+        points,
+        weights,
+        confidence,
+        min_trials,
+        max_trials,
+        min_inliers,
+        seed,
+        refinement,
+    )
 
 
 def estimate(
@@ -326,17 +346,29 @@ def estimate(
     released.
     """
     object_points, image_points, weights, *options = _robust_arguments(
-        object_points, image_points, "image_points", weights, confidence, min_trials, max_trials,
-        min_inliers, seed, refine)
+        object_points,
+        image_points,
+        "image_points",
+        weights,
+        confidence,
+        min_trials,
+        max_trials,
+        min_inliers,
+        seed,
+        refine,
+    )
     camera = camera_or_K
     if isinstance(camera_or_K, Camera) and camera_or_K.model != "pinhole":
-        result = _core.estimate_camera(object_points, image_points, camera_or_K, weights,
-                                       max_error_px, *options)
+        result = _core.estimate_camera(
+            object_points, image_points, camera_or_K, weights, max_error_px, *options
+        )
     else:
         if isinstance(camera_or_K, Camera):
             camera_or_K = camera_or_K.K
         if camera_or_K is None:
-            raise ValueError("camera_or_K: a (3, 3) intrinsic matrix or a napose.Camera is required")
+            raise ValueError(
+                "camera_or_K: a (3, 3) intrinsic matrix or a napose.Camera is required"
+            )
         K = _as_float64(camera_or_K, "K", (3, 3))
         result = _core.estimate(object_points, image_points, K, weights, max_error_px, *options)
     if refine != "ml" or not result.success:
@@ -346,8 +378,9 @@ def estimate(
     inlier_weights = np.asarray(result.inlier_mask, dtype=np.float64)
     if weights is not None:
         inlier_weights *= weights
-    return _core.refine(object_points, image_points, camera, result.R, result.t, inlier_weights,
-                        start=result)
+    return _core.refine(
+        object_points, image_points, camera, result.R, result.t, inlier_weights, start=result
+    )
 
 
 def estimate_bearings(
@@ -376,17 +409,26 @@ def estimate_bearings(
     covariance).
     """
     object_points, bearings, weights, *options = _robust_arguments(
-        object_points, bearings, "bearings", weights, confidence, min_trials, max_trials,
-        min_inliers, seed, refine)
+        object_points,
+        bearings,
+        "bearings",
+        weights,
+        confidence,
+        min_trials,
+        max_trials,
+        min_inliers,
+        seed,
+        refine,
+    )
     result = _core.estimate_bearings(object_points, bearings, weights, max_error_rad, *options)
     if refine != "ml" or not result.success:
         return result
     inlier_weights = np.asarray(result.inlier_mask, dtype=np.float64)
     if weights is not None:
         inlier_weights *= weights
-    return _core.refine_bearings(object_points, bearings, result.R, result.t, inlier_weights,
-                                 start=result)
-
+    return _core.refine_bearings(
+        object_points, bearings, result.R, result.t, inlier_weights, start=result
+    )
 
 
 _REFINE_RETURNS = """
@@ -462,8 +504,18 @@ def refine(
     t = _as_float64(t, "t", (3,))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
-    return _core.refine(object_points, image_points, camera, R, t, weights, loss, loss_scale_px,
-                        max_iterations, sigma_px)
+    return _core.refine(
+        object_points,
+        image_points,
+        camera,
+        R,
+        t,
+        weights,
+        loss,
+        loss_scale_px,
+        max_iterations,
+        sigma_px,
+    )
 
 
 def refine_bearings(
@@ -505,8 +557,9 @@ def refine_bearings(
     t = _as_float64(t, "t", (3,))
     if weights is not None:
         weights = _as_float64(weights, "weights", (None,))
-    return _core.refine_bearings(object_points, bearings, R, t, weights, loss, loss_scale_rad,
-                                 max_iterations, sigma_rad)
+    return _core.refine_bearings(
+        object_points, bearings, R, t, weights, loss, loss_scale_rad, max_iterations, sigma_rad
+    )
 
 
 for _function in (refine, refine_bearings):

@@ -42,21 +42,27 @@ def _stack(points, name: str, width: int) -> tuple[np.ndarray, np.ndarray]:
     """(B, n, width) array or list of (n_b, width) arrays -> rows (N, width) and offsets (B + 1,)."""
     if isinstance(points, np.ndarray):
         if points.ndim != 3 or points.shape[2] != width:
-            raise ValueError(f"{name}: expected shape (B, n, {width}) or a list of (n, {width}) arrays, "
-                             f"got {points.shape}")
+            raise ValueError(
+                f"{name}: expected shape (B, n, {width}) or a list of (n, {width}) arrays, "
+                f"got {points.shape}"
+            )
         if points.dtype.kind not in "iuf":
             raise ValueError(f"{name}: must hold real numbers, got dtype {points.dtype}")
         B, n = points.shape[:2]
         rows = np.ascontiguousarray(points, dtype=np.float64).reshape(B * n, width)
         return rows, np.arange(B + 1, dtype=np.int64) * n
     if not isinstance(points, (list, tuple)):
-        raise ValueError(f"{name}: expected a (B, n, {width}) array or a list of (n, {width}) arrays")
+        raise ValueError(
+            f"{name}: expected a (B, n, {width}) array or a list of (n, {width}) arrays"
+        )
     arrays = []
     for b, value in enumerate(points):
         try:
             array = np.asarray(value)
         except (TypeError, ValueError) as error:
-            raise ValueError(f"{name}[{b}]: cannot be read as an array of numbers ({error})") from None
+            raise ValueError(
+                f"{name}[{b}]: cannot be read as an array of numbers ({error})"
+            ) from None
         if array.ndim != 2 or array.shape[1] != width:
             raise ValueError(f"{name}[{b}]: expected shape (n, {width}), got {array.shape}")
         if array.dtype.kind not in "iuf":
@@ -74,7 +80,11 @@ def _intrinsics(camera_or_K) -> np.ndarray | None:
         return None
     if isinstance(camera_or_K, Camera):
         camera_or_K = [camera_or_K]
-    if isinstance(camera_or_K, (list, tuple)) and camera_or_K and isinstance(camera_or_K[0], Camera):
+    if (
+        isinstance(camera_or_K, (list, tuple))
+        and camera_or_K
+        and isinstance(camera_or_K[0], Camera)
+    ):
         if any(not isinstance(c, Camera) or c.model != "pinhole" for c in camera_or_K):
             raise ValueError("camera_or_K: solve_batch takes pinhole cameras only (no distortion)")
         camera_or_K = [c.K for c in camera_or_K]
@@ -96,18 +106,28 @@ def _packed(object_points, image_points) -> tuple[np.ndarray, np.ndarray, np.nda
     rows_3d, offsets = _stack(object_points, "object_points", 3)
     rows_2d, offsets_2d = _stack(image_points, "image_points", 2)
     if len(offsets) != len(offsets_2d):
-        raise ValueError(f"image_points: has {len(offsets_2d) - 1} problems but object_points has "
-                         f"{len(offsets) - 1}")
+        raise ValueError(
+            f"image_points: has {len(offsets_2d) - 1} problems but object_points has "
+            f"{len(offsets) - 1}"
+        )
     mismatch = np.flatnonzero(offsets != offsets_2d)
     if mismatch.size:
         b = int(mismatch[0]) - 1
-        raise ValueError(f"image_points[{b}]: has {offsets_2d[b + 1] - offsets_2d[b]} rows but "
-                         f"object_points[{b}] has {offsets[b + 1] - offsets[b]}")
+        raise ValueError(
+            f"image_points[{b}]: has {offsets_2d[b + 1] - offsets_2d[b]} rows but "
+            f"object_points[{b}] has {offsets[b + 1] - offsets[b]}"
+        )
     return rows_3d, rows_2d, offsets
 
 
-def solve_batch(object_points, image_points, camera_or_K=None, *, method: str = "auto",
-                threads: int | None = None) -> BatchResult:
+def solve_batch(
+    object_points,
+    image_points,
+    camera_or_K=None,
+    *,
+    method: str = "auto",
+    threads: int | None = None,
+) -> BatchResult:
     """Camera poses of B independent problems, each as ``napose.solve(object_points[b],
     image_points[b], K[b], method=method)`` would find it (bit for bit), solved in C++ on
     ``threads`` threads with the GIL released.
@@ -134,9 +154,11 @@ def solve_batch(object_points, image_points, camera_or_K=None, *, method: str = 
     """
     rows_3d, rows_2d, offsets = _packed(object_points, image_points)
     R, t, success, status, iterations, cost = _core.solve_batch(
-        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), method, threads)
-    return BatchResult(R=R, t=t, success=success, status=_STATUS_NAMES[status],
-                       iterations=iterations, cost=cost)
+        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), method, threads
+    )
+    return BatchResult(
+        R=R, t=t, success=success, status=_STATUS_NAMES[status], iterations=iterations, cost=cost
+    )
 
 
 @dataclass(frozen=True)
@@ -159,13 +181,23 @@ class EstimateBatchResult(BatchResult):
 
     def inliers(self, b: int) -> np.ndarray:
         """Problem b's inlier mask (n_b,): a view of ``inlier_mask``."""
-        return self.inlier_mask[self.offsets[b]:self.offsets[b + 1]]
+        return self.inlier_mask[self.offsets[b] : self.offsets[b + 1]]
 
 
-def estimate_batch(object_points, image_points, camera_or_K, *, max_error_px: float = 4.0,
-                   confidence: float = 0.9999, min_trials: int = 20, max_trials: int = 10000,
-                   min_inliers: int = 6, seed: int = 0, refine: bool | str = True,
-                   threads: int | None = None) -> EstimateBatchResult:
+def estimate_batch(
+    object_points,
+    image_points,
+    camera_or_K,
+    *,
+    max_error_px: float = 4.0,
+    confidence: float = 0.9999,
+    min_trials: int = 20,
+    max_trials: int = 10000,
+    min_inliers: int = 6,
+    seed: int = 0,
+    refine: bool | str = True,
+    threads: int | None = None,
+) -> EstimateBatchResult:
     """Robust poses of B independent problems with outliers, each as ``napose.estimate(
     object_points[b], image_points[b], K[b], ...)`` with the same options would find it (bit for
     bit, the same seed for every problem), in C++ on ``threads`` threads with the GIL released.
@@ -195,8 +227,28 @@ def estimate_batch(object_points, image_points, camera_or_K, *, max_error_px: fl
     rows_3d, rows_2d, offsets = _packed(object_points, image_points)
     refinement = final_refinement(refine, ("object_space", "none"))
     (R, t, success, status, iterations, cost), num_inliers, num_trials, mask = _core.estimate_batch(
-        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), max_error_px, confidence, min_trials,
-        max_trials, min_inliers, seed, refinement, threads)
-    return EstimateBatchResult(R=R, t=t, success=success, status=_STATUS_NAMES[status],
-                               iterations=iterations, cost=cost, num_inliers=num_inliers,
-                               num_trials=num_trials, inlier_mask=mask, offsets=offsets)
+        rows_3d,
+        rows_2d,
+        offsets,
+        _intrinsics(camera_or_K),
+        max_error_px,
+        confidence,
+        min_trials,
+        max_trials,
+        min_inliers,
+        seed,
+        refinement,
+        threads,
+    )
+    return EstimateBatchResult(
+        R=R,
+        t=t,
+        success=success,
+        status=_STATUS_NAMES[status],
+        iterations=iterations,
+        cost=cost,
+        num_inliers=num_inliers,
+        num_trials=num_trials,
+        inlier_mask=mask,
+        offsets=offsets,
+    )

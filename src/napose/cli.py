@@ -99,7 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     from napose.bench import overhead
 
     overhead_parser = benches.add_parser(
-        "overhead", help="the cost of a call through Python on top of the C++ solve; solve_batch",
+        "overhead",
+        help="the cost of a call through Python on top of the C++ solve; solve_batch",
         description=overhead.__doc__,
     )
     overhead.configure(overhead_parser)
@@ -108,8 +109,10 @@ def main(argv: list[str] | None = None) -> int:
     from napose.bench import robust
 
     robust_parser = benches.add_parser(
-        "robust", help="outliers: napose.estimate vs cv2.solvePnPRansac and PoseLib",
-        description=robust.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+        "robust",
+        help="outliers: napose.estimate vs cv2.solvePnPRansac and PoseLib",
+        description=robust.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     robust.configure(robust_parser)
     robust_parser.set_defaults(run=robust.run)

@@ -65,11 +65,7 @@ def rotation_from_rvec(rvec) -> np.ndarray:
     W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
     if angle < 1e-8:
         return np.eye(3) + W + 0.5 * (W @ W)
-    return (
-        np.eye(3)
-        + (np.sin(angle) / angle) * W
-        + ((1.0 - np.cos(angle)) / angle**2) * (W @ W)
-    )
+    return np.eye(3) + (np.sin(angle) / angle) * W + ((1.0 - np.cos(angle)) / angle**2) * (W @ W)
 
 
 def opencv_camera(K, dist=None) -> napose.Camera:
@@ -346,8 +342,10 @@ def colmap_putative_matches(folder=None, ratio: float = 0.8) -> list[PutativeMat
     """
     folder = data_dir("maupertuis_colmap") if folder is None else Path(folder)
     model = colmap.read_model(folder / "sparse")
-    features = {im.image_id: kapture.read_features(folder / "features_sift", im.name)
-                for im in model.images.values()}
+    features = {
+        im.image_id: kapture.read_features(folder / "features_sift", im.name)
+        for im in model.images.values()
+    }
     cv2 = chessboard.import_cv2()
     matcher = cv2.BFMatcher(cv2.NORM_L2)
     matches = []
@@ -368,12 +366,16 @@ def colmap_putative_matches(folder=None, ratio: float = 0.8) -> list[PutativeMat
             if len(m) == 2 and m[0].distance < ratio * m[1].distance
         ]
         keypoint, point3D = (np.array(column) for column in zip(*pairs, strict=True))
-        matches.append(PutativeMatches(
-            image=image,
-            pixels=np.ascontiguousarray(features[image.image_id].xys[keypoint]),
-            object_points=np.ascontiguousarray(model.points3D.xyz[model.points3D.rows(point3D)]),
-            is_correct=image.point3D_ids[keypoint] == point3D,
-        ))
+        matches.append(
+            PutativeMatches(
+                image=image,
+                pixels=np.ascontiguousarray(features[image.image_id].xys[keypoint]),
+                object_points=np.ascontiguousarray(
+                    model.points3D.xyz[model.points3D.rows(point3D)]
+                ),
+                is_correct=image.point3D_ids[keypoint] == point3D,
+            )
+        )
     return matches
 
 
@@ -523,12 +525,8 @@ def run(args: argparse.Namespace) -> int:
     boards = compare_chessboard(root / "opencv_chessboard")
     scene = compare_colmap(root / "maupertuis_colmap")
     console = wide_console(200)
-    console.print(
-        report_table(boards, "OpenCV chessboard: poses vs the published extrinsics")
-    )
-    console.print(
-        report_table(scene, "COLMAP maupertuis: poses vs the bundle-adjusted poses")
-    )
+    console.print(report_table(boards, "OpenCV chessboard: poses vs the published extrinsics"))
+    console.print(report_table(scene, "COLMAP maupertuis: poses vs the bundle-adjusted poses"))
     if args.figure_dir is not None:
         board = next(c for c in boards if c.name == FIGURE_CHESSBOARD_VIEW)
         image = next(c for c in scene if c.name == FIGURE_COLMAP_IMAGE)

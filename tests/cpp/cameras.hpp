@@ -15,8 +15,8 @@ namespace napose_test {
 inline napose::Camera make(napose::Camera::Model model, double fx, double fy, double cx, double cy,
                            double skew, std::vector<double> k) {
   napose::Camera c;
-  const auto error = napose::make_camera(model, fx, fy, cx, cy, skew, k.data(),
-                                         static_cast<int>(k.size()), &c);
+  const auto error =
+      napose::make_camera(model, fx, fy, cx, cy, skew, k.data(), static_cast<int>(k.size()), &c);
   REQUIRE_FALSE(error.has_value());
   return c;
 }

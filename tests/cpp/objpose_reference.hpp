@@ -1,6 +1,6 @@
 // Test-only: a plain, allocation-happy statement of objpose.m's algorithm (Lu, Hager, Mjolsness,
-// PAMI 2000; SVD kernel, no initial rotation, unit weights), written step by step from the published
-// description with every per-point matrix stored. napose::lhm() must agree with it.
+// PAMI 2000; SVD kernel, no initial rotation, unit weights), written step by step from the
+// published description with every per-point matrix stored. napose::lhm() must agree with it.
 #pragma once
 
 #include <cmath>
@@ -47,8 +47,8 @@ inline ReferenceLhm reference_objpose(const std::vector<Eigen::Vector3d>& object
     std::vector<Eigen::Vector3d> Qout;
     double err2;
   };
-  // One step: absolute orientation of P onto F_i Q_i, then the optimal t, the transformed points and
-  // the object-space error.
+  // One step: absolute orientation of P onto F_i Q_i, then the optimal t, the transformed points
+  // and the object-space error.
   auto orthogonal_step = [&](const std::vector<Eigen::Vector3d>& Qin) {
     std::vector<Eigen::Vector3d> Q(Qin.size());
     for (int i = 0; i < n; ++i) Q[i] = F[i] * Qin[i];

@@ -58,9 +58,9 @@ inline double relative_error(const Eigen::Vector3d& estimate, const Eigen::Vecto
 struct Scene {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  std::vector<double> object;  // n x 3 row-major
-  std::vector<double> image;   // n x 2 row-major, normalized (f = 1) unless a K is applied
-  std::vector<double> weights; // empty: none (all ones)
+  std::vector<double> object;   // n x 3 row-major
+  std::vector<double> image;    // n x 2 row-major, normalized (f = 1) unless a K is applied
+  std::vector<double> weights;  // empty: none (all ones)
   napose::CameraNormalization normalization = napose::CameraNormalization::identity();
 
   int n() const { return static_cast<int>(object.size() / 3); }
@@ -116,8 +116,8 @@ struct Scene {
   }
 };
 
-// n Gaussian object points p ~ N(0, sigma^2 I), a rotation exp(hat(w)) with w ~ N(0, I), a translation
-// t; the image points are left unset (call a projection).
+// n Gaussian object points p ~ N(0, sigma^2 I), a rotation exp(hat(w)) with w ~ N(0, I), a
+// translation t; the image points are left unset (call a projection).
 inline Scene random_scene(Rng& rng, int n, const Eigen::Vector3d& t, double sigma = 1.0) {
   Scene s;
   s.R = random_rotation(rng);
@@ -126,9 +126,9 @@ inline Scene random_scene(Rng& rng, int n, const Eigen::Vector3d& t, double sigm
   return s;
 }
 
-// A noise-free perspective scene with every point in front of the camera: depth of the object centre
-// `depth`, lateral offset up to `lateral` (in units of the depth), redrawn until the nearest point is
-// at least a quarter of the depth away.
+// A noise-free perspective scene with every point in front of the camera: depth of the object
+// centre `depth`, lateral offset up to `lateral` (in units of the depth), redrawn until the nearest
+// point is at least a quarter of the depth away.
 inline Scene random_front_scene(Rng& rng, int n, double depth, double lateral = 0.3) {
   for (;;) {
     const Eigen::Vector3d t(uniform(rng, -lateral, lateral) * depth,

@@ -1,8 +1,8 @@
-// Tests of solving from bearing vectors (any central camera): exactness on noise-free data for every
-// field of view, also with points behind the image plane, planar and not, n = 4..500; the accuracy
-// of beta = (sum Q_i)^-1 on narrow, distant scenes off the optical axis; stationarity of the result
-// on J = sum w_i |(I - b_i b_i^T) X_i|^2; cost, reprojection_rms, normalization, frames, statuses,
-// validation, and no heap allocation.
+// Tests of solving from bearing vectors (any central camera): exactness on noise-free data for
+// every field of view, also with points behind the image plane, planar and not, n = 4..500; the
+// accuracy of beta = (sum Q_i)^-1 on narrow, distant scenes off the optical axis; stationarity of
+// the result on J = sum w_i |(I - b_i b_i^T) X_i|^2; cost, reprojection_rms, normalization, frames,
+// statuses, validation, and no heap allocation.
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -76,7 +76,11 @@ struct Geometry {
 const std::vector<Geometry>& geometries() {
   static const std::vector<Geometry> g = {
       {"narrow, distant", {0.0, 0.0, 1.0}, 1e-3, 1000.0, 1.0},
-      {"narrow, distant, 60 degrees off axis", {std::sin(1.05), 0.2, std::cos(1.05)}, 1e-3, 1000.0, 1.0},
+      {"narrow, distant, 60 degrees off axis",
+       {std::sin(1.05), 0.2, std::cos(1.05)},
+       1e-3,
+       1000.0,
+       1.0},
       {"narrow, distant, behind the image plane", {0.3, 0.2, -1.0}, 1e-3, 1000.0, 1.0},
       {"medium, 30 units", {0.2, -0.1, 1.0}, 0.05, 30.0, 3.0},
       {"wide, 100 degrees", {0.0, 0.0, 1.0}, 0.87, 5.0, 2.0},
@@ -165,10 +169,12 @@ Eigen::Matrix<double, 6, 1> cost_gradient(const BearingScene& s, const Eigen::Ma
 }
 
 // |grad J| at the pose against |grad J| a step of 1e-5 away: near zero at a stationary point.
-double stationarity_ratio(const BearingScene& s, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+double stationarity_ratio(const BearingScene& s, const Eigen::Matrix3d& R,
+                          const Eigen::Vector3d& t) {
   const double step = 1e-5;
   const Eigen::Matrix3d R_off = exp_so3(step * Eigen::Vector3d(0.6, -0.48, 0.64)) * R;
-  const Eigen::Vector3d t_off = t + step * mean_distance(s, R, t) * Eigen::Vector3d(-0.36, 0.8, 0.48);
+  const Eigen::Vector3d t_off =
+      t + step * mean_distance(s, R, t) * Eigen::Vector3d(-0.36, 0.8, 0.48);
   return cost_gradient(s, R, t).norm() / cost_gradient(s, R_off, t_off).norm();
 }
 
@@ -185,7 +191,8 @@ int count_behind_image_plane(const BearingScene& s) {
 
 }  // namespace
 
-TEST_CASE("bearings: kAuto is exact on noise-free data, every field of view, planar or not, n = 4..500") {
+TEST_CASE(
+    "bearings: kAuto is exact on noise-free data, every field of view, planar or not, n = 4..500") {
   Rng rng(2718);
   int behind = 0;
   for (const Geometry& g : geometries()) {
@@ -238,15 +245,16 @@ TEST_CASE("bearings: the iterating methods and Theorem 5 alone are exact with n 
 // t(R_true) = -beta T vec(R_true) reproduces the true translation to about eps / (angular spread),
 // the conditioning of the data themselves. Measured: 2e-13 with a spread of 1e-4 rad, on or off
 // the axis; inverting sum w_i (I - b_i b_i^T) in the camera frame gives 2e-8 here.
-TEST_CASE("bearings: beta is accurate on narrow, distant views, off the axis and behind the camera") {
+TEST_CASE(
+    "bearings: beta is accurate on narrow, distant views, off the axis and behind the camera") {
   Rng rng(577);
   for (double spread : {1e-2, 1e-3, 1e-4}) {
     for (double tilt : {0.0, 1.0, 2.5}) {
       for (int k = 0; k < 20; ++k) {
         CAPTURE(spread);
         CAPTURE(tilt);
-        const Geometry g{"", {std::sin(tilt), 0.2 * std::sin(tilt), std::cos(tilt)}, spread, 1.0 / spread,
-                         1.0};
+        const Geometry g{
+            "", {std::sin(tilt), 0.2 * std::sin(tilt), std::cos(tilt)}, spread, 1.0 / spread, 1.0};
         const BearingScene s = cone_scene(rng, uniform_int(rng, 6, 100), g, k % 2 == 1);
         const napose::BearingMoments m = napose::accumulate_moments(s.view());
         napose::PerspectiveSystem sys;
@@ -259,7 +267,8 @@ TEST_CASE("bearings: beta is accurate on narrow, distant views, off the axis and
   }
 }
 
-TEST_CASE("bearings: the result is a stationary point of J, also with points behind the image plane") {
+TEST_CASE(
+    "bearings: the result is a stationary point of J, also with points behind the image plane") {
   Rng rng(31);
   for (Method method : {Method::kAuto, Method::kPerspectiveIter}) {
     for (const Geometry& g : geometries()) {
@@ -421,7 +430,8 @@ TEST_CASE("bearings: statuses of too few points, degenerate geometry and LHM") {
   CHECK(lhm.method == Method::kLhm);
   // All bearings on one line through the camera centre (both directions): no pose.
   BearingScene line = full;
-  for (int i = 0; i < line.n(); ++i) line.set_b(i, (i % 2 ? -1.0 : 2.0) * Eigen::Vector3d(0.3, -0.2, 1.0));
+  for (int i = 0; i < line.n(); ++i)
+    line.set_b(i, (i % 2 ? -1.0 : 2.0) * Eigen::Vector3d(0.3, -0.2, 1.0));
   CHECK(solve_with(line, Method::kAuto).status == Status::kDegenerate);
   // Identical object points.
   BearingScene same = full;

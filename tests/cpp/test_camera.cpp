@@ -80,8 +80,8 @@ TEST_CASE("make_camera checks the parameters and names the argument") {
   check(error_of(Model::kPinhole, nan, 500, nullptr, 0), "fx", "NaN", -1);
   check(napose::make_camera(Model::kPinhole, 500, 500, 320, nan, 0, nullptr, 0, &c), "cy", "NaN",
         -1);
-  check(napose::make_camera(Model::kPinhole, 500, 500, 320, 240, HUGE_VAL, nullptr, 0, &c),
-        "skew", "NaN", -1);
+  check(napose::make_camera(Model::kPinhole, 500, 500, 320, 240, HUGE_VAL, nullptr, 0, &c), "skew",
+        "NaN", -1);
 
   Eigen::Matrix3d K;
   K << 500, 2, 320, 0, 510, 240, 0, 0, 1;
@@ -281,8 +281,8 @@ TEST_CASE("project_with_jacobian matches central differences") {
     if (t.camera.model == Model::kFisheye) {
       for (double degrees : {90.0, 120.0, 150.0}) {
         const double theta = degrees * kPi / 180.0;
-        points.push_back(2.0 * Eigen::Vector3d(std::sin(theta) * 0.28, std::sin(theta) * 0.96,
-                                               std::cos(theta)));
+        points.push_back(
+            2.0 * Eigen::Vector3d(std::sin(theta) * 0.28, std::sin(theta) * 0.96, std::cos(theta)));
       }
     }
     for (const Eigen::Vector3d& X : points) {
@@ -324,8 +324,7 @@ TEST_CASE("unproject reports out of range and non-convergence, never a wrong bea
                           {-0.42, 0.18, 8e-4, -5e-4, -0.035});
     napose::UnprojectOptions options;
     options.max_iterations = 0;  // the radial start alone misses the tangential terms
-    CHECK(napose::unproject(c, {0.0, 0.0}, &bearing, options) ==
-          UnprojectStatus::kNotConverged);
+    CHECK(napose::unproject(c, {0.0, 0.0}, &bearing, options) == UnprojectStatus::kNotConverged);
     CHECK(bearing.array().isNaN().all());
     options.max_iterations = 50;
     CHECK(napose::unproject(c, {0.0, 0.0}, &bearing, options) == UnprojectStatus::kOk);
@@ -342,7 +341,8 @@ TEST_CASE("unproject reports out of range and non-convergence, never a wrong bea
     for (double f : {201836.63636815597, 1.0}) {
       const Camera c = make(Model::kPinhole, f, f, 0, 0, 0, {});
       CAPTURE(f);
-      CHECK(napose::unproject(c, {lowest, 0.265106201171875}, &bearing) == UnprojectStatus::kOverflow);
+      CHECK(napose::unproject(c, {lowest, 0.265106201171875}, &bearing) ==
+            UnprojectStatus::kOverflow);
       CHECK(bearing.array().isNaN().all());
       CHECK(napose::unproject(c, {0.5 * lowest, 0.0}, &bearing) == UnprojectStatus::kOk);
       CHECK(napose::project(c, bearing).allFinite());
@@ -365,8 +365,9 @@ TEST_CASE("unproject reports out of range and non-convergence, never a wrong bea
     // k3 = 1.3e219; det(J) overflowed to inf, the Newton step became 0 and passed for converged,
     // with status ok 6e146 px from the pixel. The step now scales J first; the iteration (linear
     // on so steep a term) then runs out of steps, and says so.
-    const Camera c = make(Model::kRadialTangential, 110, 110, 24, -8078.61328125, 0,
-                          {-0.2667236328125, 110, 1.9051513671875, 0.26666259765625, 1.2984926927785823e219});
+    const Camera c =
+        make(Model::kRadialTangential, 110, 110, 24, -8078.61328125, 0,
+             {-0.2667236328125, 110, 1.9051513671875, 0.26666259765625, 1.2984926927785823e219});
     const Eigen::Vector2d pixel(-127976, -8071.35009765625);
     const UnprojectStatus status = napose::unproject(c, pixel, &bearing);
     if (status == UnprojectStatus::kOk) {

@@ -21,7 +21,8 @@ Scene noisy_scene(Rng& rng, int n, double depth, double noise_px) {
 }
 
 // Every start of the full search (solve.hpp's solve_auto) refined to the end, without abandoning.
-double least_refined_cost(const napose::PerspectiveSystem& sys, const napose::Moments& m, bool* any_other) {
+double least_refined_cost(const napose::PerspectiveSystem& sys, const napose::Moments& m,
+                          bool* any_other) {
   const Eigen::SelfAdjointEigenSolver<napose::Matrix9d> eig(sys.omega);
   std::array<Eigen::Matrix3d, 7> starts;
   for (int j = 0; j < 3; ++j) {
@@ -36,8 +37,8 @@ double least_refined_cost(const napose::PerspectiveSystem& sys, const napose::Mo
   double first = 0.0;
   *any_other = false;
   for (int k = 0; k < 7; ++k) {
-    const napose::RefineResult r = napose::refine_theorem6(sys, starts[k], 1e-10, 100,
-                                                           std::numeric_limits<double>::infinity(), true);
+    const napose::RefineResult r = napose::refine_theorem6(
+        sys, starts[k], 1e-10, 100, std::numeric_limits<double>::infinity(), true);
     if (k == 0) first = r.cost;
     if (r.converged && r.cost > first * (1.0 + 1e-6)) *any_other = true;
     least = std::min(least, r.cost);
@@ -51,14 +52,15 @@ TEST_CASE("certificate: a certified minimum costs no more than any start of the 
   Rng rng(71);
   int certified = 0;
   for (int trial = 0; trial < 200; ++trial) {
-    const Scene s = noisy_scene(rng, uniform_int(rng, 6, 30), uniform(rng, 2.0, 30.0), uniform(rng, 0.5, 5.0));
+    const Scene s =
+        noisy_scene(rng, uniform_int(rng, 6, 30), uniform(rng, 2.0, 30.0), uniform(rng, 0.5, 5.0));
     const napose::Correspondences c = s.view();
     const napose::Moments m = napose::accumulate_moments(c);
     napose::PerspectiveSystem sys;
     REQUIRE(napose::build_perspective_system(m, &sys));
     const Eigen::Matrix3d R5 = napose::perspective_rotation(sys);
-    const napose::RefineResult r = napose::refine_theorem6(sys, R5, 1e-10, 100,
-                                                           std::numeric_limits<double>::infinity(), true);
+    const napose::RefineResult r =
+        napose::refine_theorem6(sys, R5, 1e-10, 100, std::numeric_limits<double>::infinity(), true);
     if (!r.converged || !napose::certified_global_minimum(sys.omega, r.R)) continue;
     ++certified;
     bool any_other = false;
@@ -81,7 +83,8 @@ TEST_CASE("certificate: refuses a local minimum that is not global; certifies th
   Rng rng(72);
   int refused = 0;
   for (int trial = 0; trial < 400 && refused < 20; ++trial) {
-    const Scene s = noisy_scene(rng, uniform_int(rng, 6, 12), uniform(rng, 20.0, 200.0), uniform(rng, 1.0, 5.0));
+    const Scene s = noisy_scene(rng, uniform_int(rng, 6, 12), uniform(rng, 20.0, 200.0),
+                                uniform(rng, 1.0, 5.0));
     const napose::Moments m = napose::accumulate_moments(s.view());
     napose::PerspectiveSystem sys;
     REQUIRE(napose::build_perspective_system(m, &sys));
@@ -92,8 +95,9 @@ TEST_CASE("certificate: refuses a local minimum that is not global; certifies th
     for (int j = 0; j < 3; ++j)
       for (int sign = 0; sign < 2; ++sign) {
         const Eigen::Matrix3d A = napose::unvec_rows(eig.eigenvectors().col(j));
-        minima[2 * j + sign] = napose::refine_theorem6(sys, napose::nearest_rotation(sign ? Eigen::Matrix3d(-A) : A),
-                                                       1e-10, 100, std::numeric_limits<double>::infinity(), true);
+        minima[2 * j + sign] =
+            napose::refine_theorem6(sys, napose::nearest_rotation(sign ? Eigen::Matrix3d(-A) : A),
+                                    1e-10, 100, std::numeric_limits<double>::infinity(), true);
       }
     for (const napose::RefineResult& a : minima)
       for (const napose::RefineResult& b : minima)
@@ -114,7 +118,8 @@ TEST_CASE("certificate: refuses a local minimum that is not global; certifies th
   REQUIRE(napose::certified_global_minimum(sys.omega, r.R));
   CHECK(r.cost <= sys.cost(s.R));
   bool any_other = false;
-  CHECK(r.cost <= least_refined_cost(sys, m, &any_other) * (1.0 + 1e-9) + 1e-15 * sys.omega.trace());
+  CHECK(r.cost <=
+        least_refined_cost(sys, m, &any_other) * (1.0 + 1e-9) + 1e-15 * sys.omega.trace());
 }
 
 TEST_CASE("certificate: planar minima, and the mirror minimum that costs more is refused") {
@@ -129,9 +134,12 @@ TEST_CASE("certificate: planar minima, and the mirror minimum that costs more is
     napose::PerspectiveSystem sys;
     REQUIRE(napose::build_perspective_system(m, &sys));
     const napose::PlanarSystem planar = napose::build_planar_system(m, sys);
-    const auto planar_m = [&](const Eigen::Matrix3d& R) { return Eigen::Matrix<double, 3, 2>(R * planar.basis.leftCols<2>()); };
-    const napose::RefineResult a = napose::refine_theorem6(sys, napose::planar_perspective_rotations(planar, sys)[0],
-                                                           1e-10, 100, std::numeric_limits<double>::infinity(), true);
+    const auto planar_m = [&](const Eigen::Matrix3d& R) {
+      return Eigen::Matrix<double, 3, 2>(R * planar.basis.leftCols<2>());
+    };
+    const napose::RefineResult a =
+        napose::refine_theorem6(sys, napose::planar_perspective_rotations(planar, sys)[0], 1e-10,
+                                100, std::numeric_limits<double>::infinity(), true);
     const napose::RefineResult b = napose::refine_theorem6(
         sys, napose::mirrored_rotation(a.R, sys.centred_translation(a.R), planar.basis), 1e-10, 100,
         std::numeric_limits<double>::infinity(), true);

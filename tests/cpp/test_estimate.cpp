@@ -131,7 +131,8 @@ TEST_CASE("estimate: the default final refinement is the maximum-likelihood pose
       const napose::RobustResult object_space =
           napose::estimate(s.scene.view(), options, &ws, mask_object_space.data());
       options.final_refinement = napose::FinalRefinement::kNone;
-      const napose::RobustResult none = napose::estimate(s.scene.view(), options, &ws, mask_none.data());
+      const napose::RobustResult none =
+          napose::estimate(s.scene.view(), options, &ws, mask_none.data());
       CAPTURE(planar);
       CAPTURE(trial);
       REQUIRE(ml.success());
@@ -141,15 +142,16 @@ TEST_CASE("estimate: the default final refinement is the maximum-likelihood pose
       CHECK(ml.pose.iterations > 0);
       // On its own inliers, the ML pose has a pixel cost no higher than the other poses'.
       const double cost = pixel_cost(s.scene, mask, ml.pose.R, ml.pose.t);
-      CHECK(cost <= pixel_cost(s.scene, mask, object_space.pose.R, object_space.pose.t) * (1.0 + 1e-12));
+      CHECK(cost <=
+            pixel_cost(s.scene, mask, object_space.pose.R, object_space.pose.t) * (1.0 + 1e-12));
       CHECK(cost <= pixel_cost(s.scene, mask, none.pose.R, none.pose.t) * (1.0 + 1e-12));
       // ... and it is a minimum there: ml_refine() from it on those inliers does not move it.
       napose::Correspondences inliers = s.scene.view();
       std::vector<double> weights(mask.begin(), mask.end());
       inliers.weights = weights.data();
       napose::Camera camera;
-      REQUIRE_FALSE(napose::make_camera(napose::Camera::Model::kPinhole, 800.0, 800.0, 320.0, 240.0, 0.0,
-                                        nullptr, 0, &camera));
+      REQUIRE_FALSE(napose::make_camera(napose::Camera::Model::kPinhole, 800.0, 800.0, 320.0, 240.0,
+                                        0.0, nullptr, 0, &camera));
       std::vector<double> pixels(400);
       for (int i = 0; i < 200; ++i)
         Eigen::Map<Eigen::Vector2d>(pixels.data() + 2 * i) =
@@ -179,9 +181,11 @@ TEST_CASE("estimate: for every final refinement, the mask and the score are the 
   napose::RobustOptions options;
   options.max_error_px = 1.5;
   const double T2 = options.max_error_px * options.max_error_px;
-  int moved = 0;  // scenes whose object-space refinement changed the inlier set of the best hypothesis
-  for (napose::FinalRefinement f : {napose::FinalRefinement::kNone, napose::FinalRefinement::kObjectSpace,
-                                    napose::FinalRefinement::kMl}) {
+  int moved =
+      0;  // scenes whose object-space refinement changed the inlier set of the best hypothesis
+  for (napose::FinalRefinement f :
+       {napose::FinalRefinement::kNone, napose::FinalRefinement::kObjectSpace,
+        napose::FinalRefinement::kMl}) {
     options.final_refinement = f;
     for (int trial = 0; trial < 30; ++trial) {
       const PixelScene s = pixel_scene(rng, 150, 0.3, trial % 3 == 0);
@@ -201,7 +205,8 @@ TEST_CASE("estimate: for every final refinement, the mask and the score are the 
         const double e2 = X.z() > 0.0 ? (K2 * (X.head<2>() / X.z()) - K2 * c.d(i)).squaredNorm()
                                       : std::numeric_limits<double>::infinity();
         // A point within rounding of the threshold may fall either way.
-        if (std::fabs(e2 - T2) > 1e-9 * T2) mismatched += mask[i] != static_cast<std::uint8_t>(e2 < T2);
+        if (std::fabs(e2 - T2) > 1e-9 * T2)
+          mismatched += mask[i] != static_cast<std::uint8_t>(e2 < T2);
         counted += mask[i];
         msac += std::fmin(e2, T2);
       }
@@ -259,7 +264,8 @@ TEST_CASE("estimate: bearings with an angular threshold") {
         tangent_cost(inliers, object_space.pose.R, object_space.pose.t) * (1.0 + 1e-12));
 }
 
-TEST_CASE("estimate: object points far from the world origin give the pose of the same view near it") {
+TEST_CASE(
+    "estimate: object points far from the world origin give the pose of the same view near it") {
   // Geo-referenced coordinates: the object points moved by 1e5 .. 1e7 (the same pixels and
   // bearings). The maximum-likelihood final refinement called such views degenerate.
   Rng rng(10);
@@ -283,8 +289,9 @@ TEST_CASE("estimate: object points far from the world origin give the pose of th
   REQUIRE(near.success());
   REQUIRE(near_bearings.success());
   const Eigen::Vector3d direction = Eigen::Vector3d(1.0, -0.6, 0.45).normalized();
-  for (const Eigen::Vector3d& o : {Eigen::Vector3d(1e5 * direction), Eigen::Vector3d(1e6 * direction),
-                                   Eigen::Vector3d(1e7 * direction), Eigen::Vector3d(5e5, 5e6, 120.0)}) {
+  for (const Eigen::Vector3d& o :
+       {Eigen::Vector3d(1e5 * direction), Eigen::Vector3d(1e6 * direction),
+        Eigen::Vector3d(1e7 * direction), Eigen::Vector3d(5e5, 5e6, 120.0)}) {
     CAPTURE(o.norm());
     Scene far = s.scene;
     for (int i = 0; i < far.n(); ++i)
@@ -299,7 +306,8 @@ TEST_CASE("estimate: object points far from the world origin give the pose of th
     CHECK(rb.success());
     CHECK(mask == near_bearing_mask);
     CHECK(rotation_error(rb.pose.R, near_bearings.pose.R) < 1e-8);
-    CHECK((rb.pose.t - (near_bearings.pose.t - near_bearings.pose.R * o)).norm() < 1e-9 * (1.0 + o.norm()));
+    CHECK((rb.pose.t - (near_bearings.pose.t - near_bearings.pose.R * o)).norm() <
+          1e-9 * (1.0 + o.norm()));
   }
 }
 
@@ -396,8 +404,9 @@ TEST_CASE("estimate: options are checked") {
   o = {};
   o.final_refinement = static_cast<napose::FinalRefinement>(3);
   CHECK(std::string(napose::validate(o, false)->argument) == "final_refinement");
-  for (napose::FinalRefinement f : {napose::FinalRefinement::kNone, napose::FinalRefinement::kObjectSpace,
-                                    napose::FinalRefinement::kMl}) {
+  for (napose::FinalRefinement f :
+       {napose::FinalRefinement::kNone, napose::FinalRefinement::kObjectSpace,
+        napose::FinalRefinement::kMl}) {
     o.final_refinement = f;
     CHECK_FALSE(napose::validate(o, false));
   }

@@ -38,7 +38,8 @@ TEST_CASE("estimate from camera pixels: pixels the camera cannot unproject are o
   c.image_points = pixels.data();
   napose::CameraRobustWorkspace ws;
   std::vector<std::uint8_t> mask(60);
-  const napose::RobustResult r = napose::estimate(c, camera, napose::RobustOptions{}, &ws, mask.data());
+  const napose::RobustResult r =
+      napose::estimate(c, camera, napose::RobustOptions{}, &ws, mask.data());
   REQUIRE(r.success());
   CHECK(r.num_unprojectable == 3);
   for (int i : absurd) CHECK(mask[static_cast<std::size_t>(i)] == 0);

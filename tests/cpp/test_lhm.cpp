@@ -86,10 +86,12 @@ TEST_CASE("lhm: the stopping rule and the iteration count are objpose.m's") {
   REQUIRE(full.success());
   REQUIRE(full.iterations > 3);
   // At the reported count the rule held for the first time: one step fewer is "not converged".
-  const napose::PoseResult capped = napose::lhm(s.view(), napose::kDefaultLhmTol, full.iterations - 1);
+  const napose::PoseResult capped =
+      napose::lhm(s.view(), napose::kDefaultLhmTol, full.iterations - 1);
   CHECK(capped.status == Status::kNotConverged);
   CHECK(capped.iterations == full.iterations - 1);
-  const napose::PoseResult exact_cap = napose::lhm(s.view(), napose::kDefaultLhmTol, full.iterations);
+  const napose::PoseResult exact_cap =
+      napose::lhm(s.view(), napose::kDefaultLhmTol, full.iterations);
   CHECK(exact_cap.status == Status::kOk);
   CHECK(exact_cap.iterations == full.iterations);
   // The start alone is iteration 1; the first comparison of two errors needs iteration 2.

@@ -1,7 +1,8 @@
 // Tests of the maximum-likelihood refinement (napose/ml_refine.hpp): the analytic residual Jacobian
 // against central differences in the left-perturbation chart (the cameras of cameras.hpp: pinhole,
-// radtan with 4, 5 and 8 coefficients, fisheye; and bearings), exactness on noise-free data from a perturbed start, the
-// camera-centre covariance against its numerical Jacobian, the robust losses and the statuses.
+// radtan with 4, 5 and 8 coefficients, fisheye; and bearings), exactness on noise-free data from a
+// perturbed start, the camera-centre covariance against its numerical Jacobian, the robust losses
+// and the statuses.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -96,7 +97,6 @@ Eigen::Matrix<double, 2, 6> numeric_jacobian(const Residual& residual, int i,
   }
   return J;
 }
-
 
 // A start near (R, t): rotated by ~0.05 rad, shifted by ~5 % of |t| + 0.1.
 void perturbed_start(Rng& rng, const Scene& s, Eigen::Matrix3d* R, Eigen::Vector3d* t) {
@@ -235,8 +235,7 @@ TEST_CASE("ml_refine: covariance, camera-centre covariance and sigma") {
     G.col(k) = (centre(x) - centre(-x)) / 2e-6;
   }
   const Eigen::Matrix3d expected_centre = G * given.covariance * G.transpose();
-  CHECK((given.camera_center_covariance - expected_centre).norm() <=
-        1e-6 * expected_centre.norm());
+  CHECK((given.camera_center_covariance - expected_centre).norm() <= 1e-6 * expected_centre.norm());
 }
 
 TEST_CASE("ml_refine: huber and cauchy resist gross outliers, squared does not") {
@@ -402,7 +401,8 @@ TEST_CASE("ml_refine: a far world origin changes neither the pose nor its covari
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     for (int i = 0; i < scene.s.n(); ++i) centroid += scene.s.p(i) / scene.s.n();
     double spread_sq = 0.0;
-    for (int i = 0; i < scene.s.n(); ++i) spread_sq += (scene.s.p(i) - centroid).squaredNorm() / scene.s.n();
+    for (int i = 0; i < scene.s.n(); ++i)
+      spread_sq += (scene.s.p(i) - centroid).squaredNorm() / scene.s.n();
     for (const Eigen::Vector3d& o : far_origins()) {
       CAPTURE(o.norm());
       const Scene far = shifted(scene.s, o);

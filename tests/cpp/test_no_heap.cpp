@@ -10,10 +10,10 @@
 
 #include <Eigen/Core>
 
+#include "heap_counter.hpp"
 #include "napose/lhm.hpp"
 #include "napose/ml_refine.hpp"
 #include "napose/solve.hpp"
-#include "heap_counter.hpp"
 #include "scene.hpp"
 
 std::atomic<long> napose_test::g_new_calls{0};

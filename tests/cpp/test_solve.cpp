@@ -1,5 +1,6 @@
 // Tests of the core through napose::solve(): exactness of every method, the stationarity of
-// Theorem 6's fixed point, weights, intrinsics, the reported cost, and the statuses of bad geometry.
+// Theorem 6's fixed point, weights, intrinsics, the reported cost, and the statuses of bad
+// geometry.
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -17,9 +18,9 @@ using namespace napose_test;
 
 namespace {
 
-constexpr std::array<Method, 6> kAllMethods = {Method::kAuto,           Method::kAffine,
-                                               Method::kPerspective,    Method::kAffineIter,
-                                               Method::kPerspectiveIter, Method::kLhm};
+constexpr std::array<Method, 6> kAllMethods = {
+    Method::kAuto,       Method::kAffine,          Method::kPerspective,
+    Method::kAffineIter, Method::kPerspectiveIter, Method::kLhm};
 
 napose::PoseResult solve_with(const Scene& s, Method method) {
   napose::SolveOptions options;
@@ -65,12 +66,12 @@ Scene affine_scene(Rng& rng, int n, double depth) {
 }
 
 // Theorem 5 alone takes the eigenvector of Omega's smallest eigenvalue, so in floating point its
-// error is about eps / g, with g = lambda_2 / lambda_max the relative gap above the null eigenvalue;
-// on distant scenes g falls far below 1e-8 (the weakness Theorem 6 and kAuto remove). Exactness is
-// claimed up to that conditioning.
+// error is about eps / g, with g = lambda_2 / lambda_max the relative gap above the null
+// eigenvalue; on distant scenes g falls far below 1e-8 (the weakness Theorem 6 and kAuto remove).
+// Exactness is claimed up to that conditioning.
 double theorem5_tolerance(const Scene& s) {
   const Eigen::SelfAdjointEigenSolver<napose::Matrix9d> eig(napose::perspective_omega(s.view()),
-                                                           Eigen::EigenvaluesOnly);
+                                                            Eigen::EigenvaluesOnly);
   const double gap = eig.eigenvalues()(1) / eig.eigenvalues()(8);
   return std::max(1e-8, 1e-15 / gap);
 }
@@ -407,7 +408,8 @@ double affine_cost(const Scene& s, const Eigen::Matrix3d& R, const Eigen::Vector
 
 }  // namespace
 
-TEST_CASE("solve: planar targets, noise-free, are exact with the perspective and iterating methods") {
+TEST_CASE(
+    "solve: planar targets, noise-free, are exact with the perspective and iterating methods") {
   Rng rng(17);
   for (Method method :
        {Method::kPerspective, Method::kAffineIter, Method::kPerspectiveIter, Method::kAuto}) {
@@ -468,28 +470,32 @@ TEST_CASE("solve: planar targets report the mirror pose as an alternative that c
       CHECK(alt.cost == doctest::Approx(cost_j(s, alt.R, alt.t)).epsilon(1e-9));
       CHECK(stationarity_ratio(s, alt.R, alt.t) < 1e-6);
       if (alt.in_front && r.success()) CHECK(alt.cost >= r.cost);
-      const double ratio = 1.0 + 6.0 / (2.0 * s.n() - 6.0);  // the likelihood-ratio rule of pose.hpp
+      const double ratio =
+          1.0 + 6.0 / (2.0 * s.n() - 6.0);  // the likelihood-ratio rule of pose.hpp
       CHECK(r.ambiguous == (alt.in_front && alt.cost < ratio * r.cost));
     }
     CHECK(with_alternative >= 10);
   }
 }
 
-TEST_CASE("solve: affine+iter on a distant noise-free plane returns the exact pose, not its mirror") {
-  // Found by the random planar tests: refined from the planar Theorem 4 start, Theorem 6 ends in the
-  // mirror minimum (J = 3.5e-8) while the alternative it reports is the exact pose (J ~ 1e-25).
+TEST_CASE(
+    "solve: affine+iter on a distant noise-free plane returns the exact pose, not its mirror") {
+  // Found by the random planar tests: refined from the planar Theorem 4 start, Theorem 6 ends in
+  // the mirror minimum (J = 3.5e-8) while the alternative it reports is the exact pose (J ~ 1e-25).
   Scene s;
   s.R = exp_so3({0.423741482528186, 0.18164870678513198, -0.58874996576871719});
   s.t = Eigen::Vector3d(52.197371212087504, -237.06867204390991, 1000.0);
-  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0.0, 0.5, 0.0), Eigen::Vector3d(0.0, 1.0, 0.0),
-                                   Eigen::Vector3d(1.0, 0.75, 0.0), Eigen::Vector3d(-2.5, -0.5, 0.0)})
+  for (const Eigen::Vector3d& p :
+       {Eigen::Vector3d(0.0, 0.5, 0.0), Eigen::Vector3d(0.0, 1.0, 0.0),
+        Eigen::Vector3d(1.0, 0.75, 0.0), Eigen::Vector3d(-2.5, -0.5, 0.0)})
     s.add_point(p);
   s.project_perspective();
   const napose::PoseResult r = solve_with(s, Method::kAffineIter);
   CHECK(r.success());
   CHECK(rotation_error(r.R, s.R) < 1e-8);
   CHECK(relative_error(r.t, s.t) < 1e-8);
-  if (r.num_alternatives == 1 && r.alternatives[0].in_front) CHECK(r.alternatives[0].cost >= r.cost);
+  if (r.num_alternatives == 1 && r.alternatives[0].in_front)
+    CHECK(r.alternatives[0].cost >= r.cost);
 }
 
 TEST_CASE("solve: LHM is not run on planar targets") {

@@ -36,7 +36,8 @@ bool named_argument(const char* argument) {
 }
 
 // The bearing b of `pixel` (status kOk) projects back onto it.
-void check_round_trip(const Camera& camera, const Eigen::Vector2d& pixel, const Eigen::Vector3d& b) {
+void check_round_trip(const Camera& camera, const Eigen::Vector2d& pixel,
+                      const Eigen::Vector3d& b) {
   const Eigen::Vector2d back = napose::project(camera, b);
   double floor = 0.0;
   for (int k = 0; k < 6; ++k) {
@@ -98,9 +99,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Camera camera;
   camera.fx = -1.0;  // make_camera() leaves it alone on error
   const double focal = in.flag() ? in.positive() : in.real(1e3);
-  const auto error = napose::make_camera(model, focal, in.flag() ? focal : in.real(1e3), in.real(1e3),
-                                         in.real(1e3), in.flag() ? 0.0 : in.real(10.0),
-                                         coefficients.data(), count, &camera);
+  const auto error = napose::make_camera(
+      model, focal, in.flag() ? focal : in.real(1e3), in.real(1e3), in.real(1e3),
+      in.flag() ? 0.0 : in.real(10.0), coefficients.data(), count, &camera);
   if (error) {
     NAPOSE_FUZZ_CHECK(named_argument(error->argument));
     NAPOSE_FUZZ_CHECK(camera.fx == -1.0);
@@ -119,7 +120,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     } else {
       const double angle = (0.5 + in.small(0.5)) * napose::camera_detail::kPi;
       const double azimuth = in.small(napose::camera_detail::kPi);
-      X << std::sin(angle) * std::cos(azimuth), std::sin(angle) * std::sin(azimuth), std::cos(angle);
+      X << std::sin(angle) * std::cos(azimuth), std::sin(angle) * std::sin(azimuth),
+          std::cos(angle);
       X *= in.positive();
     }
     if (napose::validate_points(camera, X.data(), 1)) continue;
@@ -131,7 +133,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const int num_pixels = in.integer(0, 12);
   for (int i = 0; i < num_pixels; ++i) {
     const double spread = std::pow(10.0, in.integer(-6, 12));
-    const Eigen::Vector2d pixel(camera.cx + spread * in.real(1.0), camera.cy + spread * in.real(1.0));
+    const Eigen::Vector2d pixel(camera.cx + spread * in.real(1.0),
+                                camera.cy + spread * in.real(1.0));
     if (napose::validate_pixels(pixel.data(), 1)) continue;
     check_unproject(camera, pixel);
   }

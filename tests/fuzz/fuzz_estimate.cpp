@@ -1,7 +1,8 @@
 // fuzz_estimate.cpp: libFuzzer harness of napose::estimate() (estimate.hpp, LO-MSAC), on pixels
 // of a pinhole K and on bearings (angular threshold), with every final refinement, called as the
 // Python bindings call it: options checked (validate(options)), at least 3 points, validate(), then
-// estimate(). The scene's images get outliers, NaN and extreme values in some rows (fuzz_input.hpp).
+// estimate(). The scene's images get outliers, NaN and extreme values in some rows
+// (fuzz_input.hpp).
 //
 // Properties: a status; num_inliers is the number of points the mask marks; num_trials within
 // [0, max_trials]; on success at least min_inliers inliers, all of positive weight and in front of
@@ -24,10 +25,12 @@ using napose::fuzz::Input;
 
 napose::RobustOptions decode_options(Input& in, bool angular) {
   napose::RobustOptions o;
-  if (in.flag()) (angular ? o.max_error_rad : o.max_error_px) = in.flag() ? in.positive() : in.real(4.0);
+  if (in.flag())
+    (angular ? o.max_error_rad : o.max_error_px) = in.flag() ? in.positive() : in.real(4.0);
   if (in.flag()) o.confidence = in.flag() ? 0.5 + in.small(0.5) : in.real(1.0);
   if (in.flag()) o.min_trials = in.integer(-1, 50);
-  // At most 2000 trials: the harness stays fast (the loop's bound is what is tested, not its length).
+  // At most 2000 trials: the harness stays fast (the loop's bound is what is tested, not its
+  // length).
   o.max_trials = in.flag() ? in.integer(0, 2000) : 2000;
   if (in.flag()) o.min_inliers = in.integer(2, 40);
   o.seed = in.word();
@@ -44,8 +47,8 @@ bool same_result(const napose::RobustResult& a, const napose::RobustResult& b) {
 // run(&workspace, mask) estimates on the view c; error(i, X) is the squared error of an inlier,
 // which checks that it is in front (fuzz_input.hpp); size and conditioning those of check_rms().
 template <class View, class Run, class Error>
-void check_estimate(const View& c, const napose::RobustOptions& options, const Run& run, const Error& error,
-                    double size, double conditioning) {
+void check_estimate(const View& c, const napose::RobustOptions& options, const Run& run,
+                    const Error& error, double size, double conditioning) {
   napose::RobustWorkspace ws;
   std::vector<std::uint8_t> mask(static_cast<std::size_t>(c.n), 7);
   const napose::RobustResult r = run(&ws, mask.data());
@@ -59,22 +62,24 @@ void check_estimate(const View& c, const napose::RobustOptions& options, const R
   NAPOSE_FUZZ_CHECK(r.num_inliers == marked);
   if (r.success()) {
     NAPOSE_FUZZ_CHECK(r.num_inliers >= options.min_inliers);
-    for (int i = 0; i < c.n; ++i) NAPOSE_FUZZ_CHECK(!mask[static_cast<std::size_t>(i)] || c.w(i) > 0.0);
+    for (int i = 0; i < c.n; ++i)
+      NAPOSE_FUZZ_CHECK(!mask[static_cast<std::size_t>(i)] || c.w(i) > 0.0);
     napose::fuzz::check_rotation(r.pose.R, r.pose.t);
     napose::fuzz::check_rms(r.pose.reprojection_rms,
-                            napose::fuzz::recomputed_rms(c, r.pose.R, r.pose.t, error, mask.data()), size,
-                            conditioning);
+                            napose::fuzz::recomputed_rms(c, r.pose.R, r.pose.t, error, mask.data()),
+                            size, conditioning);
   }
   std::vector<std::uint8_t> again(mask.size(), 7);
   NAPOSE_FUZZ_CHECK(same_result(r, run(&ws, again.data())));
   NAPOSE_FUZZ_CHECK(mask == again);
 }
 
-void fuzz_pinhole(Input& in, const napose::fuzz::Scene& scene, const napose::RobustOptions& options) {
+void fuzz_pinhole(Input& in, const napose::fuzz::Scene& scene,
+                  const napose::RobustOptions& options) {
   const double f = in.positive();
   Eigen::Matrix3d K;
-  K << f, in.flag() ? 0.0 : in.small(5.0), in.small(1e3), 0.0, f * (1.5 + in.small(1.0)), in.small(1e3), 0.0, 0.0,
-      1.0;
+  K << f, in.flag() ? 0.0 : in.small(5.0), in.small(1e3), 0.0, f * (1.5 + in.small(1.0)),
+      in.small(1e3), 0.0, 0.0, 1.0;
   std::vector<double> image(2 * static_cast<std::size_t>(scene.n));
   for (int i = 0; i < scene.n; ++i) {
     const Eigen::Vector3d X = Eigen::Map<const Eigen::Vector3d>(scene.X_cam.data() + 3 * i);
@@ -86,15 +91,19 @@ void fuzz_pinhole(Input& in, const napose::fuzz::Scene& scene, const napose::Rob
   if (c.n < 3 || napose::validate(c)) return;
   check_estimate(
       c, options,
-      [&](napose::RobustWorkspace* ws, std::uint8_t* mask) { return napose::estimate(c, options, ws, mask); },
+      [&](napose::RobustWorkspace* ws, std::uint8_t* mask) {
+        return napose::estimate(c, options, ws, mask);
+      },
       napose::fuzz::pixel_error(c, K), napose::fuzz::max_abs(c.image_points, c.n, 2),
       napose::fuzz::condition_number(K));
 }
 
-void fuzz_bearings(Input& in, const napose::fuzz::Scene& scene, const napose::RobustOptions& options) {
+void fuzz_bearings(Input& in, const napose::fuzz::Scene& scene,
+                   const napose::RobustOptions& options) {
   std::vector<double> bearings = scene.X_cam;
   napose::fuzz::corrupt(in, &bearings);
-  const napose::BearingCorrespondences c = napose::fuzz::view_of<napose::BearingCorrespondences>(scene, bearings);
+  const napose::BearingCorrespondences c =
+      napose::fuzz::view_of<napose::BearingCorrespondences>(scene, bearings);
   if (c.n < 3 || napose::validate(c)) return;
   check_estimate(
       c, options,

@@ -70,11 +70,22 @@ class Input {
   }
   // An ordinary number of magnitude up to `width`, or an extreme or non-finite one (see the top).
   double real(double width = 1.0) {
-    static constexpr double kSpecial[] = {
-        std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
-        -std::numeric_limits<double>::infinity(), 0.0, -0.0, 1e300, -1e300, 1e-300, 5e-324,
-        std::numeric_limits<double>::max(), -std::numeric_limits<double>::max(),
-        std::numeric_limits<double>::min(), 1e12, -1e12, 1e-12, 1.0};
+    static constexpr double kSpecial[] = {std::numeric_limits<double>::quiet_NaN(),
+                                          std::numeric_limits<double>::infinity(),
+                                          -std::numeric_limits<double>::infinity(),
+                                          0.0,
+                                          -0.0,
+                                          1e300,
+                                          -1e300,
+                                          1e-300,
+                                          5e-324,
+                                          std::numeric_limits<double>::max(),
+                                          -std::numeric_limits<double>::max(),
+                                          std::numeric_limits<double>::min(),
+                                          1e12,
+                                          -1e12,
+                                          1e-12,
+                                          1.0};
     const int kind = byte() % 16;
     if (kind < 8) return ordinary(width);
     if (kind < 11) return ordinary(width) * std::pow(10.0, integer(-12, 12));
@@ -126,8 +137,8 @@ inline Scene decode_scene(Input& in, int max_points = 24) {
     for (double& x : s.X_cam) x = in.real(10.0);
   } else {
     // A pose, and points of the given layout around the origin, scaled by 1e-12 .. 1e12.
-    const Eigen::Matrix3d R = s.R = rotation_from_vector(Eigen::Vector3d(in.small(4.0), in.small(4.0),
-                                                                   in.small(4.0)));
+    const Eigen::Matrix3d R = s.R =
+        rotation_from_vector(Eigen::Vector3d(in.small(4.0), in.small(4.0), in.small(4.0)));
     const double scale = in.positive();
     const double distance = std::pow(10.0, in.integer(-2000, 3000) / 1000.0);
     const Eigen::Vector3d t = s.t = scale * Eigen::Vector3d(in.small(1.0), in.small(1.0), distance);
@@ -137,13 +148,15 @@ inline Scene decode_scene(Input& in, int max_points = 24) {
       switch (kind) {
         case 1: p << in.small(1.0), in.small(1.0), in.small(1.0); break;  // general
         case 2:  // nearly flat: thickness 1e-6 .. 1e-1 of the width (issue 13)
-          p << in.small(1.0), in.small(1.0), std::pow(10.0, -1.0 - 5.0 * std::fabs(direction.x())) * in.small(1.0);
+          p << in.small(1.0), in.small(1.0),
+              std::pow(10.0, -1.0 - 5.0 * std::fabs(direction.x())) * in.small(1.0);
           break;
-        case 3: p << in.small(1.0), in.small(1.0), 0.0; break;            // planar
-        case 4: p = in.small(1.0) * direction; break;                     // collinear
-        default:                                                       // duplicates
+        case 3: p << in.small(1.0), in.small(1.0), 0.0; break;  // planar
+        case 4: p = in.small(1.0) * direction; break;           // collinear
+        default:                                                // duplicates
           if (i > 0 && in.flag()) {
-            p = Eigen::Map<const Eigen::Vector3d>(s.object_points.data() + 3 * in.integer(0, i - 1));
+            p = Eigen::Map<const Eigen::Vector3d>(s.object_points.data() +
+                                                  3 * in.integer(0, i - 1));
           } else {
             p << in.small(1.0), in.small(1.0), in.small(1.0);
           }
@@ -152,7 +165,9 @@ inline Scene decode_scene(Input& in, int max_points = 24) {
       Eigen::Map<Eigen::Vector3d> X(s.X_cam.data() + 3 * i);
       X = R * p + t;
       // Noise on the nearly flat object's images: up to 1e-3 (about 1 px at f = 1000).
-      if (kind == 2) X.head<2>() += 1e-3 * std::fabs(direction.y()) * X.z() * Eigen::Vector2d(in.small(1.0), in.small(1.0));
+      if (kind == 2)
+        X.head<2>() +=
+            1e-3 * std::fabs(direction.y()) * X.z() * Eigen::Vector2d(in.small(1.0), in.small(1.0));
     }
     s.nearly_flat = kind == 2;
     // Behind the camera: the mirror image through the centre, whose images are the same.
@@ -174,7 +189,8 @@ inline bool decode_solve_options(Input& in, int num_methods, SolveOptions* optio
   options->method = static_cast<Method>(in.byte() % num_methods);
   if (in.flag()) options->tol = in.real(1e-3);
   options->max_iterations = in.flag() ? 100 : in.integer(-2, 300);
-  return (options->tol == SolveOptions{}.tol || (std::isfinite(options->tol) && options->tol > 0.0)) &&
+  return (options->tol == SolveOptions{}.tol ||
+          (std::isfinite(options->tol) && options->tol > 0.0)) &&
          options->max_iterations >= 1;
 }
 
@@ -186,7 +202,9 @@ inline void corrupt(Input& in, std::vector<double>* values) {
         in.real(1e3);
 }
 
-inline const double* weights_of(const Scene& s) { return s.weights.empty() ? nullptr : s.weights.data(); }
+inline const double* weights_of(const Scene& s) {
+  return s.weights.empty() ? nullptr : s.weights.data();
+}
 
 inline bool valid_status(Status status) {
   return static_cast<unsigned>(status) <= static_cast<unsigned>(Status::kLocalMinimum);
@@ -194,7 +212,8 @@ inline bool valid_status(Status status) {
 
 inline void check_rotation(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
   NAPOSE_FUZZ_CHECK(R.allFinite() && t.allFinite());
-  NAPOSE_FUZZ_CHECK((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < kOrthonormalTol);
+  NAPOSE_FUZZ_CHECK((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <
+                    kOrthonormalTol);
   NAPOSE_FUZZ_CHECK(std::fabs(R.determinant() - 1.0) < kOrthonormalTol);
 }
 
@@ -227,13 +246,18 @@ inline void check_fields(const PoseResult& r) {
   NAPOSE_FUZZ_CHECK(valid_status(r.status));
   NAPOSE_FUZZ_CHECK(0 <= r.iterations && r.iterations <= r.total_iterations);
   NAPOSE_FUZZ_CHECK(0 <= r.num_alternatives && r.num_alternatives <= kMaxAlternatives);
-  for (int k = 0; k < r.num_alternatives; ++k) check_rotation(r.alternatives[k].R, r.alternatives[k].t);
+  for (int k = 0; k < r.num_alternatives; ++k)
+    check_rotation(r.alternatives[k].R, r.alternatives[k].t);
 }
 
 // The view (Correspondences or BearingCorrespondences) of a scene's object points with its image
 // points or bearings (n rows each).
-inline void set_second(Correspondences* c, const double* image_points) { c->image_points = image_points; }
-inline void set_second(BearingCorrespondences* c, const double* bearings) { c->bearings = bearings; }
+inline void set_second(Correspondences* c, const double* image_points) {
+  c->image_points = image_points;
+}
+inline void set_second(BearingCorrespondences* c, const double* bearings) {
+  c->bearings = bearings;
+}
 
 template <class View>
 View view_of(const Scene& s, const std::vector<double>& second) {
@@ -249,8 +273,8 @@ View view_of(const Scene& s, const std::vector<double>& second) {
 // it) at X_i = R p_i + t, where error(i, X_i) returns e_i^2 after checking the point's own
 // properties (in front, in range).
 template <class View, class Error>
-double recomputed_rms(const View& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Error& error,
-                      const std::uint8_t* mask = nullptr) {
+double recomputed_rms(const View& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                      const Error& error, const std::uint8_t* mask = nullptr) {
   double sum_w = 0.0, sum_sq = 0.0;
   for (int i = 0; i < c.n; ++i) {
     if (c.w(i) == 0.0 || (mask && !mask[i])) continue;
@@ -264,7 +288,8 @@ double recomputed_rms(const View& c, const Eigen::Matrix3d& R, const Eigen::Vect
 inline auto pixel_error(const Correspondences& c, const Eigen::Matrix3d& K) {
   return [&c, K](int i, const Eigen::Vector3d& X) {
     NAPOSE_FUZZ_CHECK(X.z() > 0.0);
-    const Eigen::Vector2d e = (K * (X / X.z())).head<2>() - Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i);
+    const Eigen::Vector2d e =
+        (K * (X / X.z())).head<2>() - Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i);
     NAPOSE_FUZZ_CHECK(e.allFinite());
     return e.squaredNorm();
   };
@@ -276,7 +301,8 @@ inline auto bearing_error(const BearingCorrespondences& c, bool tangent = false)
   return [&c, tangent](int i, const Eigen::Vector3d& X) {
     const Eigen::Vector3d b = c.b(i);
     NAPOSE_FUZZ_CHECK(b.dot(X) > 0.0);
-    const double e = tangent ? b.cross(X).norm() / b.dot(X) : std::atan2(b.cross(X).norm(), b.dot(X));
+    const double e =
+        tangent ? b.cross(X).norm() / b.dot(X) : std::atan2(b.cross(X).norm(), b.dot(X));
     return e * e;
   };
 }
@@ -288,8 +314,8 @@ inline void check_pose(const Correspondences& c, const Eigen::Matrix3d& K, const
   if (!r.success()) return;
   check_rotation(r.R, r.t);
   NAPOSE_FUZZ_CHECK(std::isfinite(r.cost) && r.cost >= 0.0);
-  check_rms(r.reprojection_rms, recomputed_rms(c, r.R, r.t, pixel_error(c, K)), max_abs(c.image_points, c.n, 2),
-            condition_number(K));
+  check_rms(r.reprojection_rms, recomputed_rms(c, r.R, r.t, pixel_error(c, K)),
+            max_abs(c.image_points, c.n, 2), condition_number(K));
 }
 
 inline void check_pose(const BearingCorrespondences& c, const PoseResult& r) {
@@ -308,14 +334,17 @@ inline double squared_residual(const BearingCorrespondences& c, int i, const Eig
   return c.b(i).cross(X).squaredNorm();
 }
 inline bool in_front(const Correspondences&, int, const Eigen::Vector3d& X) { return X.z() > 0.0; }
-inline bool in_front(const BearingCorrespondences& c, int i, const Eigen::Vector3d& X) { return c.b(i).dot(X) > 0.0; }
+inline bool in_front(const BearingCorrespondences& c, int i, const Eigen::Vector3d& X) {
+  return c.b(i).dot(X) > 0.0;
+}
 
 // A nearly flat scene, as decoded (not corrupted; `clean`), whose true pose has every point of
 // positive weight in front: a success of kAuto costs no more than the true pose (whose J bounds
 // the least J in front, docs/math.md#sec-7-2) times the ambiguity statistic's ratio (pose.hpp),
 // plus rounding (1e-9 sum w |X|^2).
 template <class View>
-void check_not_above_truth(const View& c, const Scene& s, bool clean, Method method, const PoseResult& r) {
+void check_not_above_truth(const View& c, const Scene& s, bool clean, Method method,
+                           const PoseResult& r) {
   if (!s.nearly_flat || !clean || method != Method::kAuto || !r.success()) return;
   double truth = 0.0, size = 0.0;
   int n = 0;

@@ -24,8 +24,8 @@ Eigen::Matrix3d decode_K(Input& in) {
     case 1:
     case 2: {
       const double f = in.positive();
-      K << f, in.flag() ? 0.0 : in.small(5.0), in.small(1e3), 0.0, f * (1.5 + in.small(1.0)), in.small(1e3), 0.0,
-          0.0, 1.0;
+      K << f, in.flag() ? 0.0 : in.small(5.0), in.small(1e3), 0.0, f * (1.5 + in.small(1.0)),
+          in.small(1e3), 0.0, 0.0, 1.0;
       return K;
     }
     default:

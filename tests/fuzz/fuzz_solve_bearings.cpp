@@ -30,7 +30,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   napose::fuzz::corrupt(in, &scene.object_points);
   const bool clean = bearings == decoded_bearings && scene.object_points == decoded_points;
 
-  const napose::BearingCorrespondences c = napose::fuzz::view_of<napose::BearingCorrespondences>(scene, bearings);
+  const napose::BearingCorrespondences c =
+      napose::fuzz::view_of<napose::BearingCorrespondences>(scene, bearings);
   if (napose::validate(c)) return 0;
   const napose::PoseResult r = napose::solve(c, options);
   napose::fuzz::check_pose(c, r);

@@ -17,8 +17,15 @@ import numpy as np
 ALL_METHODS = ("auto", "affine", "perspective", "affine+iter", "perspective+iter", "lhm")
 # The methods that are exact on perspective data (Theorem 6 refines the affine start, too).
 PERSPECTIVE_METHODS = ("auto", "perspective", "perspective+iter", "affine+iter")
-STATUSES = ("ok", "degenerate", "planar_unsupported", "too_few_points", "not_converged",
-            "behind_camera", "local_minimum")
+STATUSES = (
+    "ok",
+    "degenerate",
+    "planar_unsupported",
+    "too_few_points",
+    "not_converged",
+    "behind_camera",
+    "local_minimum",
+)
 
 P2 = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 ZETA = np.array([0.0, 0.0, 1.0])
@@ -41,11 +48,7 @@ def exp_so3(w: np.ndarray) -> np.ndarray:
     W = hat(w)
     if theta < 1e-8:
         return np.eye(3) + W + 0.5 * W @ W
-    return (
-        np.eye(3)
-        + (np.sin(theta) / theta) * W
-        + ((1.0 - np.cos(theta)) / theta**2) * (W @ W)
-    )
+    return np.eye(3) + (np.sin(theta) / theta) * W + ((1.0 - np.cos(theta)) / theta**2) * (W @ W)
 
 
 def perturb(R, t, x):
@@ -187,6 +190,7 @@ def image_extent(distance: str, fov: str) -> float:
     given relative to it, so that "1e-3" means about 1 px on a 1000 px image in every geometry."""
     depth, lateral, _ = GEOMETRIES[(distance, fov)]
     return lateral / depth
+
 
 FIELDS_OF_VIEW = ("narrow", "wide")
 

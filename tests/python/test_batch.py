@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scenes import ALL_METHODS, make_K, make_scene, to_pixels
 
 import napose
-from scenes import ALL_METHODS, make_K, make_scene, to_pixels
 
 
 def _problems(rng, sizes, K=None):
@@ -80,7 +80,9 @@ def test_batch_validation(rng):
     object_points, image_points = _problems(rng, [8, 9, 10, 11])
     with pytest.raises(ValueError, match=r"image_points: has 3 problems but object_points has 4"):
         napose.solve_batch(object_points, image_points[:3])
-    with pytest.raises(ValueError, match=r"image_points\[2\]: has 9 rows but object_points\[2\] has 10"):
+    with pytest.raises(
+        ValueError, match=r"image_points\[2\]: has 9 rows but object_points\[2\] has 10"
+    ):
         napose.solve_batch(object_points, image_points[:2] + [image_points[2][:9], image_points[3]])
     with pytest.raises(ValueError, match=r"object_points\[1\]: expected shape \(n, 3\)"):
         napose.solve_batch([object_points[0], object_points[1][:, :2]], image_points[:2])
@@ -95,7 +97,9 @@ def test_batch_validation(rng):
     bad_images[1][0, 1] = np.nan
     with pytest.raises(ValueError, match=r"image_points\[1\]: contains NaN or Inf \(row 0\)"):
         napose.solve_batch(object_points, bad_images)
-    with pytest.raises(ValueError, match=r"K: expected one intrinsic matrix or one per problem \(4\), got 2"):
+    with pytest.raises(
+        ValueError, match=r"K: expected one intrinsic matrix or one per problem \(4\), got 2"
+    ):
         napose.solve_batch(object_points, image_points, np.stack([make_K(), make_K()]))
     bad_K = np.stack([make_K()] * 4)
     bad_K[2, 0, 0] = -1.0
@@ -106,11 +110,15 @@ def test_batch_validation(rng):
     with pytest.raises(ValueError, match="threads: must be an integer >= 1"):
         napose.solve_batch(object_points, image_points, threads=0)
     with pytest.raises(ValueError, match="solve_batch takes pinhole cameras only"):
-        napose.solve_batch(object_points, image_points,
-                           napose.Camera(800.0, 800.0, 320.0, 240.0, dist=[0.1, 0.0, 0.0, 0.0],
-                                         model="radtan"))
+        napose.solve_batch(
+            object_points,
+            image_points,
+            napose.Camera(800.0, 800.0, 320.0, 240.0, dist=[0.1, 0.0, 0.0, 0.0], model="radtan"),
+        )
     # Too few points is a status, not an error.
-    few = napose.solve_batch(object_points[:1] + [object_points[1][:2]], image_points[:1] + [image_points[1][:2]])
+    few = napose.solve_batch(
+        object_points[:1] + [object_points[1][:2]], image_points[:1] + [image_points[1][:2]]
+    )
     assert list(few.status) == ["ok", "too_few_points"]
 
 
@@ -141,13 +149,15 @@ def test_estimate_batch_equals_estimate_one_by_one(rng, refine):
     sizes = [int(n) for n in rng.integers(3, 60, size=60)]
     sizes[:2] = [3, 4]
     object_points, image_points = _outlier_problems(rng, sizes, K)
-    batch = napose.estimate_batch(object_points, image_points, K, seed=7, max_error_px=3.0,
-                                  refine=refine, threads=2)
+    batch = napose.estimate_batch(
+        object_points, image_points, K, seed=7, max_error_px=3.0, refine=refine, threads=2
+    )
     assert len(batch) == len(sizes) and batch.inlier_mask.shape == (sum(sizes),)
     assert not batch.inlier_mask.flags.writeable
     for b in range(len(sizes)):
-        single = napose.estimate(object_points[b], image_points[b], K, seed=7, max_error_px=3.0,
-                                 refine=refine)
+        single = napose.estimate(
+            object_points[b], image_points[b], K, seed=7, max_error_px=3.0, refine=refine
+        )
         _assert_same_estimate(batch, b, single)
     assert batch.success.sum() > len(sizes) // 2
 
@@ -182,22 +192,35 @@ def test_estimate_batch_validation(rng):
     K = make_K()
     object_points, image_points = _outlier_problems(rng, [8, 9, 10], K)
     with pytest.raises(ValueError, match=r"object_points\[1\]: at least 3 points are needed"):
-        napose.estimate_batch([object_points[0], object_points[1][:2]],
-                              [image_points[0], image_points[1][:2]], K)
+        napose.estimate_batch(
+            [object_points[0], object_points[1][:2]], [image_points[0], image_points[1][:2]], K
+        )
     bad = [d.copy() for d in image_points]
     bad[2][4, 0] = np.nan
     with pytest.raises(ValueError, match=r"image_points\[2\]: contains NaN or Inf \(row 4\)"):
         napose.estimate_batch(object_points, bad, K)
-    with pytest.raises(ValueError, match=r"image_points\[1\]: has 8 rows but object_points\[1\] has 9"):
-        napose.estimate_batch(object_points, [image_points[0], image_points[1][:8], image_points[2]], K)
+    with pytest.raises(
+        ValueError, match=r"image_points\[1\]: has 8 rows but object_points\[1\] has 9"
+    ):
+        napose.estimate_batch(
+            object_points, [image_points[0], image_points[1][:8], image_points[2]], K
+        )
     with pytest.raises(ValueError, match="camera_or_K: .* required"):
         napose.estimate_batch(object_points, image_points, None)
     bad_K = np.stack([K] * 3)
     bad_K[1, 2, 2] = 2.0
     with pytest.raises(ValueError, match=r"K\[1\]: "):
         napose.estimate_batch(object_points, image_points, bad_K)
-    for option, value in (("max_error_px", 0.0), ("confidence", 1.0), ("min_trials", 0),
-                          ("max_trials", 5), ("min_inliers", 2), ("min_trials", 2.5),
-                          ("seed", -1), ("refine", "ml"), ("threads", 0)):
+    for option, value in (
+        ("max_error_px", 0.0),
+        ("confidence", 1.0),
+        ("min_trials", 0),
+        ("max_trials", 5),
+        ("min_inliers", 2),
+        ("min_trials", 2.5),
+        ("seed", -1),
+        ("refine", "ml"),
+        ("threads", 0),
+    ):
         with pytest.raises(ValueError, match=option):
             napose.estimate_batch(object_points, image_points, K, **{option: value})

@@ -21,9 +21,9 @@ import re
 import cv2
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
 
 ROT_TOL = 1e-8  # rad
 TRANS_TOL = 1e-8  # relative
@@ -113,8 +113,18 @@ def levenberg_marquardt(R, t, p, b, max_iterations=200):
 # ----------------------------------------------------------------------------------------------
 
 
-def cone_scene(rng, n, *, half_angle, depth, thickness=None, axis=(0.0, 0.0, 1.0), planar=False,
-               noise=0.0, weights=False):
+def cone_scene(
+    rng,
+    n,
+    *,
+    half_angle,
+    depth,
+    thickness=None,
+    axis=(0.0, 0.0, 1.0),
+    planar=False,
+    noise=0.0,
+    weights=False,
+):
     """n points seen along rays within half_angle of axis (uniform on the cap), at the distance
     depth +- thickness, or, planar, where the rays meet a plane through depth * axis (points
     nearer than depth / 5 or farther than 5 depth redrawn); a random pose, the world origin near
@@ -171,7 +181,9 @@ GEOMETRIES = {
 def _assert_exact(res, R, t, label):
     assert res.success, f"{label}: status {res.status}"
     rot, trans = scenes.pose_errors(res.R, res.t, R, t)
-    assert rot < ROT_TOL and trans < TRANS_TOL, f"{label}: rotation {rot:.2e}, translation {trans:.2e}"
+    assert rot < ROT_TOL and trans < TRANS_TOL, (
+        f"{label}: rotation {rot:.2e}, translation {trans:.2e}"
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -182,8 +194,9 @@ def _assert_exact(res, R, t, label):
 def sqpnp(p, b):
     """SQPnP takes normalized image points: the bearings (z > 0) as (x / z, y / z), K = I."""
     uv = (b[:, :2] / b[:, 2:3]).reshape(-1, 1, 2)
-    ok, rvec, tvec = cv2.solvePnP(p.reshape(-1, 1, 3), uv, np.eye(3), None,
-                                  flags=cv2.SOLVEPNP_SQPNP)
+    ok, rvec, tvec = cv2.solvePnP(
+        p.reshape(-1, 1, 3), uv, np.eye(3), None, flags=cv2.SOLVEPNP_SQPNP
+    )
     assert ok
     return cv2.Rodrigues(rvec)[0], tvec.ravel()
 
@@ -199,8 +212,9 @@ def test_cost_not_above_sqpnp(rng, half_angle, depth, noise, planar):
     worst, worst_polished = -np.inf, -np.inf
     for k in range(30):
         n = int(rng.integers(4, 7)) if k % 3 == 0 else random_n(rng, 4, 200)
-        p, b, _, _, _ = cone_scene(rng, n, half_angle=half_angle, depth=depth, planar=planar,
-                                   noise=noise)
+        p, b, _, _, _ = cone_scene(
+            rng, n, half_angle=half_angle, depth=depth, planar=planar, noise=noise
+        )
         if np.any(b[:, 2] <= 0.0):
             continue
         res = napose.solve_bearings(p, b)
@@ -235,8 +249,15 @@ def test_exact_on_noise_free_data(rng, geometry, planar):
     axis, half_angle, depth = GEOMETRIES[geometry]
     for k in range(16):
         n = 4 + k if k < 3 else random_n(rng)
-        p, b, R, t, w = cone_scene(rng, n, half_angle=half_angle, depth=depth, axis=axis,
-                                   planar=planar, weights=bool(k % 2))
+        p, b, R, t, w = cone_scene(
+            rng,
+            n,
+            half_angle=half_angle,
+            depth=depth,
+            axis=axis,
+            planar=planar,
+            weights=bool(k % 2),
+        )
         res = napose.solve_bearings(p, b, weights=w)
         assert res.method == "auto"
         _assert_exact(res, R, t, f"{geometry} n={n}")
@@ -249,8 +270,9 @@ def test_iterating_methods_exact(rng, method, geometry):
     axis, half_angle, depth = GEOMETRIES[geometry]
     for k in range(8):
         n = random_n(rng, 6, 300)
-        p, b, R, t, _ = cone_scene(rng, n, half_angle=half_angle, depth=depth, axis=axis,
-                                   planar=bool(k % 2))
+        p, b, R, t, _ = cone_scene(
+            rng, n, half_angle=half_angle, depth=depth, axis=axis, planar=bool(k % 2)
+        )
         res = napose.solve_bearings(p, b, method=method)
         assert res.method == method
         _assert_exact(res, R, t, f"{method} {geometry} n={n}")
@@ -263,8 +285,15 @@ def test_points_behind_the_image_plane(rng, geometry):
     behind = 0
     for k in range(10):
         n = random_n(rng, 8, 300)
-        p, b, R, t, w = cone_scene(rng, n, half_angle=half_angle, depth=depth, axis=axis,
-                                   planar=k % 3 == 2, weights=bool(k % 2))
+        p, b, R, t, w = cone_scene(
+            rng,
+            n,
+            half_angle=half_angle,
+            depth=depth,
+            axis=axis,
+            planar=k % 3 == 2,
+            weights=bool(k % 2),
+        )
         behind += int(np.sum(b[:, 2] <= 0.0))
         _assert_exact(napose.solve_bearings(p, b, weights=w), R, t, f"{geometry} n={n}")
         noisy = b + 2e-3 * np.linalg.norm(b, axis=1, keepdims=True) * rng.normal(size=b.shape)
@@ -291,9 +320,15 @@ def test_narrow_distant_views_keep_their_digits(rng):
     for spread in (1e-3, 1e-4):
         for axis in ((0.0, 0.0, 1.0), (np.sin(1.05), 0.2, np.cos(1.05)), (0.3, 0.2, -1.0)):
             for k in range(6):
-                p, b, R, t, _ = cone_scene(rng, random_n(rng, 6, 200), half_angle=spread,
-                                           depth=1.0 / spread, thickness=1.0, axis=axis,
-                                           planar=bool(k % 2))
+                p, b, R, t, _ = cone_scene(
+                    rng,
+                    random_n(rng, 6, 200),
+                    half_angle=spread,
+                    depth=1.0 / spread,
+                    thickness=1.0,
+                    axis=axis,
+                    planar=bool(k % 2),
+                )
                 res = napose.solve_bearings(p, b)
                 _assert_exact(res, R, t, f"spread {spread} axis {axis}")
 
@@ -307,8 +342,9 @@ def test_narrow_distant_views_keep_their_digits(rng):
 def test_cost_and_reprojection_rms(rng, geometry):
     axis, half_angle, depth = GEOMETRIES[geometry]
     noise = 1e-2 * min(half_angle, 0.1)
-    p, b, _, _, w = cone_scene(rng, 60, half_angle=half_angle, depth=depth, axis=axis,
-                               noise=noise, weights=True)
+    p, b, _, _, w = cone_scene(
+        rng, 60, half_angle=half_angle, depth=depth, axis=axis, noise=noise, weights=True
+    )
     res = napose.solve_bearings(p, b, weights=w)
     assert res.success
     assert res.cost == pytest.approx(cost_bearings(res.R, res.t, p, b, w), rel=1e-9)

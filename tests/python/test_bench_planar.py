@@ -8,9 +8,9 @@ import json
 import cv2
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
 from napose.bench import planar
 from napose.cli import main
 
@@ -91,4 +91,3 @@ def test_bench_planar_markdown(capsys):
     rows = [line for line in lines if line.startswith("| ") and not line.startswith("| t")]
     assert len(rows) == len(planar.configurations()) + 7  # + the summary's rows
     assert all(row.count("|") - 1 == columns for row in rows[:24])
-

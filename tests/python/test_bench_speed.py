@@ -10,12 +10,35 @@ from napose.cli import main
 def test_bench_speed_report(tmp_path):
     out = tmp_path / "speed.json"
     markdown = tmp_path / "speed.md"
-    code = main(["bench", "speed", "--sizes", "6", "12", "--problems", "2", "--rounds", "1",
-                 "--batch-size", "8", "--json", str(out), "--png", "", "--markdown", str(markdown)])
+    code = main(
+        [
+            "bench",
+            "speed",
+            "--sizes",
+            "6",
+            "12",
+            "--problems",
+            "2",
+            "--rounds",
+            "1",
+            "--batch-size",
+            "8",
+            "--json",
+            str(out),
+            "--png",
+            "",
+            "--markdown",
+            str(markdown),
+        ]
+    )
     assert code == 0
     report = json.loads(out.read_text())
     assert [(r["object"], r["n"]) for r in report["results"]] == [
-        ("general", 6), ("general", 12), ("planar", 6), ("planar", 12)]
+        ("general", 6),
+        ("general", 12),
+        ("planar", 6),
+        ("planar", 12),
+    ]
     general, planar = report["results"][0]["methods"], report["results"][2]["methods"]
     assert {"auto", "perspective+iter", "affine+iter", "lhm", "opencv-sqpnp"} <= set(general)
     assert "lhm" not in planar and "opencv-ippe" in planar and "opencv-ippe" not in general

@@ -28,36 +28,53 @@ ROUND_TRIP_PX = 1e-9  # project(unproject(pixel)) - pixel
 CHESSBOARD = dict(
     size=(640, 480),
     camera=napose.Camera(
-        5.3591573396163199e02, 5.3591573396163199e02, 3.4228315473308373e02,
+        5.3591573396163199e02,
+        5.3591573396163199e02,
+        3.4228315473308373e02,
         2.3557082909788173e02,
-        dist=[-2.6637260909660682e-01, -3.8588898922304653e-02, 1.7831947042852964e-03,
-              -2.8122100441115472e-04, 2.3839153080878486e-01],
-        model="radtan"),
+        dist=[
+            -2.6637260909660682e-01,
+            -3.8588898922304653e-02,
+            1.7831947042852964e-03,
+            -2.8122100441115472e-04,
+            2.3839153080878486e-01,
+        ],
+        model="radtan",
+    ),
 )
 # A strong barrel lens: the image corners lie at 50 degrees, close to where the distortion folds
 # (56 degrees); there the undistorted radius is 1.5 times the distorted one.
 BARREL = dict(
     size=(1280, 960),
-    camera=napose.Camera(1000.0, 1000.0, 641.3, 478.2,
-                         dist=[-0.42, 0.18, 8e-4, -5e-4, -0.035], model="radtan"),
+    camera=napose.Camera(
+        1000.0, 1000.0, 641.3, 478.2, dist=[-0.42, 0.18, 8e-4, -5e-4, -0.035], model="radtan"
+    ),
 )
 # OpenCV's rational model (CALIB_RATIONAL_MODEL): eight coefficients, k4..k6 in the denominator.
 RATIONAL = dict(
     size=(1920, 1080),
-    camera=napose.Camera(1450.0, 1452.0, 955.0, 545.0,
-                         dist=[2.9, -0.45, 2e-4, -1e-4, -0.01, 3.3, 0.4, -0.07], model="radtan"),
+    camera=napose.Camera(
+        1450.0,
+        1452.0,
+        955.0,
+        545.0,
+        dist=[2.9, -0.45, 2e-4, -1e-4, -0.01, 3.3, 0.4, -0.07],
+        model="radtan",
+    ),
 )
 # Fisheye lenses whose field of view exceeds 180 degrees: bearings with z <= 0 are in the image.
 FISHEYE_WIDE = dict(
     size=(1280, 1024),
-    camera=napose.Camera(330.0, 331.0, 642.5, 511.2,
-                         dist=[0.03, -0.008, 0.0012, -0.0001], model="fisheye"),
+    camera=napose.Camera(
+        330.0, 331.0, 642.5, 511.2, dist=[0.03, -0.008, 0.0012, -0.0001], model="fisheye"
+    ),
 )
 # Its valid range (130 degrees) ends inside the image: the corners are out of range.
 FISHEYE_FOLDING = dict(
     size=(1280, 1024),
-    camera=napose.Camera(330.0, 331.0, 642.5, 511.2,
-                         dist=[-0.0138, -0.0029, 0.0009, -0.0002], model="fisheye"),
+    camera=napose.Camera(
+        330.0, 331.0, 642.5, 511.2, dist=[-0.0138, -0.0029, 0.0009, -0.0002], model="fisheye"
+    ),
 )
 PINHOLE = dict(size=(640, 480), camera=napose.Camera(500.0, 510.0, 319.5, 241.0, skew=1.5))
 
@@ -85,8 +102,9 @@ def cv2_project(camera, points):
         alpha = camera.skew / camera.fx
         K = camera.K.copy()
         K[0, 1] = 0.0
-        out, _ = cv2.fisheye.projectPoints(points.reshape(-1, 1, 3), rvec, tvec, K, camera.dist,
-                                           alpha=alpha)
+        out, _ = cv2.fisheye.projectPoints(
+            points.reshape(-1, 1, 3), rvec, tvec, K, camera.dist, alpha=alpha
+        )
     else:
         out, _ = cv2.projectPoints(points, rvec, tvec, camera.K, camera.dist)
     return out.reshape(-1, 2)
@@ -123,8 +141,9 @@ def test_project_matches_opencv(rng, name):
 
 def test_fisheye_skew_is_opencvs_alpha(rng):
     base = FISHEYE_WIDE["camera"]
-    camera = napose.Camera(base.fx, base.fy, base.cx, base.cy, skew=4.0, dist=base.dist,
-                           model="fisheye")
+    camera = napose.Camera(
+        base.fx, base.fy, base.cx, base.cy, skew=4.0, dist=base.dist, model="fisheye"
+    )
     points = rng.normal(size=(500, 3))
     points[:, 2] = np.abs(points[:, 2]) + 0.05
     assert np.abs(camera.project(points) - cv2_project(camera, points)).max() < TOL_PX
@@ -134,8 +153,9 @@ def test_radtan_skew(rng):
     # cv2.projectPoints ignores K[0, 1]; with skew s the pixel is u = u0 + s * yd, where (u0, v0)
     # is OpenCV's skew-free pixel and yd = (v0 - cy) / fy the distorted normalized y.
     base = CHESSBOARD["camera"]
-    camera = napose.Camera(base.fx, base.fy, base.cx, base.cy, skew=2.5, dist=base.dist,
-                           model="radtan")
+    camera = napose.Camera(
+        base.fx, base.fy, base.cx, base.cy, skew=2.5, dist=base.dist, model="radtan"
+    )
     points = np.c_[rng.uniform(-0.5, 0.5, size=(500, 2)), np.ones(500)]
     u0v0 = cv2_project(base, points)
     expected = u0v0.copy()
@@ -194,8 +214,9 @@ def undistort_agreement(camera, size):
     # OpenCV's fixed-point iteration, run until its pixel residual is below 1e-13 px (or 1e5
     # iterations); P = K gives the undistorted points in pixels of the ideal pinhole camera.
     criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100000, 1e-13)
-    ideal_cv2 = cv2.undistortPoints(pixels.reshape(-1, 1, 2), K, dist, P=K,
-                                    criteria=criteria).reshape(-1, 2)
+    ideal_cv2 = cv2.undistortPoints(
+        pixels.reshape(-1, 1, 2), K, dist, P=K, criteria=criteria
+    ).reshape(-1, 2)
     normalized_cv2 = np.linalg.solve(K, np.c_[ideal_cv2, np.ones(len(pixels))].T).T
     residual_cv2 = np.linalg.norm(cv2_project(camera, normalized_cv2) - pixels, axis=1)
     converged = residual_cv2 < 1e-9
@@ -221,8 +242,9 @@ def fisheye_undistort_agreement(camera, size):
     theta_d = distorted_radius(camera, pixels)
     usable = ok & (theta_d < np.pi / 2) & (bearings[:, 2] > math.cos(math.radians(85.0)))
     criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 1000, 1e-15)
-    normalized_cv2 = cv2.fisheye.undistortPoints(pixels[usable].reshape(-1, 1, 2), camera.K,
-                                                 camera.dist, criteria=criteria).reshape(-1, 2)
+    normalized_cv2 = cv2.fisheye.undistortPoints(
+        pixels[usable].reshape(-1, 1, 2), camera.K, camera.dist, criteria=criteria
+    ).reshape(-1, 2)
     rays_cv2 = np.c_[normalized_cv2, np.ones(len(normalized_cv2))]
     residual_cv2 = np.linalg.norm(cv2_project(camera, rays_cv2) - pixels[usable], axis=1)
     converged = residual_cv2 < 1e-9
@@ -375,8 +397,11 @@ def test_properties_and_from_K():
 @pytest.mark.parametrize("name", list(ALL))
 def test_pickle_copy_and_repr(name):
     camera = ALL[name]["camera"]
-    for clone in (pickle.loads(pickle.dumps(camera)), copy.deepcopy(camera),
-                  eval(repr(camera), {"napose": napose})):
+    for clone in (
+        pickle.loads(pickle.dumps(camera)),
+        copy.deepcopy(camera),
+        eval(repr(camera), {"napose": napose}),
+    ):
         assert repr(clone) == repr(camera)
         np.testing.assert_array_equal(clone.K, camera.K)
         np.testing.assert_array_equal(clone.dist, camera.dist)
@@ -478,9 +503,12 @@ def test_bad_points_and_pixels():
         ("abc", r"pixels: expected shape"),
     ]:
         _raises(pattern, camera.unproject, bad)
-    _raises(r"pixels: contains NaN or Inf \(row 0\)", camera.unproject, [[np.nan, 0.0]],
-            return_mask=True)
-
+    _raises(
+        r"pixels: contains NaN or Inf \(row 0\)",
+        camera.unproject,
+        [[np.nan, 0.0]],
+        return_mask=True,
+    )
 
 
 def test_random_cameras_round_trip(rng):
@@ -493,8 +521,13 @@ def test_random_cameras_round_trip(rng):
             model = "radtan"
             bounds = np.array([0.5, 0.3, 0.005, 0.005, 0.1, 0.5, 0.3, 0.1])[: [4, 5, 8][trial % 4]]
             dist = rng.uniform(-bounds, bounds)
-        camera = napose.Camera(*rng.uniform(200, 2000, 2), *rng.uniform(0, 1000, 2),
-                               skew=rng.uniform(-3, 3), dist=dist, model=model)
+        camera = napose.Camera(
+            *rng.uniform(200, 2000, 2),
+            *rng.uniform(0, 1000, 2),
+            skew=rng.uniform(-3, 3),
+            dist=dist,
+            model=model,
+        )
         limit = min(camera.max_angle, math.radians(170 if model == "fisheye" else 80))
         angle = limit * np.sqrt(rng.uniform(0, 1, 500))
         phi = rng.uniform(-np.pi, np.pi, 500)
@@ -514,7 +547,11 @@ def test_project_depends_on_the_direction_only(model, exponent):
     # Issue 13, item 5: a valid point of tiny or huge magnitude projects where the unit one does
     # (scaling by a power of two is exact, so the pixels are the same bits); on main the squares and
     # ratios of the models overflowed or underflowed to NaN / Inf.
-    dist = {"pinhole": None, "radtan": [-0.2, 0.05, 1e-3, -1e-3], "fisheye": [0.03, -0.008, 0.001, 0.0]}
+    dist = {
+        "pinhole": None,
+        "radtan": [-0.2, 0.05, 1e-3, -1e-3],
+        "fisheye": [0.03, -0.008, 0.001, 0.0],
+    }
     camera = napose.Camera(500.0, 510.0, 320.0, 240.0, dist=dist[model], model=model)
     X = np.array([[1.0, -2.0, 10.0], [0.5, 0.25, 3.0], [-0.75, 0.5, 1.0], [3.0, 0.0, 1.0]])
     if model != "fisheye":
@@ -529,11 +566,15 @@ def test_project_depends_on_the_direction_only(model, exponent):
 
 def test_project_tiny_and_huge_points_of_the_issue():
     pinhole = napose.Camera(500.0, 500.0, 320.0, 240.0)
-    np.testing.assert_allclose(pinhole.project([[1e-311, -2e-311, 1e-310]]),
-                               pinhole.project([[0.1, -0.2, 1.0]]), rtol=1e-9)
-    fisheye = napose.Camera(500.0, 500.0, 320.0, 240.0, dist=[0.03, -0.008, 0.001, 0.0],
-                            model="fisheye")
-    np.testing.assert_allclose(fisheye.project([[1e159, -2e159, 1e160]]),
-                               fisheye.project([[0.1, -0.2, 1.0]]), rtol=1e-12)
-    np.testing.assert_allclose(fisheye.project([[1e300, -1e300, -1e300]]),
-                               fisheye.project([[1.0, -1.0, -1.0]]), rtol=1e-12)
+    np.testing.assert_allclose(
+        pinhole.project([[1e-311, -2e-311, 1e-310]]), pinhole.project([[0.1, -0.2, 1.0]]), rtol=1e-9
+    )
+    fisheye = napose.Camera(
+        500.0, 500.0, 320.0, 240.0, dist=[0.03, -0.008, 0.001, 0.0], model="fisheye"
+    )
+    np.testing.assert_allclose(
+        fisheye.project([[1e159, -2e159, 1e160]]), fisheye.project([[0.1, -0.2, 1.0]]), rtol=1e-12
+    )
+    np.testing.assert_allclose(
+        fisheye.project([[1e300, -1e300, -1e300]]), fisheye.project([[1.0, -1.0, -1.0]]), rtol=1e-12
+    )

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
+
 
 def _observe(rng, p, noise=0.0):
     """Images of world points p by a random camera placed 8 units in front of their centroid."""
@@ -90,20 +91,23 @@ def test_positive_weights_count_for_six(rng):
     w = np.ones(6)
     w[2] = 0.0
     for method in ("perspective", "perspective+iter"):
-        assert napose.solve(scene.object_points, scene.image_points, weights=w,
-                            method=method).status == "too_few_points"
-        assert napose.solve(scene.object_points, scene.image_points,
-                            method=method).success
+        assert (
+            napose.solve(scene.object_points, scene.image_points, weights=w, method=method).status
+            == "too_few_points"
+        )
+        assert napose.solve(scene.object_points, scene.image_points, method=method).success
 
 
 AUTO_FEW_TRIALS = 100
 
 
 @pytest.mark.parametrize("n", [4, 5])
-@pytest.mark.parametrize("distance, fov", [("near", "wide"), ("near", "narrow"), ("far", "wide"),
-                                           ("far", "narrow")])
-def test_auto_with_four_or_five_points_never_claims_a_wrong_pose(rng, n, distance, fov,
-                                                                 record_property):
+@pytest.mark.parametrize(
+    "distance, fov", [("near", "wide"), ("near", "narrow"), ("far", "wide"), ("far", "narrow")]
+)
+def test_auto_with_four_or_five_points_never_claims_a_wrong_pose(
+    rng, n, distance, fov, record_property
+):
     """n = 4, 5 non-coplanar: "auto" either returns the exact pose (noise-free) or fails. The
     success rate is recorded (see the test report's properties) and printed with -s."""
     successes = 0
@@ -118,8 +122,12 @@ def test_auto_with_four_or_five_points_never_claims_a_wrong_pose(rng, n, distanc
             else:
                 wrong.append(f"rot {rot:.2e} trans {trans:.2e} cost {res.cost:.2e}")
         else:
-            assert res.status in {"too_few_points", "degenerate", "not_converged",
-                                  "behind_camera"}, res.status
+            assert res.status in {
+                "too_few_points",
+                "degenerate",
+                "not_converged",
+                "behind_camera",
+            }, res.status
     rate = successes / AUTO_FEW_TRIALS
     record_property("auto_success_rate", rate)
     print(f"auto n={n} {distance}/{fov}: exact success rate {rate:.0%}")
@@ -164,7 +172,9 @@ def test_object_scale_does_not_change_the_rotation(rng, scale):
         ref = napose.solve(p, d, method=method)
         assert res.success, (method, res.status)
         np.testing.assert_allclose(res.R, ref.R, atol=1e-9)
-        np.testing.assert_allclose(res.t / scale, ref.t, rtol=1e-9, atol=1e-9 * np.linalg.norm(ref.t))
+        np.testing.assert_allclose(
+            res.t / scale, ref.t, rtol=1e-9, atol=1e-9 * np.linalg.norm(ref.t)
+        )
     bearings = np.c_[d, np.ones(len(d))]
     res = napose.solve_bearings(p * scale, bearings)
     assert res.success

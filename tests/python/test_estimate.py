@@ -12,11 +12,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from scenes import random_rotation, rotation_angle
 
 import napose
 from napose.datasets import colmap
 from napose.realdata import colmap_putative_matches
-from scenes import random_rotation, rotation_angle
 
 SCENE = Path(__file__).resolve().parents[2] / "data" / "maupertuis_colmap"
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
@@ -223,8 +223,9 @@ def test_bearings_default_is_the_maximum_likelihood_pose_on_its_inliers(rng):
     assert again.success
     assert rotation_angle(again.R, r.R) < 1e-9
     assert np.linalg.norm(again.t - r.t) < 1e-9 * np.linalg.norm(r.t)
-    object_space = napose.estimate_bearings(p, bearings, max_error_rad=4.0 / 800.0,
-                                            refine="object_space")
+    object_space = napose.estimate_bearings(
+        p, bearings, max_error_rad=4.0 / 800.0, refine="object_space"
+    )
     assert object_space.success
 
     def tangent_cost(R_, t_):
@@ -276,10 +277,12 @@ def test_refine_ml_is_the_maximum_likelihood_pose_on_the_inliers(rng):
 def _distorting_camera(model, k2=0.1):
     """A radtan camera (with k2 = 0 its distortion folds 0.81 rad off the axis) or a fisheye."""
     if model == "radtan":
-        return napose.Camera(800.0, 800.0, 320.0, 240.0, dist=[-0.3, k2, 1e-3, -1e-3, 0.0],
-                             model="radtan")
-    return napose.Camera(300.0, 300.0, 640.0, 512.0, dist=[0.03, -0.008, 0.0012, -0.0001],
-                         model="fisheye")
+        return napose.Camera(
+            800.0, 800.0, 320.0, 240.0, dist=[-0.3, k2, 1e-3, -1e-3, 0.0], model="radtan"
+        )
+    return napose.Camera(
+        300.0, 300.0, 640.0, 512.0, dist=[0.03, -0.008, 0.0012, -0.0001], model="fisheye"
+    )
 
 
 def _distorted_scene(rng, camera, n, extent, noise):
@@ -364,21 +367,28 @@ COLMAP_ROTATION_BOUND_DEG = 0.02
 COLMAP_TRANSLATION_BOUND = 1e-3  # relative to |t|
 
 
-@pytest.mark.parametrize("extra_outliers", [0.0, 1.0, 3.0],
-                         ids=["matches", "matches+1x-random", "matches+3x-random"])
+@pytest.mark.parametrize(
+    "extra_outliers", [0.0, 1.0, 3.0], ids=["matches", "matches+1x-random", "matches+3x-random"]
+)
 def test_colmap_poses_from_putative_matches(colmap_matches, extra_outliers):
     model = colmap.read_model(SCENE / "sparse")
     rng = np.random.default_rng(1)
     assert len(colmap_matches) == len(model.images) == 4
     for match in colmap_matches:
-        image, pixels, object_points, is_correct = (match.image, match.pixels,
-                                                    match.object_points, match.is_correct)
+        image, pixels, object_points, is_correct = (
+            match.image,
+            match.pixels,
+            match.object_points,
+            match.is_correct,
+        )
         assert 0.3 < is_correct.mean() < 1.0  # real outliers among the matches
         camera = model.camera(image)
         if extra_outliers:
             m = int(extra_outliers * len(pixels))
             pixels = np.vstack([pixels, rng.uniform((0, 0), (camera.width, camera.height), (m, 2))])
-            object_points = np.vstack([object_points, object_points[rng.integers(0, len(object_points), m)]])
+            object_points = np.vstack(
+                [object_points, object_points[rng.integers(0, len(object_points), m)]]
+            )
         r = napose.estimate(object_points, pixels, camera.intrinsic_matrix(), max_error_px=4.0)
         assert r.success
         assert np.degrees(rotation_angle(r.R, image.R)) < COLMAP_ROTATION_BOUND_DEG
@@ -394,9 +404,27 @@ def test_bench_robust_command_writes_json_and_markdown(tmp_path):
     from napose import cli
 
     json_path, markdown_path = tmp_path / "robust.json", tmp_path / "robust.md"
-    code = cli.main(["bench", "robust", "--sizes", "50", "--ratios", "0.5", "--scenes", "2",
-                     "--methods", "napose", "poselib", "--false-success-scenes", "2",
-                     "--json", str(json_path), "--markdown", str(markdown_path)])
+    code = cli.main(
+        [
+            "bench",
+            "robust",
+            "--sizes",
+            "50",
+            "--ratios",
+            "0.5",
+            "--scenes",
+            "2",
+            "--methods",
+            "napose",
+            "poselib",
+            "--false-success-scenes",
+            "2",
+            "--json",
+            str(json_path),
+            "--markdown",
+            str(markdown_path),
+        ]
+    )
     assert code == 0
     import json
 
@@ -406,9 +434,13 @@ def test_bench_robust_command_writes_json_and_markdown(tmp_path):
     assert len(report["cells"]) == 4  # 2 methods x (general, planar)
     assert all(cell["success_rate"] == 1.0 for cell in report["cells"] if not cell["planar"])
     assert [(row["outlier_ratio"], row["min_inliers"]) for row in report["false_success"]] == [
-        (ratio, k) for ratio in (1.0, 0.95) for k in (4, 5, 6, 8, 10)]
-    assert all(row["true_success_rate"] == 0.0 for row in report["false_success"]
-               if row["outlier_ratio"] == 1.0)
+        (ratio, k) for ratio in (1.0, 0.95) for k in (4, 5, 6, 8, 10)
+    ]
+    assert all(
+        row["true_success_rate"] == 0.0
+        for row in report["false_success"]
+        if row["outlier_ratio"] == 1.0
+    )
     markdown = markdown_path.read_text()
     assert "| general | 50 | 50 | napose |" in markdown
     assert "## False successes and min_inliers" in markdown

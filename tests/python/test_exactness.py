@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
 
 ROT_TOL = 1e-8  # rad
 TRANS_TOL = 1e-8  # relative
@@ -55,13 +55,16 @@ def _theorem5_tolerance(scene) -> float:
 def test_perspective_methods_exact_on_noise_free_data(rng, method, distance, fov):
     failures = []
     for scene in _scenes(rng, distance, fov):
-        res = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                           method=method)
+        res = napose.solve(
+            scene.object_points, scene.image_points, weights=scene.weights, method=method
+        )
         rot, trans = scenes.pose_errors(res.R, res.t, scene.R, scene.t)
         tol = _theorem5_tolerance(scene) if method == "perspective" else ROT_TOL
         if not (res.success and rot < tol and trans < tol * TRANS_TOL / ROT_TOL):
-            failures.append(f"{scene.label} w={scene.weights is not None}: {res.status} "
-                            f"rot {rot:.2e} trans {trans:.2e}")
+            failures.append(
+                f"{scene.label} w={scene.weights is not None}: {res.status} "
+                f"rot {rot:.2e} trans {trans:.2e}"
+            )
     assert not failures, f"{len(failures)}/{SCENES_PER_GEOMETRY} inexact:\n" + "\n".join(failures)
 
 
@@ -69,8 +72,9 @@ def test_affine_exact_on_affine_camera_data(rng):
     failures = []
     for k in range(100):
         scene = scenes.make_affine_scene(rng, _random_n(rng), weights=bool(k % 2))
-        res = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                           method="affine")
+        res = napose.solve(
+            scene.object_points, scene.image_points, weights=scene.weights, method="affine"
+        )
         rot, trans = scenes.pose_errors(res.R, res.t, scene.R, scene.t)
         if not (res.success and rot < ROT_TOL and trans < TRANS_TOL):
             failures.append(f"{scene.label}: {res.status} rot {rot:.2e} trans {trans:.2e}")
@@ -108,14 +112,18 @@ def test_lhm_accurate_on_noise_free_data(rng, distance, fov):
     unless the convergence stalls), and the pose within 1e-3 of the truth."""
     failures = []
     for scene in _scenes(rng, distance, fov, count=15):
-        res = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                           method="lhm")
+        res = napose.solve(
+            scene.object_points, scene.image_points, weights=scene.weights, method="lhm"
+        )
         rot, trans = scenes.pose_errors(res.R, res.t, scene.R, scene.t)
-        E = lhm_object_space_error(res.R, res.t, scene.object_points, scene.image_points,
-                                   scene.weights)
+        E = lhm_object_space_error(
+            res.R, res.t, scene.object_points, scene.image_points, scene.weights
+        )
         if not (res.success and E < 1e-8 and rot < 1e-3 and trans < 1e-3):
-            failures.append(f"{scene.label}: {res.status} it={res.iterations} E {E:.2e} "
-                            f"rot {rot:.2e} trans {trans:.2e}")
+            failures.append(
+                f"{scene.label}: {res.status} it={res.iterations} E {E:.2e} "
+                f"rot {rot:.2e} trans {trans:.2e}"
+            )
     assert not failures, "\n".join(failures)
 
 
@@ -140,30 +148,50 @@ def test_pixels_with_K_match_normalized_input(rng, method):
     same): within the exactness tolerance."""
     K = scenes.make_K()
     for k in range(20):
-        scene = scenes.make_scene(rng, 6 + 7 * k, distance=("near", "far")[k % 2],
-                                  fov=("wide", "narrow")[(k // 2) % 2],
-                                  relative_noise=1e-3 * (k % 3), weights=bool(k % 2))
+        scene = scenes.make_scene(
+            rng,
+            6 + 7 * k,
+            distance=("near", "far")[k % 2],
+            fov=("wide", "narrow")[(k // 2) % 2],
+            relative_noise=1e-3 * (k % 3),
+            weights=bool(k % 2),
+        )
         pix = scenes.to_pixels(scene.image_points, K)
-        a = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                         method=method)
+        a = napose.solve(
+            scene.object_points, scene.image_points, weights=scene.weights, method=method
+        )
         b = napose.solve(scene.object_points, pix, K, weights=scene.weights, method=method)
         assert a.status == b.status
         rot, trans = scenes.pose_errors(b.R, b.t, a.R, a.t)
         assert rot < ROT_TOL and trans < TRANS_TOL, (
-            f"{scene.label}: rot {rot:.2e} trans {trans:.2e}")
+            f"{scene.label}: rot {rot:.2e} trans {trans:.2e}"
+        )
         # A pose difference of 1e-8 moves the residuals by about 1e-8 |X_i|: the cost may differ
         # by that much in absolute terms (noise-free data: both costs are roundoff).
         w = np.ones(scene.n) if scene.weights is None else scene.weights
-        floor = float(np.sum(w * (1e-8 * np.linalg.norm(
-            scenes.camera_points(a.R, a.t, scene.object_points), axis=1)) ** 2))
+        floor = float(
+            np.sum(
+                w
+                * (
+                    1e-8
+                    * np.linalg.norm(scenes.camera_points(a.R, a.t, scene.object_points), axis=1)
+                )
+                ** 2
+            )
+        )
         assert b.cost == pytest.approx(a.cost, rel=1e-6, abs=floor)
 
 
 def test_pixels_with_K_exact_on_noise_free_data(rng):
     K = scenes.make_K(fx=1200.0, fy=1100.0, skew=-4.0, cx=900.0, cy=500.0)
     for k in range(40):
-        scene = scenes.make_scene(rng, _random_n(rng), distance=("near", "far")[k % 2],
-                                  fov=("wide", "narrow")[(k // 2) % 2], weights=bool(k % 3))
+        scene = scenes.make_scene(
+            rng,
+            _random_n(rng),
+            distance=("near", "far")[k % 2],
+            fov=("wide", "narrow")[(k // 2) % 2],
+            weights=bool(k % 3),
+        )
         pix = scenes.to_pixels(scene.image_points, K)
         res = napose.solve(scene.object_points, pix, K, weights=scene.weights)
         _assert_exact(scene, res)
@@ -185,8 +213,9 @@ def test_zero_weight_removes_a_point(rng):
 def test_weights_are_scale_invariant(rng):
     """Multiplying all weights by a constant scales J but leaves the minimizer unchanged."""
     for _ in range(20):
-        scene = scenes.make_scene(rng, 15, distance="near", fov="wide", relative_noise=2e-3,
-                                  weights=True)
+        scene = scenes.make_scene(
+            rng, 15, distance="near", fov="wide", relative_noise=2e-3, weights=True
+        )
         a = napose.solve(scene.object_points, scene.image_points, weights=scene.weights)
         b = napose.solve(scene.object_points, scene.image_points, weights=1e3 * scene.weights)
         rot, trans = scenes.pose_errors(b.R, b.t, a.R, a.t)

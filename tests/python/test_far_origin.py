@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scenes import exp_so3, hat, random_rotation, rotation_angle
 
 import napose
-from scenes import exp_so3, hat, random_rotation, rotation_angle
 
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
 _DIRECTION = np.array([1.0, -0.6, 0.45]) / np.linalg.norm([1.0, -0.6, 0.45])
@@ -29,10 +29,12 @@ OFFSETS = {
 }
 CAMERAS = {
     "pinhole": napose.Camera.from_K(K),
-    "radtan": napose.Camera(800.0, 800.0, 320.0, 240.0, dist=[-0.3, 0.1, 1e-3, -1e-3, 0.0],
-                            model="radtan"),
-    "fisheye": napose.Camera(300.0, 300.0, 320.0, 240.0, dist=[0.03, -0.008, 0.0012, -0.0001],
-                             model="fisheye"),
+    "radtan": napose.Camera(
+        800.0, 800.0, 320.0, 240.0, dist=[-0.3, 0.1, 1e-3, -1e-3, 0.0], model="radtan"
+    ),
+    "fisheye": napose.Camera(
+        300.0, 300.0, 320.0, 240.0, dist=[0.03, -0.008, 0.0012, -0.0001], model="fisheye"
+    ),
 }
 
 offsets = pytest.mark.parametrize("offset", list(OFFSETS), ids=list(OFFSETS))
@@ -65,7 +67,9 @@ def assert_same_pose(far, near, o):
     assert far.success, far.status
     assert rotation_angle(far.R, near.R) < 1e-8
     # t = -R c + t_c with |R c| ~ |o|: known to a few ulps of |o|.
-    assert np.linalg.norm(far.t - (near.t - np.asarray(near.R) @ o)) < 1e-9 * (1.0 + np.linalg.norm(o))
+    assert np.linalg.norm(far.t - (near.t - np.asarray(near.R) @ o)) < 1e-9 * (
+        1.0 + np.linalg.norm(o)
+    )
 
 
 def assert_same_covariance(far, near, o, p):
@@ -82,8 +86,12 @@ def assert_same_covariance(far, near, o, p):
     back = moved(far.R, -o) @ far.covariance @ moved(far.R, -o).T
     scale = np.sqrt(np.outer(np.diag(near.covariance), np.diag(near.covariance)))
     assert np.max(np.abs(back - near.covariance) / scale) < 1e-6 + 10.0 * cancellation
-    np.testing.assert_allclose(far.camera_center_covariance, near.camera_center_covariance,
-                               rtol=1e-6, atol=1e-6 * np.abs(near.camera_center_covariance).max())
+    np.testing.assert_allclose(
+        far.camera_center_covariance,
+        near.camera_center_covariance,
+        rtol=1e-6,
+        atol=1e-6 * np.abs(near.camera_center_covariance).max(),
+    )
 
 
 @offsets
@@ -184,7 +192,10 @@ def test_a_40_m_scene_in_utm_coordinates(rng):
     for far, near in [
         (napose.estimate(p + o, pixels, K), napose.estimate(p, pixels, K)),
         (napose.solve(p + o, pixels, K, refine="ml"), napose.solve(p, pixels, K, refine="ml")),
-        (napose.refine(p + o, pixels, camera, R, t - R @ o), napose.refine(p, pixels, camera, R, t)),
+        (
+            napose.refine(p + o, pixels, camera, R, t - R @ o),
+            napose.refine(p, pixels, camera, R, t),
+        ),
     ]:
         assert near.success and rotation_angle(near.R, R) < np.radians(0.5)
         assert_same_pose(far, near, o)

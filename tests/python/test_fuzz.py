@@ -31,11 +31,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
+import scenes
 from hypothesis import given, seed, settings
 from hypothesis import strategies as st
 
 import napose
-import scenes
 
 EXAMPLES = int(os.environ.get("NAPOSE_FUZZ_EXAMPLES", "120"))
 SEED = os.environ.get("NAPOSE_FUZZ_SEED")
@@ -71,8 +71,9 @@ STATS: dict[str, dict[str, float]] = {}
 
 
 def _stats(name: str) -> dict[str, float]:
-    return STATS.setdefault(name, {"calls": 0, "returned": 0, "success": 0, "value_error": 0,
-                                   "max_call_seconds": 0.0})
+    return STATS.setdefault(
+        name, {"calls": 0, "returned": 0, "success": 0, "value_error": 0, "max_call_seconds": 0.0}
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -92,11 +93,13 @@ def _rng(draw) -> np.random.Generator:
 @st.composite
 def nasty_floats(draw, width: float = 1.0):
     """A float that is usually ordinary (|x| ~ width), often extreme, sometimes NaN / Inf."""
-    return draw(st.one_of(
-        st.floats(-width, width, allow_nan=False),
-        st.sampled_from(NASTY),
-        st.floats(allow_nan=True, allow_infinity=True),
-    ))
+    return draw(
+        st.one_of(
+            st.floats(-width, width, allow_nan=False),
+            st.sampled_from(NASTY),
+            st.floats(allow_nan=True, allow_infinity=True),
+        )
+    )
 
 
 @st.composite
@@ -112,17 +115,36 @@ def corrupt(draw, array: np.ndarray) -> np.ndarray:
 @st.composite
 def reshape_or_retype(draw, array: np.ndarray):
     """array as given (mostly), or in another dtype, container, memory layout or shape."""
-    how = draw(st.sampled_from(
-        ["same"] * 40 + ["float32", "int", "bool", "object", "complex", "str", "list", "fortran",
-                       "strided", "drop_column", "extra_axis", "transposed", "drop_row",
-                       "scalar"]))
+    how = draw(
+        st.sampled_from(
+            ["same"] * 40
+            + [
+                "float32",
+                "int",
+                "bool",
+                "object",
+                "complex",
+                "str",
+                "list",
+                "fortran",
+                "strided",
+                "drop_column",
+                "extra_axis",
+                "transposed",
+                "drop_row",
+                "scalar",
+            ]
+        )
+    )
     a = np.asarray(array)
     if how == "float32":
         with np.errstate(over="ignore"):
             return a.astype(np.float32)
     if how == "int":
         with np.errstate(invalid="ignore"):
-            return np.nan_to_num(a, nan=0.0, posinf=1e9, neginf=-1e9).clip(-1e9, 1e9).astype(np.int64)
+            return (
+                np.nan_to_num(a, nan=0.0, posinf=1e9, neginf=-1e9).clip(-1e9, 1e9).astype(np.int64)
+            )
     if how == "bool":
         return a != 0
     if how == "object":
@@ -154,8 +176,19 @@ def reshape_or_retype(draw, array: np.ndarray):
 # Scenes: object points with their camera-frame points under a known pose
 # ----------------------------------------------------------------------------------------------
 
-GEOMETRY_KINDS = ("scene", "scene", "scene", "noisy", "planar", "collinear", "identical",
-                  "duplicates", "behind", "random", "few")
+GEOMETRY_KINDS = (
+    "scene",
+    "scene",
+    "scene",
+    "noisy",
+    "planar",
+    "collinear",
+    "identical",
+    "duplicates",
+    "behind",
+    "random",
+    "few",
+)
 
 
 @st.composite
@@ -196,17 +229,37 @@ def geometries(draw):
 
 @st.composite
 def weights(draw, n: int):
-    kind = draw(st.sampled_from(["none"] * 4 + ["ones", "uniform", "some_zero", "huge", "tiny",
-                                                  "spread", "all_zero", "negative", "nasty",
-                                                  "wrong_length"]))
+    kind = draw(
+        st.sampled_from(
+            ["none"] * 4
+            + [
+                "ones",
+                "uniform",
+                "some_zero",
+                "huge",
+                "tiny",
+                "spread",
+                "all_zero",
+                "negative",
+                "nasty",
+                "wrong_length",
+            ]
+        )
+    )
     rng = _rng(draw)
     if kind == "none":
         return None
-    w = {"ones": np.ones(n), "uniform": rng.uniform(0.1, 3.0, n),
-         "some_zero": rng.uniform(0.1, 3.0, n) * (rng.uniform(size=n) < 0.7),
-         "huge": np.full(n, 1e12), "tiny": np.full(n, 1e-12),
-         "spread": 10.0 ** rng.uniform(-150, 150, n), "all_zero": np.zeros(n),
-         "negative": -rng.uniform(0.1, 1.0, n), "wrong_length": np.ones(n + 1)}.get(kind)
+    w = {
+        "ones": np.ones(n),
+        "uniform": rng.uniform(0.1, 3.0, n),
+        "some_zero": rng.uniform(0.1, 3.0, n) * (rng.uniform(size=n) < 0.7),
+        "huge": np.full(n, 1e12),
+        "tiny": np.full(n, 1e-12),
+        "spread": 10.0 ** rng.uniform(-150, 150, n),
+        "all_zero": np.zeros(n),
+        "negative": -rng.uniform(0.1, 1.0, n),
+        "wrong_length": np.ones(n + 1),
+    }.get(kind)
     if w is None:  # nasty
         w = np.ones(n)
         if n:
@@ -216,13 +269,20 @@ def weights(draw, n: int):
 
 def _method_kwargs(bearings: bool):
     methods = [m for m in napose.METHODS if not (bearings and m == "lhm")]
-    return st.fixed_dictionaries({}, optional={
-        "method": st.one_of(st.sampled_from(methods),
-                            st.sampled_from(["lhm", "bogus", "", "AUTO", 3, None, b"auto"])),
-        "tol": st.one_of(st.none(), st.sampled_from([1e-14, 1e-10, 1e-3, 0.5, 0.0, -1.0, np.nan,
-                                                     np.inf, "1e-3"])),
-        "max_iterations": st.sampled_from([1, 2, 5, 100, 0, -3, 1.5, 2**40]),
-    })
+    return st.fixed_dictionaries(
+        {},
+        optional={
+            "method": st.one_of(
+                st.sampled_from(methods),
+                st.sampled_from(["lhm", "bogus", "", "AUTO", 3, None, b"auto"]),
+            ),
+            "tol": st.one_of(
+                st.none(),
+                st.sampled_from([1e-14, 1e-10, 1e-3, 0.5, 0.0, -1.0, np.nan, np.inf, "1e-3"]),
+            ),
+            "max_iterations": st.sampled_from([1, 2, 5, 100, 0, -3, 1.5, 2**40]),
+        },
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -232,8 +292,24 @@ def _method_kwargs(bearings: bool):
 # Distortion coefficients: ordinary, at the limits of the model (strong barrel distortion whose
 # valid range ends inside the image, rational denominators that vanish, tangential terms that fold
 # the plane), and extreme.
-DIST_VALUES = (0.0, 0.1, -0.1, -0.3, 0.5, -1.0, 2.0, -5.0, 1e-6, -1e-6, 1e3, -1e3, 1e6, -1e6,
-               1e12, -1e12)
+DIST_VALUES = (
+    0.0,
+    0.1,
+    -0.1,
+    -0.3,
+    0.5,
+    -1.0,
+    2.0,
+    -5.0,
+    1e-6,
+    -1e-6,
+    1e3,
+    -1e3,
+    1e6,
+    -1e6,
+    1e12,
+    -1e12,
+)
 
 
 @st.composite
@@ -241,19 +317,24 @@ def distortions(draw, model: str):
     size = {"pinhole": 0, "fisheye": 4}.get(model)
     if size is None:
         size = draw(st.sampled_from([4, 5, 8]))
-    return [draw(st.one_of(st.sampled_from(DIST_VALUES), st.floats(-2.0, 2.0)))
-            for _ in range(size)]
+    return [
+        draw(st.one_of(st.sampled_from(DIST_VALUES), st.floats(-2.0, 2.0))) for _ in range(size)
+    ]
 
 
 @st.composite
 def valid_cameras(draw, models=("pinhole", "radtan", "fisheye")):
     model = draw(st.sampled_from(models))
     f = 10.0 ** draw(st.floats(-3, 6))
-    camera = napose.Camera(f, f * draw(st.floats(0.5, 2.0)), draw(st.floats(-1e3, 1e3)),
-                           draw(st.floats(-1e3, 1e3)),
-                           draw(st.sampled_from([0.0, 0.0, 1.5, -20.0])),
-                           dist=draw(distortions(model)) if model != "pinhole" else None,
-                           model=model)
+    camera = napose.Camera(
+        f,
+        f * draw(st.floats(0.5, 2.0)),
+        draw(st.floats(-1e3, 1e3)),
+        draw(st.floats(-1e3, 1e3)),
+        draw(st.sampled_from([0.0, 0.0, 1.5, -20.0])),
+        dist=draw(distortions(model)) if model != "pinhole" else None,
+        model=model,
+    )
     return camera
 
 
@@ -265,9 +346,13 @@ def _intrinsics_case(draw):
     if kind == "camera":
         return draw(valid_cameras())
     f = 10.0 ** (draw(st.floats(-12, 12)) if kind == "K_extreme" else draw(st.floats(1, 4)))
-    K = np.array([[f, draw(st.sampled_from([0.0, 2.5])), draw(st.floats(-1e3, 1e3))],
-                  [0.0, f * draw(st.floats(0.5, 2.0)), draw(st.floats(-1e3, 1e3))],
-                  [0.0, 0.0, 1.0]])
+    K = np.array(
+        [
+            [f, draw(st.sampled_from([0.0, 2.5])), draw(st.floats(-1e3, 1e3))],
+            [0.0, f * draw(st.floats(0.5, 2.0)), draw(st.floats(-1e3, 1e3))],
+            [0.0, 0.0, 1.0],
+        ]
+    )
     if kind == "K_bad":
         i, j = draw(st.sampled_from([(0, 0), (1, 1), (1, 0), (2, 0), (2, 1), (2, 2), (0, 2)]))
         K[i, j] = draw(st.sampled_from([0.0, -1.0, np.nan, np.inf, 2.0, 1e-300]))
@@ -436,7 +521,8 @@ def _with_gross_errors(draw, image: np.ndarray) -> np.ndarray:
     if len(image) and draw(st.booleans()):
         moved = rng.uniform(size=len(image)) < draw(st.sampled_from([0.25, 0.5, 0.9, 1.0]))
         image[moved] += rng.normal(0.0, 1.0, size=(int(moved.sum()), 2)) * (
-            np.abs(image).max() + 1.0)
+            np.abs(image).max() + 1.0
+        )
     return image
 
 
@@ -447,15 +533,20 @@ def estimate_cases(draw):
     image = _with_gross_errors(draw, _pixels(K, X))
     object_points = draw(reshape_or_retype(draw(corrupt(p))))
     image_points = draw(reshape_or_retype(draw(corrupt(image))))
-    kwargs = draw(st.fixed_dictionaries({}, optional={
-        "max_error_px": st.sampled_from([4.0, 1.0, 1e-9, 1e9, 0.0, -1.0, np.nan, np.inf]),
-        "confidence": st.sampled_from([0.9999, 0.5, 0.0, 1.0, 1.5, np.nan]),
-        "min_trials": st.sampled_from([1, 20, 0, -1, 2.5]),
-        "max_trials": st.sampled_from([1, 100, 10000, 0]),
-        "min_inliers": st.sampled_from([3, 6, 2, 10**6]),
-        "seed": st.sampled_from([0, 1, 2**63, -1, 2**64]),
-        "refine": st.sampled_from([True, False, "object_space", "none", "yes"]),
-    }))
+    kwargs = draw(
+        st.fixed_dictionaries(
+            {},
+            optional={
+                "max_error_px": st.sampled_from([4.0, 1.0, 1e-9, 1e9, 0.0, -1.0, np.nan, np.inf]),
+                "confidence": st.sampled_from([0.9999, 0.5, 0.0, 1.0, 1.5, np.nan]),
+                "min_trials": st.sampled_from([1, 20, 0, -1, 2.5]),
+                "max_trials": st.sampled_from([1, 100, 10000, 0]),
+                "min_inliers": st.sampled_from([3, 6, 2, 10**6]),
+                "seed": st.sampled_from([0, 1, 2**63, -1, 2**64]),
+                "refine": st.sampled_from([True, False, "object_space", "none", "yes"]),
+            },
+        )
+    )
     w = draw(weights(len(p)))
     if w is not None:
         kwargs["weights"] = draw(reshape_or_retype(w))
@@ -509,12 +600,17 @@ def refine_cases(draw):
         R, t = np.eye(3), np.zeros(3)
     R = draw(st.sampled_from([R, R, R, 2.0 * R, R[::-1]]))
     t = draw(corrupt(t))
-    kwargs = draw(st.fixed_dictionaries({}, optional={
-        "loss": st.sampled_from(list(napose.LOSSES) + ["bogus", 3]),
-        "loss_scale_px": st.sampled_from([1.0, 1e-9, 1e9, 0.0, -1.0, np.nan]),
-        "max_iterations": st.sampled_from([1, 100, 0, -1]),
-        "sigma_px": st.sampled_from([None, 1.0, 1e-12, 0.0, -1.0, np.inf]),
-    }))
+    kwargs = draw(
+        st.fixed_dictionaries(
+            {},
+            optional={
+                "loss": st.sampled_from(list(napose.LOSSES) + ["bogus", 3]),
+                "loss_scale_px": st.sampled_from([1.0, 1e-9, 1e9, 0.0, -1.0, np.nan]),
+                "max_iterations": st.sampled_from([1, 100, 0, -1]),
+                "sigma_px": st.sampled_from([None, 1.0, 1e-12, 0.0, -1.0, np.inf]),
+            },
+        )
+    )
     w = draw(weights(len(p)))
     if w is not None:
         kwargs["weights"] = draw(reshape_or_retype(w))
@@ -555,8 +651,11 @@ BATCH_ARGUMENTS = ("object_points", "image_points", "camera_or_K", "K", "method"
 
 def _batch_camera(draw):
     """(camera_or_K, per-problem K for _pixels): how the B problems' intrinsics are passed."""
-    kind = draw(st.sampled_from(["none", "none", "one", "one", "camera", "per_problem",
-                                 "cameras", "wrong_count"]))
+    kind = draw(
+        st.sampled_from(
+            ["none", "none", "one", "one", "camera", "per_problem", "cameras", "wrong_count"]
+        )
+    )
     if kind == "none":
         return kind, None
     if kind == "one":
@@ -576,13 +675,20 @@ def _batch_intrinsics(draw, kind: str, B: int):
             cameras[draw(st.integers(0, B - 1))] = draw(valid_cameras(models=("radtan", "fisheye")))
         return cameras, cameras
     count = B + 1 if kind == "wrong_count" else B
-    Ks = [scenes.make_K(fx=10.0 ** draw(st.floats(-3, 6)), fy=10.0 ** draw(st.floats(-3, 6)),
-                        cx=draw(st.floats(-1e3, 1e3)), cy=draw(st.floats(-1e3, 1e3)))
-          for _ in range(count)]
+    Ks = [
+        scenes.make_K(
+            fx=10.0 ** draw(st.floats(-3, 6)),
+            fy=10.0 ** draw(st.floats(-3, 6)),
+            cx=draw(st.floats(-1e3, 1e3)),
+            cy=draw(st.floats(-1e3, 1e3)),
+        )
+        for _ in range(count)
+    ]
     stacked = np.stack(Ks) if Ks else np.zeros((0, 3, 3))
     if B and draw(st.integers(0, 5)) == 0:
         stacked[draw(st.integers(0, B - 1)), draw(st.integers(0, 2)), draw(st.integers(0, 2))] = (
-            draw(st.sampled_from([0.0, -1.0, np.nan, np.inf, 2.0, 1e-300])))
+            draw(st.sampled_from([0.0, -1.0, np.nan, np.inf, 2.0, 1e-300]))
+        )
     return draw(reshape_or_retype(stacked)), Ks[:B]
 
 
@@ -618,11 +724,19 @@ def solve_batch_cases(draw):
         image_points = image_points[:-1]
     if not as_array and draw(st.integers(0, 4)) == 0:
         object_points, image_points = tuple(object_points), tuple(image_points)
-    kwargs = draw(st.fixed_dictionaries({}, optional={
-        "method": st.one_of(st.sampled_from(napose.METHODS),
-                            st.sampled_from(["bogus", "", 3, None])),
-        "threads": st.sampled_from([None, 1, 2, 3, 8, np.int64(2), True, 0, -1, 1.5, "2", 2**40]),
-    }))
+    kwargs = draw(
+        st.fixed_dictionaries(
+            {},
+            optional={
+                "method": st.one_of(
+                    st.sampled_from(napose.METHODS), st.sampled_from(["bogus", "", 3, None])
+                ),
+                "threads": st.sampled_from(
+                    [None, 1, 2, 3, 8, np.int64(2), True, 0, -1, 1.5, "2", 2**40]
+                ),
+            },
+        )
+    )
     return Case((object_points, image_points, camera_or_K), kwargs)
 
 
@@ -631,7 +745,9 @@ def _batch_problem(case: Case, b: int) -> tuple:
     object_points, image_points, camera_or_K = case.args
     if isinstance(camera_or_K, napose.Camera):
         K = camera_or_K
-    elif isinstance(camera_or_K, list) and camera_or_K and isinstance(camera_or_K[0], napose.Camera):
+    elif (
+        isinstance(camera_or_K, list) and camera_or_K and isinstance(camera_or_K[0], napose.Camera)
+    ):
         K = camera_or_K[b]
     elif camera_or_K is None:
         K = None
@@ -656,8 +772,16 @@ def call_solve_batch(case: Case):
         raise
 
 
-def _batch_cost_tol(Kinv, pixels: np.ndarray, p: np.ndarray, R: np.ndarray, t: np.ndarray,
-                    X: np.ndarray, d: np.ndarray, cost: float) -> float:
+def _batch_cost_tol(
+    Kinv,
+    pixels: np.ndarray,
+    p: np.ndarray,
+    R: np.ndarray,
+    t: np.ndarray,
+    X: np.ndarray,
+    d: np.ndarray,
+    cost: float,
+) -> float:
     """What rounding alone can make the reported J of (4) differ from the one recomputed here:
     the normalization of the pixels (through K^-1; None: none), the camera-frame points and the
     products."""
@@ -668,8 +792,11 @@ def _batch_cost_tol(Kinv, pixels: np.ndarray, p: np.ndarray, R: np.ndarray, t: n
         delta_d = 16.0 * eps * (np.abs(pixels) @ np.abs(Kinv[:2, :2]).T + np.abs(Kinv[:2, 2]))
     delta_X = 4.0 * eps * (np.abs(p) @ np.abs(R).T + np.abs(t))
     size_d = 1.0 + np.abs(d).sum(axis=1)
-    delta_r = (np.abs(X[:, 2]) * np.abs(delta_d).sum(axis=1) + delta_X.sum(axis=1) * size_d
-               + 4.0 * eps * np.abs(X).sum(axis=1) * size_d)
+    delta_r = (
+        np.abs(X[:, 2]) * np.abs(delta_d).sum(axis=1)
+        + delta_X.sum(axis=1) * size_d
+        + 4.0 * eps * np.abs(X).sum(axis=1) * size_d
+    )
     spread = float(np.sum(delta_r**2))
     return RMS_RTOL * cost + 2.0 * np.sqrt(cost * spread) + spread
 
@@ -734,8 +861,13 @@ def nearly_flat_solve_cases(draw):
     n = draw(st.integers(4, 60))
     p = rng.uniform(-1.0, 1.0, (n, 3)) * [1.0, 1.0, 10.0 ** rng.uniform(-6.0, -1.0)]
     R = scenes.random_rotation(rng)
-    t = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5),
-                  draw(st.sampled_from([3.0, 6.0, 30.0, 300.0]))])
+    t = np.array(
+        [
+            rng.uniform(-0.5, 0.5),
+            rng.uniform(-0.5, 0.5),
+            draw(st.sampled_from([3.0, 6.0, 30.0, 300.0])),
+        ]
+    )
     scale = draw(st.sampled_from([1.0, 1.0, 1e-6, 1e6]))
     p, t = p * scale, t * scale
     K = draw(st.sampled_from([None, scenes.make_K()]))
@@ -745,8 +877,15 @@ def nearly_flat_solve_cases(draw):
     w = rng.uniform(0.2, 3.0, n)
     negative = w.copy()
     negative[rng.integers(0, n)] = -1.0  # refused: the target also reaches a ValueError
-    kwargs = draw(st.fixed_dictionaries({}, optional={
-        "method": st.sampled_from(napose.METHODS), "weights": st.sampled_from([w, w, w, negative])}))
+    kwargs = draw(
+        st.fixed_dictionaries(
+            {},
+            optional={
+                "method": st.sampled_from(napose.METHODS),
+                "weights": st.sampled_from([w, w, w, negative]),
+            },
+        )
+    )
     return PosedCase((p, image, K), kwargs, R=R, t=t)
 
 
@@ -769,8 +908,12 @@ CAMERA_ARGUMENTS = ("fx", "fy", "cx", "cy", "skew", "dist", "model", "K")
 
 @st.composite
 def camera_cases(draw):
-    model = draw(st.one_of(st.sampled_from(["pinhole", "radtan", "fisheye"]),
-                           st.sampled_from(["", "opencv", "Fisheye"])))
+    model = draw(
+        st.one_of(
+            st.sampled_from(["pinhole", "radtan", "fisheye"]),
+            st.sampled_from(["", "opencv", "Fisheye"]),
+        )
+    )
     if draw(st.booleans()):
         dist = draw(distortions(draw(st.sampled_from(["pinhole", "radtan", "fisheye"]))))
     else:
@@ -814,8 +957,9 @@ def project_cases(draw):
     # Directions at every angle from the optical axis (0 .. pi), of lengths 1e-12 .. 1e12.
     angle = rng.uniform(0.0, np.pi, n) * draw(st.sampled_from([1.0, 0.5, 0.1, 1e-6]))
     azimuth = rng.uniform(0.0, 2.0 * np.pi, n)
-    X = np.column_stack([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth),
-                         np.cos(angle)]) * 10.0 ** rng.uniform(-12, 12, (n, 1))
+    X = np.column_stack(
+        [np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth), np.cos(angle)]
+    ) * 10.0 ** rng.uniform(-12, 12, (n, 1))
     if n and draw(st.booleans()):
         X[rng.integers(0, n)] = 0.0
     points = draw(reshape_or_retype(draw(corrupt(X))))
@@ -874,8 +1018,9 @@ def check_project(case: Case, returned) -> None:
     bearings, unprojected = camera.unproject(pixels[good], return_mask=True)
     assert np.allclose(np.linalg.norm(bearings[unprojected], axis=1), 1.0, atol=1e-12)
     residual = _unprojection_residual(camera, bearings[unprojected], pixels[good][unprojected])
-    assert (residual <= _unprojection_tol(camera, pixels[good][unprojected],
-                                          bearings[unprojected])).all(), residual
+    assert (
+        residual <= _unprojection_tol(camera, pixels[good][unprojected], bearings[unprojected])
+    ).all(), residual
 
 
 @st.composite
@@ -910,26 +1055,77 @@ def check_unproject(case: Case, returned) -> None:
 
 
 TARGETS = [
-    Target("solve", solve_cases(), lambda c: napose.solve(*c.args, **c.kwargs), check_solve,
-           ("object_points", "image_points", "K", "weights", "method", "tol", "max_iterations")),
-    Target("solve_bearings", solve_bearings_cases(),
-           lambda c: napose.solve_bearings(*c.args, **c.kwargs), check_solve_bearings,
-           ("object_points", "bearings", "weights", "method", "tol", "max_iterations")),
+    Target(
+        "solve",
+        solve_cases(),
+        lambda c: napose.solve(*c.args, **c.kwargs),
+        check_solve,
+        ("object_points", "image_points", "K", "weights", "method", "tol", "max_iterations"),
+    ),
+    Target(
+        "solve_bearings",
+        solve_bearings_cases(),
+        lambda c: napose.solve_bearings(*c.args, **c.kwargs),
+        check_solve_bearings,
+        ("object_points", "bearings", "weights", "method", "tol", "max_iterations"),
+    ),
     Target("Camera", camera_cases(), call_camera, check_camera, CAMERA_ARGUMENTS),
     Target("Camera.project", project_cases(), call_project, check_project, ("points_cam",)),
     Target("Camera.unproject", unproject_cases(), call_unproject, check_unproject, ("pixels",)),
-    Target("estimate", estimate_cases(), lambda c: napose.estimate(*c.args, **c.kwargs),
-           check_estimate,
-           ("object_points", "image_points", "camera_or_K", "K", "weights", "max_error_px",
-            "confidence", "min_trials", "max_trials", "min_inliers", "seed", "refine")),
-    Target("refine", refine_cases(), lambda c: napose.refine(*c.args, **c.kwargs), check_refine,
-           ("object_points", "image_points", "camera_or_K", "K", "R", "t", "weights", "loss",
-            "loss_scale_px", "max_iterations", "sigma_px")),
-    Target("solve_batch", solve_batch_cases(), call_solve_batch, check_solve_batch,
-           BATCH_ARGUMENTS, indexed=True),
-    Target("solve (nearly flat)", nearly_flat_solve_cases(),
-           lambda c: napose.solve(*c.args, **c.kwargs), check_nearly_flat_solve,
-           ("object_points", "image_points", "K", "weights", "method")),
+    Target(
+        "estimate",
+        estimate_cases(),
+        lambda c: napose.estimate(*c.args, **c.kwargs),
+        check_estimate,
+        (
+            "object_points",
+            "image_points",
+            "camera_or_K",
+            "K",
+            "weights",
+            "max_error_px",
+            "confidence",
+            "min_trials",
+            "max_trials",
+            "min_inliers",
+            "seed",
+            "refine",
+        ),
+    ),
+    Target(
+        "refine",
+        refine_cases(),
+        lambda c: napose.refine(*c.args, **c.kwargs),
+        check_refine,
+        (
+            "object_points",
+            "image_points",
+            "camera_or_K",
+            "K",
+            "R",
+            "t",
+            "weights",
+            "loss",
+            "loss_scale_px",
+            "max_iterations",
+            "sigma_px",
+        ),
+    ),
+    Target(
+        "solve_batch",
+        solve_batch_cases(),
+        call_solve_batch,
+        check_solve_batch,
+        BATCH_ARGUMENTS,
+        indexed=True,
+    ),
+    Target(
+        "solve (nearly flat)",
+        nearly_flat_solve_cases(),
+        lambda c: napose.solve(*c.args, **c.kwargs),
+        check_nearly_flat_solve,
+        ("object_points", "image_points", "K", "weights", "method"),
+    ),
 ]
 
 
@@ -957,8 +1153,7 @@ def fuzz_call(target: Target, case: Case) -> None:
 
 
 def _fuzz_settings(test):
-    test = settings(max_examples=EXAMPLES, database=None,
-                    derandomize=SEED is None)(test)
+    test = settings(max_examples=EXAMPLES, database=None, derandomize=SEED is None)(test)
     return seed(int(SEED))(test) if SEED is not None else test
 
 
@@ -980,7 +1175,6 @@ def test_fuzz(target: Target):
     assert stats["returned"] > 0 and stats["value_error"] > 0, stats
 
 
-
 # ----------------------------------------------------------------------------------------------
 # Far world origins (issue 13): a property of good data, not only of what is returned
 # ----------------------------------------------------------------------------------------------
@@ -999,9 +1193,12 @@ def far_origin_cases(draw):
     """(entry point, p, normalized d, R, t, o): a view (planar or not, noise-free or noisy, near or
     far, wide or narrow), its true pose, and the far origin's offset o."""
     rng = _rng(draw)
-    scene = scenes.make_scene(rng, draw(st.integers(6, 40)),
-                              distance=draw(st.sampled_from(scenes.DISTANCES)),
-                              fov=draw(st.sampled_from(scenes.FIELDS_OF_VIEW)))
+    scene = scenes.make_scene(
+        rng,
+        draw(st.integers(6, 40)),
+        distance=draw(st.sampled_from(scenes.DISTANCES)),
+        fov=draw(st.sampled_from(scenes.FIELDS_OF_VIEW)),
+    )
     p, R, t = scene.object_points, scene.R, scene.t
     if draw(st.booleans()):  # planar: the object flattened in its own z = 0 plane
         p = p.copy()
@@ -1039,8 +1236,9 @@ def test_fuzz_far_origin_changes_nothing(case):
     near = _far_origin_call(entry, p, d, R, t, np.zeros(3))
     far = _far_origin_call(entry, p, d, R, t, o)
     assert far.status == near.status, (entry, near.status, far.status)
-    if not near.success or (hasattr(near, "inlier_mask")
-                            and (near.inlier_mask != far.inlier_mask).any()):
+    if not near.success or (
+        hasattr(near, "inlier_mask") and (near.inlier_mask != far.inlier_mask).any()
+    ):
         return  # inliers at the threshold may round either way
     check_rotation(far.R, far.t)
     assert scenes.rotation_angle(far.R, near.R) < 1e-6, entry
@@ -1061,8 +1259,10 @@ def test_unproject_far_pixel_is_a_unit_bearing():
     camera = napose.Camera(1.0, 1.0, 0.0, 0.0)
     bearings = camera.unproject(np.array([[1e300, -0.13], [-3e200, 4e200]]))
     assert np.allclose(np.linalg.norm(bearings, axis=1), 1.0, atol=1e-15)
-    assert np.allclose(bearings[:, :2] / np.linalg.norm(bearings[:, :2], axis=1)[:, None],
-                       [[1.0, 0.0], [-0.6, 0.8]])
+    assert np.allclose(
+        bearings[:, :2] / np.linalg.norm(bearings[:, :2], axis=1)[:, None],
+        [[1.0, 0.0], [-0.6, 0.8]],
+    )
 
 
 def test_radtan_unproject_far_pixel_ends():
@@ -1091,12 +1291,17 @@ def test_camera_pose_outside_the_valid_range_is_not_a_success():
     # pose puts a point where the model projects nothing, which solve() reported as 'ok' with an
     # infinite reprojection_rms.
     camera = napose.Camera(1.0, 1.0, 0.0, 0.0, dist=[0.0, 0.0, 0.0, -0.3], model="fisheye")
-    object_points = np.array([[-1.96523856, -0.06116936, -3.42597397],
-                              [4.07911908, -0.35752949, 0.8763988],
-                              [-0.03766943, 1.70853849, 0.56112998],
-                              [-3.01058386, 1.43789195, -0.96271552]])
-    pixels = np.array([[0.0, 0.0], [0.43060096, -0.65085357], [0.11387472, 0.07658078],
-                       [-0.23124078, 0.47923382]])
+    object_points = np.array(
+        [
+            [-1.96523856, -0.06116936, -3.42597397],
+            [4.07911908, -0.35752949, 0.8763988],
+            [-0.03766943, 1.70853849, 0.56112998],
+            [-3.01058386, 1.43789195, -0.96271552],
+        ]
+    )
+    pixels = np.array(
+        [[0.0, 0.0], [0.43060096, -0.65085357], [0.11387472, 0.07658078], [-0.23124078, 0.47923382]]
+    )
     result = napose.solve(object_points, pixels, camera)
     X = object_points @ np.asarray(result.R).T + result.t
     _, ok = camera.project(X, return_mask=True)
@@ -1108,10 +1313,23 @@ def test_camera_pose_outside_the_valid_range_is_not_a_success():
 def test_reprojection_rms_with_an_ill_conditioned_K():
     # fx = fy = 1e-9 with a skew of 2.5 (cond(K) ~ 3e9): the reported RMS differs from the one
     # recomputed in pixels by 1.8e-6 relative, rounding through K^-1 that the check now allows for.
-    p = np.array([[0.2450484, -0.74973012, -0.26526729], [0.46337975, 0.08732819, 0.00532736],
-                  [0.53306051, -0.28460314, 0.36915987], [-2.10324764, 1.40113893, -0.06712213]])
-    d = np.array([[-0.09615601, 1.8110335], [0.00899112, 1.8110335], [0.06703458, 1.8110335],
-                  [0.07372469, 1.8110335]], dtype=np.float32)
+    p = np.array(
+        [
+            [0.2450484, -0.74973012, -0.26526729],
+            [0.46337975, 0.08732819, 0.00532736],
+            [0.53306051, -0.28460314, 0.36915987],
+            [-2.10324764, 1.40113893, -0.06712213],
+        ]
+    )
+    d = np.array(
+        [
+            [-0.09615601, 1.8110335],
+            [0.00899112, 1.8110335],
+            [0.06703458, 1.8110335],
+            [0.07372469, 1.8110335],
+        ],
+        dtype=np.float32,
+    )
     K = np.array([[1e-9, 2.5, 0.0], [0.0, 1e-9, 1.81103352], [0.0, 0.0, 1.0]])
     case = Case((p, d, K))
     fuzz_call(TARGETS[0], case)
@@ -1120,8 +1338,14 @@ def test_reprojection_rms_with_an_ill_conditioned_K():
 def test_refine_of_overflowing_pixels_is_no_success():
     # A pixel of 1e300 overflowed the squared residual: refine() reported success with an infinite
     # reprojection_rms. It is now "degenerate".
-    p = np.array([[0.2450484, -0.74973012, -0.26526729], [0.46337975, 0.08732819, 0.00532736],
-                  [0.53306051, -0.28460314, 0.36915987], [-2.10324764, 1.40113893, -0.06712213]])
+    p = np.array(
+        [
+            [0.2450484, -0.74973012, -0.26526729],
+            [0.46337975, 0.08732819, 0.00532736],
+            [0.53306051, -0.28460314, 0.36915987],
+            [-2.10324764, 1.40113893, -0.06712213],
+        ]
+    )
     pixels = np.array([[1e300, 201.0], [378.2, 233.8], [356.5, 251.9], [315.6, 254.0]])
     K = np.array([[800.0, 2.5, 352.0], [0.0, 780.0, 231.0], [0.0, 0.0, 1.0]])
     result = napose.refine(p, pixels, K, np.eye(3), np.array([0.0, 0.0, 10.0]))
@@ -1135,9 +1359,15 @@ def test_radtan_unproject_beyond_the_last_double_of_the_range():
     # the last double of the valid range (1.6e7 px out): unproject() returns that bearing, within
     # an ulp of the true one, and the next double towards the pole is out of the range.
     focal, centre = 4.518559443749217e-09, -0.0042355346679687506
-    camera = napose.Camera(focal, focal, centre, centre, model="radtan",
-                           dist=[1.58428955078125, 0.7890625, -0.18829345703125,
-                                 -0.19085693359375] + [-0.84710693359375] * 4)
+    camera = napose.Camera(
+        focal,
+        focal,
+        centre,
+        centre,
+        model="radtan",
+        dist=[1.58428955078125, 0.7890625, -0.18829345703125, -0.19085693359375]
+        + [-0.84710693359375] * 4,
+    )
     pixel = np.array([[-94146728.519860536, -0.0051770019531250005]])
     bearing, ok = camera.unproject(pixel, return_mask=True)
     assert ok.all()
@@ -1147,8 +1377,9 @@ def test_radtan_unproject_beyond_the_last_double_of_the_range():
     beyond[0, 0] = np.nextafter(beyond[0, 0], -np.inf)
     _, in_range = camera.project(beyond, return_mask=True)
     assert not in_range.any()
-    assert (_unprojection_residual(camera, bearing, pixel)
-            <= _unprojection_tol(camera, pixel, bearing)).all()
+    assert (
+        _unprojection_residual(camera, bearing, pixel) <= _unprojection_tol(camera, pixel, bearing)
+    ).all()
 
 
 def test_unproject_of_a_pixel_whose_bearing_overflows():
@@ -1157,10 +1388,13 @@ def test_unproject_of_a_pixel_whose_bearing_overflows():
     # is now refused.
     camera = napose.Camera(201836.63636815597, 201836.63636815597, 0.0, 0.0)
     lowest = np.finfo(float).min
-    with pytest.raises(ValueError, match=r"pixels: beyond the pixels the camera can represent .* \(row 1\)"):
+    with pytest.raises(
+        ValueError, match=r"pixels: beyond the pixels the camera can represent .* \(row 1\)"
+    ):
         camera.unproject(np.array([[0.5 * lowest, 0.0], [lowest, 0.265106201171875]]))
-    bearings, ok = camera.unproject(np.array([[0.5 * lowest, 0.0], [lowest, 0.265106201171875]]),
-                                    return_mask=True)
+    bearings, ok = camera.unproject(
+        np.array([[0.5 * lowest, 0.0], [lowest, 0.265106201171875]]), return_mask=True
+    )
     assert ok.tolist() == [True, False] and np.isnan(bearings[1]).all()
     assert np.isfinite(camera.project(bearings[:1])).all()
 
@@ -1170,11 +1404,18 @@ def test_radtan_unproject_with_a_dominant_skew_term_is_out_of_range():
     # and a skew of -128 put the pixel's normalized coordinates near 1e294, where the residual
     # K2 (distorted - m) cancelled: unproject() reported a bearing 581 px from the pixel.
     tiny = np.finfo(float).tiny
-    camera = napose.Camera(327340694878.83862, tiny, tiny, 1e-12, skew=-128.0, model="radtan",
-                           dist=[91.0, -0.56475830078125, -0.57257080078125, tiny,
-                                 -0.56475830078125])
-    bearings, ok = camera.unproject(np.array([[2.4475812443579217e-308, 1.1e-12]]),
-                                    return_mask=True)
+    camera = napose.Camera(
+        327340694878.83862,
+        tiny,
+        tiny,
+        1e-12,
+        skew=-128.0,
+        model="radtan",
+        dist=[91.0, -0.56475830078125, -0.57257080078125, tiny, -0.56475830078125],
+    )
+    bearings, ok = camera.unproject(
+        np.array([[2.4475812443579217e-308, 1.1e-12]]), return_mask=True
+    )
     assert not ok.any() and np.isnan(bearings).all()
 
 
@@ -1182,9 +1423,14 @@ def test_radtan_unproject_where_the_jacobian_determinant_overflows():
     # From the C++ fuzzer (tests/fuzz/regressions/fuzz_camera/overflowing-jacobian-determinant):
     # k3 = 1.3e219 made det(J) overflow, the Newton step 0, and unproject() reported a bearing
     # whose pixel was 6e146 px away as converged.
-    camera = napose.Camera(110.0, 110.0, 24.0, -8078.61328125, model="radtan",
-                           dist=[-0.2667236328125, 110.0, 1.9051513671875, 0.26666259765625,
-                                 1.2984926927785823e219])
+    camera = napose.Camera(
+        110.0,
+        110.0,
+        24.0,
+        -8078.61328125,
+        model="radtan",
+        dist=[-0.2667236328125, 110.0, 1.9051513671875, 0.26666259765625, 1.2984926927785823e219],
+    )
     pixel = np.array([[-127976.0, -8071.35009765625]])
     bearing, ok = camera.unproject(pixel, return_mask=True)
     assert not ok.any() and np.isnan(bearing).all()

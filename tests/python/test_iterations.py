@@ -20,9 +20,9 @@ import functools
 
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
 
 TRIALS = 200
 MATCHED_TOL = 1e-2
@@ -36,8 +36,10 @@ def _paper_scenes(table):
 
 
 def _runs(table, method, **kwargs):
-    return [napose.solve(s.object_points, s.image_points, method=method, **kwargs)
-            for s in _paper_scenes(table)]
+    return [
+        napose.solve(s.object_points, s.image_points, method=method, **kwargs)
+        for s in _paper_scenes(table)
+    ]
 
 
 def _mean_iterations(table, method, **kwargs):
@@ -98,8 +100,9 @@ def test_iterations_respect_max_iterations(rng):
     for _ in range(30):
         scene = scenes.make_scene(rng, 10, distance="near", fov="wide", relative_noise=1e-2)
         for method in ("perspective+iter", "affine+iter", "lhm"):
-            res = napose.solve(scene.object_points, scene.image_points, method=method,
-                               max_iterations=1, tol=1e-300)
+            res = napose.solve(
+                scene.object_points, scene.image_points, method=method, max_iterations=1, tol=1e-300
+            )
             assert res.iterations <= 1
             if res.iterations == 1:
                 hit_cap += 1

@@ -19,7 +19,6 @@ import numpy as np
 import pytest
 
 import napose
-import scenes
 
 N_POINTS = 50
 F_PX = 800.0
@@ -63,7 +62,7 @@ def _system(p: np.ndarray, B: np.ndarray):
     Q = np.swapaxes(B, 1, 2) @ B
     N = np.zeros((len(p), 3, 9))
     for r in range(3):
-        N[:, r, 3 * r:3 * r + 3] = p
+        N[:, r, 3 * r : 3 * r + 3] = p
     QN = Q @ N
     beta = np.linalg.inv(Q.sum(axis=0))
     T = QN.sum(axis=0)
@@ -79,8 +78,9 @@ def reference_cost(p: np.ndarray, B: np.ndarray, depth, rng: np.random.Generator
     R = _random_rotations(rng, REFERENCE_STARTS)
     E = _hat_batch(np.eye(3))
     for _ in range(REFERENCE_ITERATIONS):
-        L = np.concatenate([(E[None] @ R[:, None]).reshape(len(R), 3, 9), R.reshape(len(R), 1, 9)],
-                           axis=1)
+        L = np.concatenate(
+            [(E[None] @ R[:, None]).reshape(len(R), 3, 9), R.reshape(len(R), 1, 9)], axis=1
+        )
         _, V = np.linalg.eigh(L @ omega @ np.swapaxes(L, 1, 2))
         q = V[:, :, 0] * np.where(V[:, 3:, 0] < 0.0, -1.0, 1.0)
         norm = np.linalg.norm(q[:, :3], axis=1, keepdims=True)
@@ -155,29 +155,33 @@ def _false_successes(successes, costs, references) -> list[str]:
     bad = []
     for k, (success, cost, (reference, trace)) in enumerate(zip(successes, costs, references)):
         if success and cost > COST_RATIO * reference + ROUNDING * trace:
-            bad.append(f"scene {k} (thickness {SCENES[k][3]:.1e}): J {cost:.3e}, "
-                       f"reference {reference:.3e}")
+            bad.append(
+                f"scene {k} (thickness {SCENES[k][3]:.1e}): J {cost:.3e}, reference {reference:.3e}"
+            )
     return bad
 
 
 def test_solve_success_is_never_above_the_global_minimum_in_front(pinhole_references):
     results = [napose.solve(p, pixels, K) for p, pixels, K, _ in SCENES]
-    bad = _false_successes([r.success for r in results], [r.cost for r in results],
-                           pinhole_references)
+    bad = _false_successes(
+        [r.success for r in results], [r.cost for r in results], pinhole_references
+    )
     assert not bad, "\n".join(bad)
 
 
 def test_solve_batch_success_is_never_above_the_global_minimum_in_front(pinhole_references):
-    batch = napose.solve_batch([s[0] for s in SCENES], [s[1] for s in SCENES],
-                               np.array([s[2] for s in SCENES]))
+    batch = napose.solve_batch(
+        [s[0] for s in SCENES], [s[1] for s in SCENES], np.array([s[2] for s in SCENES])
+    )
     bad = _false_successes(batch.success, batch.cost, pinhole_references)
     assert not bad, "\n".join(bad)
 
 
 def test_solve_bearings_success_is_never_above_the_global_minimum_in_front(bearing_references):
     results = [napose.solve_bearings(p, _unit_bearings(pixels, K)) for p, pixels, K, _ in SCENES]
-    bad = _false_successes([r.success for r in results], [r.cost for r in results],
-                           bearing_references)
+    bad = _false_successes(
+        [r.success for r in results], [r.cost for r in results], bearing_references
+    )
     assert not bad, "\n".join(bad)
 
 
@@ -221,18 +225,24 @@ def _check_single_start(results, references) -> list[str]:
     for k, (r, (reference, trace)) in enumerate(zip(results, references)):
         floor = LHM_FLOOR if r.method == "lhm" else ROUNDING * trace
         if r.success and r.cost > FAR_BELOW_RATIO * reference + floor:
-            bad.append(f"scene {k} (thickness {SCENES[k][3]:.1e}): {r.method} ok with J "
-                       f"{r.cost:.3e}, reference {reference:.3e}")
+            bad.append(
+                f"scene {k} (thickness {SCENES[k][3]:.1e}): {r.method} ok with J "
+                f"{r.cost:.3e}, reference {reference:.3e}"
+            )
         if r.status == "local_minimum":
-            if not (len(r.alternatives) == 1 and r.alternatives[0].status == "ok"
-                    and r.alternatives[0].cost < r.cost):
+            if not (
+                len(r.alternatives) == 1
+                and r.alternatives[0].status == "ok"
+                and r.alternatives[0].cost < r.cost
+            ):
                 bad.append(f"scene {k}: local_minimum without a better alternative in front")
     return bad
 
 
 @pytest.mark.parametrize("method", SINGLE_START_METHODS)
 def test_single_start_success_is_never_far_above_the_global_minimum_in_front(
-        method, pinhole_references):
+    method, pinhole_references
+):
     results = [napose.solve(p, pixels, K, method=method) for p, pixels, K, _ in SCENES]
     bad = _check_single_start(results, pinhole_references)
     assert not bad, "\n".join(bad)
@@ -240,8 +250,11 @@ def test_single_start_success_is_never_far_above_the_global_minimum_in_front(
 
 @pytest.mark.parametrize("method", ("affine+iter", "perspective+iter"))
 def test_single_start_bearings_success_is_never_far_above_the_global_minimum_in_front(
-        method, bearing_references):
-    results = [napose.solve_bearings(p, _unit_bearings(pixels, K), method=method)
-               for p, pixels, K, _ in SCENES]
+    method, bearing_references
+):
+    results = [
+        napose.solve_bearings(p, _unit_bearings(pixels, K), method=method)
+        for p, pixels, K, _ in SCENES
+    ]
     bad = _check_single_start(results, bearing_references)
     assert not bad, "\n".join(bad)

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import napose._core
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import napose._core
-import scenes
 
 
 def _relative_difference(A, B) -> float:
@@ -19,12 +19,14 @@ def _relative_difference(A, B) -> float:
 def test_omega_equals_FtF(rng, distance, fov):
     for k in range(25):
         n = int(rng.integers(6, 120))
-        scene = scenes.make_scene(rng, n, distance=distance, fov=fov, noise=1e-3 * (k % 2),
-                                  weights=bool(k % 3))
+        scene = scenes.make_scene(
+            rng, n, distance=distance, fov=fov, noise=1e-3 * (k % 2), weights=bool(k % 3)
+        )
         F = scenes.theorem5_F(scene.object_points, scene.image_points, scene.weights)
         reference = F.T @ F
-        omega = napose._core.perspective_omega(scene.object_points, scene.image_points,
-                                               scene.weights)
+        omega = napose._core.perspective_omega(
+            scene.object_points, scene.image_points, scene.weights
+        )
         assert omega.shape == (9, 9)
         assert omega.dtype == np.float64
         rel = _relative_difference(omega, reference)
@@ -60,8 +62,12 @@ def test_reference_F_gives_J(rng):
     v = noisy.R.ravel()
     # t(R) of (13) minimizes J over t; J(R, t(R)) must equal ||F v||^2.
     w = noisy.weights
-    Q = [w[i] * (scenes.P2 - np.outer(noisy.image_points[i], scenes.ZETA)).T
-         @ (scenes.P2 - np.outer(noisy.image_points[i], scenes.ZETA)) for i in range(noisy.n)]
+    Q = [
+        w[i]
+        * (scenes.P2 - np.outer(noisy.image_points[i], scenes.ZETA)).T
+        @ (scenes.P2 - np.outer(noisy.image_points[i], scenes.ZETA))
+        for i in range(noisy.n)
+    ]
     beta = np.linalg.inv(sum(Q))
     t = -beta @ sum(Q[i] @ noisy.R @ noisy.object_points[i] for i in range(noisy.n))
     J = scenes.cost_J(noisy.R, t, noisy.object_points, noisy.image_points, w)
@@ -71,7 +77,8 @@ def test_reference_F_gives_J(rng):
 def test_omega_null_vector_is_true_rotation(rng):
     for _ in range(20):
         scene = scenes.make_scene(rng, 10, distance="near", fov="wide", weights=True)
-        omega = napose._core.perspective_omega(scene.object_points, scene.image_points,
-                                               scene.weights)
+        omega = napose._core.perspective_omega(
+            scene.object_points, scene.image_points, scene.weights
+        )
         v = scene.R.ravel()
         assert float(v @ omega @ v) < 1e-12 * np.linalg.norm(omega)

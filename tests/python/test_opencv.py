@@ -10,9 +10,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
 
 K = scenes.make_K(skew=0.0)
 # cv2's LM stops at about 1e-10 by default; refine its answer with strict criteria so that the
@@ -22,8 +22,9 @@ GEOMETRIES = [("near", "wide"), ("near", "narrow"), ("far", "wide"), ("far", "na
 
 
 def cv2_pose(p, pix, refine=True):
-    ok, rvec, tvec = cv2.solvePnP(p, pix, K, None, useExtrinsicGuess=False,
-                                  flags=cv2.SOLVEPNP_ITERATIVE)
+    ok, rvec, tvec = cv2.solvePnP(
+        p, pix, K, None, useExtrinsicGuess=False, flags=cv2.SOLVEPNP_ITERATIVE
+    )
     assert ok
     if refine:
         rvec, tvec = cv2.solvePnPRefineLM(p, pix, K, None, rvec, tvec, STRICT)
@@ -80,9 +81,10 @@ def test_moderate_noise_agrees_with_opencv_within_the_spread(rng, distance, fov)
             # distant, narrow scenes the mirrored pose can fit the noisy data better) and are
             # counted apart rather than averaged in.
             if scenes.reprojection_rms(R_cv, t_cv, scene.object_points, pix, K=K) > (
-                    scenes.reprojection_rms(res.R, res.t, scene.object_points, pix, K=K)) or max(
-                    scenes.rotation_angle(R, scene.R) for R in (R_cv, res.R, res_w.R)) > (
-                    np.radians(60.0)):
+                scenes.reprojection_rms(res.R, res.t, scene.object_points, pix, K=K)
+            ) or max(scenes.rotation_angle(R, scene.R) for R in (R_cv, res.R, res_w.R)) > (
+                np.radians(60.0)
+            ):
                 dropped += 1
                 continue
             for store, (Ra, ta, Rb, tb) in (
@@ -95,8 +97,10 @@ def test_moderate_noise_agrees_with_opencv_within_the_spread(rng, distance, fov)
                 store[0].append(rot)
                 store[1].append(trans)
         assert dropped <= 10, f"{scene.label}: {dropped}/40 draws dropped"
-        summary = (f"{scene.label} ({dropped} draws dropped): rms rot err napose {_rms(err_np):.2e} cv2 {_rms(err_cv):.2e} "
-                   f"diff {_rms(diff):.2e} depth-weighted diff {_rms(diff_w):.2e}")
+        summary = (
+            f"{scene.label} ({dropped} draws dropped): rms rot err napose {_rms(err_np):.2e} cv2 {_rms(err_cv):.2e} "
+            f"diff {_rms(diff):.2e} depth-weighted diff {_rms(diff_w):.2e}"
+        )
         print(summary)
         assert _rms(diff) < _rms(err_cv), summary
         assert _rms(tdiff) < _rms(terr_cv), summary

@@ -38,15 +38,17 @@ def _scene(n=30, outliers=5, planar=False, seed=3):
 def _results():
     P, u, R = _scene()
     P_inliers, u_inliers = P[5:], u[5:]
-    fisheye = napose.Camera(400.0, 400.0, 320.0, 240.0, dist=[0.01, -0.002, 0.0, 0.0],
-                            model="fisheye")
+    fisheye = napose.Camera(
+        400.0, 400.0, 320.0, 240.0, dist=[0.01, -0.002, 0.0, 0.0], model="fisheye"
+    )
     planar_P, planar_u, _ = _scene(outliers=0, planar=True)
     solved = napose.solve(P_inliers, u_inliers, K)
     return {
         "solve": solved,
         "solve_planar_alternatives": napose.solve(planar_P, planar_u, K, method="perspective+iter"),
-        "solve_fisheye": napose.solve(P_inliers, fisheye.project(P_inliers @ R.T + [0, 0, 6.0]),
-                                      fisheye),
+        "solve_fisheye": napose.solve(
+            P_inliers, fisheye.project(P_inliers @ R.T + [0, 0, 6.0]), fisheye
+        ),
         "solve_bearings": napose.solve_bearings(P_inliers, P_inliers @ R.T + [0, 0, 6.0]),
         "estimate": napose.estimate(P, u, K),
         "estimate_ml": napose.estimate(P, u, K, refine="ml"),
@@ -56,8 +58,11 @@ def _results():
 
 
 def _fields(result) -> list[str]:
-    return [name for name in dir(result)
-            if not name.startswith("_") and not callable(getattr(result, name))]
+    return [
+        name
+        for name in dir(result)
+        if not name.startswith("_") and not callable(getattr(result, name))
+    ]
 
 
 def assert_same(a, b):
@@ -89,8 +94,10 @@ RESULT_CASES = _results()
 @pytest.mark.parametrize("name", list(RESULT_CASES))
 def test_results_pickle_and_copy(name):
     result = RESULT_CASES[name]
-    clones = [pickle.loads(pickle.dumps(result, protocol=protocol))
-              for protocol in range(2, pickle.HIGHEST_PROTOCOL + 1)]
+    clones = [
+        pickle.loads(pickle.dumps(result, protocol=protocol))
+        for protocol in range(2, pickle.HIGHEST_PROTOCOL + 1)
+    ]
     for clone in [*clones, copy.copy(result), copy.deepcopy(result)]:
         assert clone is not result
         assert_same(result, clone)
@@ -126,10 +133,12 @@ def test_camera_eq_and_hash():
     b = napose.Camera.from_K(a.K, dist=a.dist, model="radtan")
     assert a == b and not a != b and hash(a) == hash(b)
     assert a == pickle.loads(pickle.dumps(a)) == copy.deepcopy(a)
-    assert a != napose.Camera(500.0, 510.0, 320.0, 240.0, dist=[0.1, -0.05, 0.001, 0.0021],
-                              model="radtan")
+    assert a != napose.Camera(
+        500.0, 510.0, 320.0, 240.0, dist=[0.1, -0.05, 0.001, 0.0021], model="radtan"
+    )
     assert a != napose.Camera(500.0, 510.0, 320.0, 240.0)
-    fisheye = napose.Camera(500.0, 510.0, 320.0, 240.0, dist=[0.1, -0.05, 0.001, 0.002],
-                            model="fisheye")
+    fisheye = napose.Camera(
+        500.0, 510.0, 320.0, 240.0, dist=[0.1, -0.05, 0.001, 0.002], model="fisheye"
+    )
     assert a != fisheye and len({a, b, fisheye}) == 2
     assert a != "camera" and a != None  # noqa: E711

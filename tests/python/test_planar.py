@@ -6,10 +6,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
-
-import napose
 import scenes
 from test_stationarity import newton_decrement_ratio
+
+import napose
 
 ITERATING = ("auto", "perspective+iter", "affine+iter")
 
@@ -25,8 +25,9 @@ def _planar_scene(rng, n, *, distance=6.0, tilt=1.0, noise=0.0, marker=False):
     plane_R = scenes.random_rotation(rng)
     origin = rng.normal(size=3)
     p = q @ plane_R.T + origin
-    view = scenes.exp_so3(np.array([tilt * rng.normal(0, 0.5), tilt * rng.normal(0, 0.5),
-                                    rng.uniform(-np.pi, np.pi)]))
+    view = scenes.exp_so3(
+        np.array([tilt * rng.normal(0, 0.5), tilt * rng.normal(0, 0.5), rng.uniform(-np.pi, np.pi)])
+    )
     R = view @ plane_R.T
     t = np.array([rng.normal(0, 0.2), rng.normal(0, 0.2), distance]) - R @ origin
     assert np.all(scenes.camera_points(R, t, p)[:, 2] > 0)
@@ -99,8 +100,9 @@ def test_ambiguity_is_flagged_where_views_are_ambiguous(rng):
         p, d, R, t = _planar_scene(rng, 4, distance=20.0, tilt=0.15, noise=5e-4, marker=True)
         res = napose.solve(p, d)
         flagged_hard += res.ambiguous
-        if res.alternatives and (scenes.rotation_angle(res.alternatives[0].R, R)
-                                 < scenes.rotation_angle(res.R, R)):
+        if res.alternatives and (
+            scenes.rotation_angle(res.alternatives[0].R, R) < scenes.rotation_angle(res.R, R)
+        ):
             flips += 1
             flips_flagged += res.ambiguous
         p, d, R, t = _planar_scene(rng, 50, distance=4.0, tilt=2.0, noise=2e-4)
@@ -145,8 +147,9 @@ def test_as_accurate_as_opencv_ippe(rng):
     right = {"napose": 0, "ippe": 0}
     for k in range(200):
         marker = bool(k % 2)
-        p, d, R, t = _planar_scene(rng, 4 if marker else 20, distance=8.0, tilt=1.0, noise=1e-3,
-                                   marker=marker)
+        p, d, R, t = _planar_scene(
+            rng, 4 if marker else 20, distance=8.0, tilt=1.0, noise=1e-3, marker=marker
+        )
         res = napose.solve(p, d)
         ok, rvec, _ = cv2.solvePnP(p, d, np.eye(3), None, flags=cv2.SOLVEPNP_IPPE)
         assert ok and res.success

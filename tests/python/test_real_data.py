@@ -128,8 +128,9 @@ def test_colmap_poses_reproduce_the_point_errors(model):
     for image in model.images.values():
         observed = colmap.correspondences(model, image)
         camera = model.camera(image)
-        pixels = realdata.project(observed.object_points, image.R, image.t,
-                                  camera.intrinsic_matrix())
+        pixels = realdata.project(
+            observed.object_points, image.R, image.t, camera.intrinsic_matrix()
+        )
         rows = points.rows(observed.point3D_ids)
         np.add.at(errors, rows, np.linalg.norm(pixels - observed.image_points, axis=1))
     errors /= [len(track) for track in points.tracks]
@@ -210,9 +211,16 @@ def test_opencv_yaml_reader_matches_filestorage():
 def test_board_object_points():
     board = chessboard.object_points()
     assert board.shape == (54, 3)
-    np.testing.assert_allclose(board[[0, 1, 8, 9, 53]], [
-        [0, 0, 0], [0.025, 0, 0], [0.2, 0, 0], [0, 0.025, 0], [0.2, 0.125, 0],
-    ])
+    np.testing.assert_allclose(
+        board[[0, 1, 8, 9, 53]],
+        [
+            [0, 0, 0],
+            [0.025, 0, 0],
+            [0.2, 0, 0],
+            [0, 0.025, 0],
+            [0.2, 0.125, 0],
+        ],
+    )
 
 
 def test_projection_matches_opencv():
@@ -249,7 +257,11 @@ def test_opencv_lm_reproduces_the_published_extrinsics(board_peers):
     for c in board_peers:
         lm = c.estimates["opencv-iterative"]
         assert _within(c, lm, SIGMA_FRACTION_PIPELINE), (
-            c.name, lm.rotation_deg, lm.translation, c.sigma_rotation_deg, c.sigma_translation
+            c.name,
+            lm.rotation_deg,
+            lm.translation,
+            c.sigma_rotation_deg,
+            c.sigma_translation,
         )
 
 
@@ -257,7 +269,11 @@ def test_opencv_lm_reproduces_the_bundle_adjustment(scene):
     for c in scene:
         lm = c.estimates["opencv-iterative"]
         assert _within(c, lm, SIGMA_FRACTION_PIPELINE), (
-            c.name, lm.rotation_deg, lm.translation, c.sigma_rotation_deg, c.sigma_translation
+            c.name,
+            lm.rotation_deg,
+            lm.translation,
+            c.sigma_rotation_deg,
+            c.sigma_translation,
         )
 
 
@@ -268,8 +284,15 @@ def _assert_napose_near_reference(c):
     ours = c.estimates["napose"]
     sqpnp = c.estimates["opencv-sqpnp"]
     assert ours.status == "ok" and ours.has_pose, (c.name, ours.status)
-    context = (c.name, ours.rotation_deg, sqpnp.rotation_deg, c.sigma_rotation_deg,
-               ours.translation, sqpnp.translation, c.sigma_translation)
+    context = (
+        c.name,
+        ours.rotation_deg,
+        sqpnp.rotation_deg,
+        c.sigma_rotation_deg,
+        ours.translation,
+        sqpnp.translation,
+        c.sigma_translation,
+    )
     assert ours.rotation_deg <= sqpnp.rotation_deg + SIGMA_FRACTION_PEER * c.sigma_rotation_deg, (
         context
     )
@@ -316,8 +339,9 @@ def test_reprojection_figure(board_peers, scene, tmp_path):
 
     board_view = next(c for c in board_peers if c.name == realdata.FIGURE_CHESSBOARD_VIEW)
     scene_view = next(c for c in scene if c.name == realdata.FIGURE_COLMAP_IMAGE)
-    path = realdata.write_figure(tmp_path / "figures", board_view, scene_view,
-                                 solver="opencv-sqpnp")
+    path = realdata.write_figure(
+        tmp_path / "figures", board_view, scene_view, solver="opencv-sqpnp"
+    )
     assert path == tmp_path / "figures" / "real_data_reprojection.png"
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     height, width, _ = plt.imread(path).shape

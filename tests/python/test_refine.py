@@ -17,9 +17,9 @@ import json
 import cv2
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
 
 K = scenes.make_K(skew=0.0)
 STRICT = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 200, 1e-20)
@@ -62,8 +62,9 @@ def test_ml_cost_is_at_most_theorem6_and_opencv(rng):
             assert ml.cost == pytest.approx(ml_cost, rel=1e-9)
             start_cost = pixel_cost(solved.R, solved.t, scene.object_points, pixels)
             assert ml_cost <= start_cost * (1 + 1e-12)
-            rvec, tvec = cv2.solvePnPRefineLM(scene.object_points, pixels, K, None,
-                                              solved.rvec.copy(), solved.t.copy(), STRICT)
+            rvec, tvec = cv2.solvePnPRefineLM(
+                scene.object_points, pixels, K, None, solved.rvec.copy(), solved.t.copy(), STRICT
+            )
             cv_cost = pixel_cost(cv2.Rodrigues(rvec)[0], tvec.ravel(), scene.object_points, pixels)
             assert ml_cost <= cv_cost * (1 + 1e-9), scene.label
             assert ml.reprojection_rms == pytest.approx(np.sqrt(ml_cost / n), rel=1e-9)
@@ -94,8 +95,9 @@ def test_robust_losses_resist_gross_outliers(seed):
 def test_truncated_loss_counts_its_inliers(rng):
     scene, pixels = pixel_scene(rng, 40)
     pixels[:8] += 300.0
-    r = napose.refine(scene.object_points, pixels, K, scene.R, scene.t, loss="truncated",
-                      loss_scale_px=5.0)
+    r = napose.refine(
+        scene.object_points, pixels, K, scene.R, scene.t, loss="truncated", loss_scale_px=5.0
+    )
     assert r.success and r.num_inliers == 32 and r.dof == 2 * 32 - 6
 
 
@@ -133,8 +135,9 @@ def test_covariance_is_symmetric_positive_and_the_centre_follows(rng):
 
 
 def test_exact_through_distortion_and_on_bearings(rng):
-    camera = napose.Camera(800.0, 790.0, 321.0, 239.5,
-                           dist=[-0.27, -0.04, 1.8e-3, -2.8e-4, 0.24], model="radtan")
+    camera = napose.Camera(
+        800.0, 790.0, 321.0, 239.5, dist=[-0.27, -0.04, 1.8e-3, -2.8e-4, 0.24], model="radtan"
+    )
     scene = scenes.make_scene(rng, 25, distance="near", fov="narrow")
     X = scenes.camera_points(scene.R, scene.t, scene.object_points)
     pixels = camera.project(X)
@@ -177,8 +180,7 @@ def test_solve_refine_ml(rng):
     assert scenes.rotation_angle(r.R, scene.R) < 1e-9
 
     # A solve that fails is not refined: its status is returned.
-    failed = napose.solve(scene.object_points[:4], pixels[:4], K, method="perspective",
-                          refine="ml")
+    failed = napose.solve(scene.object_points[:4], pixels[:4], K, method="perspective", refine="ml")
     assert not failed.success and failed.status == failed.start.status == "too_few_points"
     assert np.isnan(failed.covariance).all()
 
@@ -191,8 +193,14 @@ def test_statuses(rng):
     w[:2] = 1.0
     few = napose.refine(scene.object_points, pixels, K, scene.R, scene.t, weights=w)
     assert few.status == "too_few_points"
-    capped = napose.refine(scene.object_points, pixels, K,
-                           scenes.exp_so3([0.1, 0, 0]) @ scene.R, scene.t, max_iterations=1)
+    capped = napose.refine(
+        scene.object_points,
+        pixels,
+        K,
+        scenes.exp_so3([0.1, 0, 0]) @ scene.R,
+        scene.t,
+        max_iterations=1,
+    )
     assert capped.status == "not_converged" and capped.iterations == 1
 
 
@@ -231,8 +239,10 @@ def test_argument_errors(rng):
         ((p, pixels, K_, R, [np.inf, 0, 1]), "t: contains NaN"),
         ((p, pixels[:, :1], K_, R, t), "image_points: expected shape"),
         ((p[:9], pixels, K_, R, t), "image_points: has 10 rows"),
-        ((np.where(np.arange(30).reshape(10, 3) == 4, np.nan, p), pixels, K_, R, t),
-         r"object_points: contains NaN or Inf \(row 1\)"),
+        (
+            (np.where(np.arange(30).reshape(10, 3) == 4, np.nan, p), pixels, K_, R, t),
+            r"object_points: contains NaN or Inf \(row 1\)",
+        ),
         ((p, pixels, np.eye(3) * 2, R, t), "K: must be upper triangular"),
     ]
     for args, message in cases:
@@ -258,7 +268,12 @@ def test_bench_ml_command_writes_its_files(tmp_path):
     assert main(["bench", "ml", "--trials", "2", "--nees-trials", "3", "--out", str(tmp_path)]) == 0
     summary = json.loads((tmp_path / "ml.json").read_text())
     assert set(summary["accuracy"]["near 3d n=20"]) == {
-        "napose ml", "napose auto", "cv2 iterative", "cv2 refineLM", "poselib refine"}
+        "napose ml",
+        "napose auto",
+        "cv2 iterative",
+        "cv2 refineLM",
+        "poselib refine",
+    }
     assert summary["nees"]["far planar n=200"]["trials"] == 3
     assert (tmp_path / "nees.png").stat().st_size > 0
     assert "| configuration |" in (tmp_path / "ml.md").read_text()

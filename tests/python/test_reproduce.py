@@ -27,10 +27,27 @@ from napose.reproduce.protocol import Protocol, exp_so3, rotation_error_deg, sce
 from napose.reproduce.runner import make_pool, run_table
 
 TRIALS = 300
-METHODS_JSON = ("affine", "perspective", "affine+iter", "perspective+iter", "lhm", "auto",
-                "opencv-sqpnp", "opencv-epnp", "opencv-iterative", "poselib")
-CELLS = ("erroneous_pct", "mean_iterations", "rms_theta_deg", "rms_x_m", "rms_y_m", "rms_z_m",
-         "refused")
+METHODS_JSON = (
+    "affine",
+    "perspective",
+    "affine+iter",
+    "perspective+iter",
+    "lhm",
+    "auto",
+    "opencv-sqpnp",
+    "opencv-epnp",
+    "opencv-iterative",
+    "poselib",
+)
+CELLS = (
+    "erroneous_pct",
+    "mean_iterations",
+    "rms_theta_deg",
+    "rms_x_m",
+    "rms_y_m",
+    "rms_z_m",
+    "refused",
+)
 HAVE_PEERS = all(importlib.util.find_spec(m) is not None for m in ("cv2", "poselib"))
 
 
@@ -38,8 +55,22 @@ HAVE_PEERS = all(importlib.util.find_spec(m) is not None for m in ("cv2", "posel
 def full_run(tmp_path_factory) -> dict:
     """Both tables, all columns (peers when installed), 2 workers, as the console script runs."""
     path = tmp_path_factory.mktemp("reproduce") / "run.json"
-    code = main(["reproduce", "--trials", str(TRIALS), "--seed", "3", "--workers", "2",
-                 "--calibration-trials", "200", "--quiet", "--json", str(path)])
+    code = main(
+        [
+            "reproduce",
+            "--trials",
+            str(TRIALS),
+            "--seed",
+            "3",
+            "--workers",
+            "2",
+            "--calibration-trials",
+            "200",
+            "--quiet",
+            "--json",
+            str(path),
+        ]
+    )
     assert code == 0
     return json.loads(path.read_text())
 
@@ -51,9 +82,23 @@ def full_run(tmp_path_factory) -> dict:
 
 def test_json_schema(full_run):
     protocol = full_run["protocol"]
-    for key in ("n", "point_sd", "txy_sd", "tz_mean_i", "tz_sd", "sigma_i", "sigma_ii",
-                "erroneous_deg", "seed", "trials", "versions", "iter_tol", "calibration",
-                "command", "distribution"):
+    for key in (
+        "n",
+        "point_sd",
+        "txy_sd",
+        "tz_mean_i",
+        "tz_sd",
+        "sigma_i",
+        "sigma_ii",
+        "erroneous_deg",
+        "seed",
+        "trials",
+        "versions",
+        "iter_tol",
+        "calibration",
+        "command",
+        "distribution",
+    ):
         assert key in protocol, key
     assert protocol["seed"] == 3 and protocol["trials"] == TRIALS
     assert protocol["n"] == 6 and protocol["sigma_i"] == 2e-5 and protocol["sigma_ii"] == 1e-3
@@ -179,8 +224,9 @@ def test_noise_sweep_keeps_geometry():
     np.testing.assert_array_equal(base.object_points, louder.object_points)
     x_cam = base.object_points @ base.R.T + base.t
     clean = x_cam[:, :2] / x_cam[:, 2:]
-    np.testing.assert_allclose(louder.image_points - clean, 2.0 * (base.image_points - clean),
-                               rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(
+        louder.image_points - clean, 2.0 * (base.image_points - clean), rtol=1e-6, atol=1e-12
+    )
 
 
 def test_rotation_error_is_precise_for_small_angles():
@@ -196,10 +242,12 @@ def test_results_do_not_depend_on_the_workers():
     with make_pool(2) as pool:
         pooled = run_table(Protocol(), 7, "II", 60, names, 0.03, pool)
     for name in names:
-        np.testing.assert_array_equal(alone.methods[name].rotation_deg,
-                                      pooled.methods[name].rotation_deg)
-        np.testing.assert_array_equal(alone.methods[name].iterations,
-                                      pooled.methods[name].iterations)
+        np.testing.assert_array_equal(
+            alone.methods[name].rotation_deg, pooled.methods[name].rotation_deg
+        )
+        np.testing.assert_array_equal(
+            alone.methods[name].iterations, pooled.methods[name].iterations
+        )
     assert alone.summaries() == pooled.summaries()
 
 
@@ -231,15 +279,22 @@ def test_opencv_refusing_the_data_is_a_refused_trial(monkeypatch):
     cv2 = pytest.importorskip("cv2")
     trial = scene(Protocol(), 0, "I", 0)
     monkeypatch.setattr(cv2, "solvePnP", _raise(cv2.error("the data")))
-    outcome = build_methods(["opencv-sqpnp"], 1e-6)["opencv-sqpnp"](trial.object_points, trial.image_points)
+    outcome = build_methods(["opencv-sqpnp"], 1e-6)["opencv-sqpnp"](
+        trial.object_points, trial.image_points
+    )
     assert outcome.status == "refused" and "the data" in outcome.refusal
 
 
-@pytest.mark.parametrize(("method", "module", "function"), [
-    ("opencv-sqpnp", "cv2", "solvePnP"),
-    ("poselib", "poselib", "estimate_absolute_pose"),
-])
-def test_a_peer_raising_unexpectedly_is_an_error_of_the_command(monkeypatch, method, module, function):
+@pytest.mark.parametrize(
+    ("method", "module", "function"),
+    [
+        ("opencv-sqpnp", "cv2", "solvePnP"),
+        ("poselib", "poselib", "estimate_absolute_pose"),
+    ],
+)
+def test_a_peer_raising_unexpectedly_is_an_error_of_the_command(
+    monkeypatch, method, module, function
+):
     peer = pytest.importorskip(module)
     trial = scene(Protocol(), 0, "I", 0)
     monkeypatch.setattr(peer, function, _raise(TypeError("an API that changed")))
@@ -251,8 +306,25 @@ def test_without_peers(tmp_path, monkeypatch, capsys):
     missing = {name: "not installed (test)" for name in PEER_METHODS}
     monkeypatch.setattr(reproduce_cli, "peer_availability", lambda: missing)
     path = tmp_path / "run.json"
-    assert main(["reproduce", "--trials", "40", "--table", "I", "--workers", "1",
-                 "--tol-iter", "0.03", "--quiet", "--json", str(path)]) == 0
+    assert (
+        main(
+            [
+                "reproduce",
+                "--trials",
+                "40",
+                "--table",
+                "I",
+                "--workers",
+                "1",
+                "--tol-iter",
+                "0.03",
+                "--quiet",
+                "--json",
+                str(path),
+            ]
+        )
+        == 0
+    )
     document = json.loads(path.read_text())
     assert list(document["tables"]) == ["I"]
     assert tuple(document["tables"]["I"]) == METHODS_JSON[:6]
@@ -264,8 +336,26 @@ def test_without_peers(tmp_path, monkeypatch, capsys):
 
 def test_no_peers_option(tmp_path):
     path = tmp_path / "run.json"
-    assert main(["reproduce", "--trials", "30", "--table", "ii", "--no-peers", "--workers", "1",
-                 "--tol-iter", "0.03", "--quiet", "--json", str(path)]) == 0
+    assert (
+        main(
+            [
+                "reproduce",
+                "--trials",
+                "30",
+                "--table",
+                "ii",
+                "--no-peers",
+                "--workers",
+                "1",
+                "--tol-iter",
+                "0.03",
+                "--quiet",
+                "--json",
+                str(path),
+            ]
+        )
+        == 0
+    )
     document = json.loads(path.read_text())
     assert tuple(document["tables"]["II"]) == METHODS_JSON[:6]
     assert "--no-peers" in document["protocol"]["command"]
@@ -275,11 +365,35 @@ def test_out_writes_figures_and_csv(tmp_path):
     pytest.importorskip("matplotlib")
     out = tmp_path / "out"
     path = tmp_path / "run.json"
-    assert main(["reproduce", "--trials", "40", "--no-peers", "--workers", "1", "--tol-iter",
-                 "0.03", "--sweep", "--sweep-trials", "20", "--quiet", "--out", str(out),
-                 "--json", str(path)]) == 0
-    for name in ("rotation_error_table_I.png", "rotation_error_table_II.png", "iterations.png",
-                 "sweep.png"):
+    assert (
+        main(
+            [
+                "reproduce",
+                "--trials",
+                "40",
+                "--no-peers",
+                "--workers",
+                "1",
+                "--tol-iter",
+                "0.03",
+                "--sweep",
+                "--sweep-trials",
+                "20",
+                "--quiet",
+                "--out",
+                str(out),
+                "--json",
+                str(path),
+            ]
+        )
+        == 0
+    )
+    for name in (
+        "rotation_error_table_I.png",
+        "rotation_error_table_II.png",
+        "iterations.png",
+        "sweep.png",
+    ):
         assert (out / name).stat().st_size > 1000, name
     with (out / "trials.csv").open() as handle:
         rows = list(csv.DictReader(handle))
@@ -293,16 +407,35 @@ def test_out_writes_figures_and_csv(tmp_path):
 
 
 def test_calibrate_option_prints_the_grid(capsys):
-    assert main(["reproduce", "--calibrate", "--table", "I", "--calibration-trials", "30",
-                 "--workers", "1"]) == 0
+    assert (
+        main(
+            [
+                "reproduce",
+                "--calibrate",
+                "--table",
+                "I",
+                "--calibration-trials",
+                "30",
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )
     output = capsys.readouterr().out
     assert "calibration of the affine+iter tolerance" in output and "<- chosen" in output
 
 
 @pytest.mark.parametrize(
     "argv",
-    [["--trials", "0"], ["--seed", "-1"], ["--tol-iter", "0"], ["--n", "3"],
-     ["--sigma-ii", "-1"], ["--workers", "0"]],
+    [
+        ["--trials", "0"],
+        ["--seed", "-1"],
+        ["--tol-iter", "0"],
+        ["--n", "3"],
+        ["--sigma-ii", "-1"],
+        ["--workers", "0"],
+    ],
 )
 def test_bad_options_are_refused(argv):
     with pytest.raises(SystemExit) as raised:
@@ -319,9 +452,28 @@ def test_bad_table_is_refused(capsys):
 def test_python_dash_m(tmp_path):
     path = tmp_path / "run.json"
     completed = subprocess.run(
-        [sys.executable, "-m", "napose", "reproduce", "--trials", "25", "--table", "I",
-         "--no-peers", "--workers", "1", "--tol-iter", "0.03", "--quiet", "--json", str(path)],
-        capture_output=True, text=True, timeout=300, check=False,
+        [
+            sys.executable,
+            "-m",
+            "napose",
+            "reproduce",
+            "--trials",
+            "25",
+            "--table",
+            "I",
+            "--no-peers",
+            "--workers",
+            "1",
+            "--tol-iter",
+            "0.03",
+            "--quiet",
+            "--json",
+            str(path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
     )
     assert completed.returncode == 0, completed.stderr
     assert "Table I" in completed.stdout

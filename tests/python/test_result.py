@@ -8,14 +8,15 @@ import gc
 import cv2
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
 
 
 def _noisy(rng, n=20, weights=True):
-    return scenes.make_scene(rng, n, distance="near", fov="wide", relative_noise=2e-3,
-                             weights=weights)
+    return scenes.make_scene(
+        rng, n, distance="near", fov="wide", relative_noise=2e-3, weights=weights
+    )
 
 
 def test_public_names():
@@ -27,8 +28,9 @@ def test_public_names():
 @pytest.mark.parametrize("method", scenes.ALL_METHODS)
 def test_field_types_and_shapes(rng, method):
     scene = _noisy(rng)
-    res = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                       method=method)
+    res = napose.solve(
+        scene.object_points, scene.image_points, weights=scene.weights, method=method
+    )
     assert isinstance(res, napose.PoseResult)
     for name, shape in (("R", (3, 3)), ("t", (3,)), ("rvec", (3,))):
         value = getattr(res, name)
@@ -47,8 +49,9 @@ def test_field_types_and_shapes(rng, method):
 @pytest.mark.parametrize("method", scenes.ALL_METHODS)
 def test_R_is_a_rotation(rng, method):
     for _ in range(30):
-        scene = scenes.make_scene(rng, int(rng.integers(6, 40)), distance="near", fov="wide",
-                                  relative_noise=1e-2)
+        scene = scenes.make_scene(
+            rng, int(rng.integers(6, 40)), distance="near", fov="wide", relative_noise=1e-2
+        )
         res = napose.solve(scene.object_points, scene.image_points, method=method)
         R = np.asarray(res.R)
         np.testing.assert_allclose(R @ R.T, np.eye(3), rtol=0, atol=1e-12)
@@ -56,7 +59,8 @@ def test_R_is_a_rotation(rng, method):
 
 
 @pytest.mark.parametrize(
-    "angle", [0.0, 1e-12, 1e-7, 0.3, 2.0, np.pi - 1e-3, np.pi - 1e-7, np.pi],
+    "angle",
+    [0.0, 1e-12, 1e-7, 0.3, 2.0, np.pi - 1e-3, np.pi - 1e-7, np.pi],
 )
 def test_rvec_is_rodrigues_of_R(rng, angle):
     """rvec is OpenCV's Rodrigues vector of R, also at the delicate angles 0 and pi (where the
@@ -64,8 +68,9 @@ def test_rvec_is_rodrigues_of_R(rng, angle):
     for _ in range(5):
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
-        scene = scenes.make_scene(rng, 12, distance="near", fov="wide",
-                                  R=scenes.exp_so3(angle * axis))
+        scene = scenes.make_scene(
+            rng, 12, distance="near", fov="wide", R=scenes.exp_so3(angle * axis)
+        )
         res = napose.solve(scene.object_points, scene.image_points)
         R = np.array(res.R)
         rvec = np.array(res.rvec)
@@ -83,10 +88,13 @@ def test_cost_is_J_of_eq4(rng, method):
     K = scenes.make_K()
     for k in range(20):
         scene = _noisy(rng, n=6 + 3 * k, weights=bool(k % 2))
-        J = lambda r: scenes.cost_J(r.R, r.t, scene.object_points, scene.image_points,
-                                    scene.weights)
-        res = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                           method=method)
+
+        def J(r):
+            return scenes.cost_J(r.R, r.t, scene.object_points, scene.image_points, scene.weights)
+
+        res = napose.solve(
+            scene.object_points, scene.image_points, weights=scene.weights, method=method
+        )
         assert res.cost == pytest.approx(J(res), rel=1e-9)
         pix = scenes.to_pixels(scene.image_points, K)
         res_px = napose.solve(scene.object_points, pix, K, weights=scene.weights, method=method)
@@ -104,15 +112,17 @@ def test_reprojection_rms_in_pixels(rng, method, skew):
         scene = _noisy(rng, n=6 + 3 * k, weights=bool(k % 2))
         pix = scenes.to_pixels(scene.image_points, K)
         res = napose.solve(scene.object_points, pix, K, weights=scene.weights, method=method)
-        res_n = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                             method=method)
+        res_n = napose.solve(
+            scene.object_points, scene.image_points, weights=scene.weights, method=method
+        )
         for r, image, K_used in ((res, pix, K), (res_n, scene.image_points, None)):
             depths = scenes.camera_points(r.R, r.t, scene.object_points)[:, 2]
             if np.any(depths <= 0):
                 assert r.reprojection_rms == np.inf and r.status == "behind_camera"
                 continue
-            expected = scenes.reprojection_rms(r.R, r.t, scene.object_points, image,
-                                               scene.weights, K_used)
+            expected = scenes.reprojection_rms(
+                r.R, r.t, scene.object_points, image, scene.weights, K_used
+            )
             assert r.reprojection_rms == pytest.approx(expected, rel=1e-9)
 
 
@@ -141,8 +151,7 @@ def test_points_behind_camera_reported(rng):
     """Noise-free data of a (physically impossible) scene with one point behind the camera: the
     closed form and its refinement recover the true pose, and say that it is behind_camera."""
     for _ in range(20):
-        X = np.column_stack([rng.uniform(-2, 2, 10), rng.uniform(-2, 2, 10),
-                             rng.uniform(2, 6, 10)])
+        X = np.column_stack([rng.uniform(-2, 2, 10), rng.uniform(-2, 2, 10), rng.uniform(2, 6, 10)])
         X[0, 2] = -rng.uniform(0.5, 3.0)
         R = scenes.random_rotation(rng)
         t = X.mean(axis=0)
@@ -161,8 +170,18 @@ def test_result_is_read_only(rng):
     for name in ("R", "t", "rvec"):
         with pytest.raises(ValueError):
             getattr(res, name)[0] = 1.0
-    for name in ("R", "t", "rvec", "success", "status", "method", "iterations",
-                 "total_iterations", "cost", "reprojection_rms"):
+    for name in (
+        "R",
+        "t",
+        "rvec",
+        "success",
+        "status",
+        "method",
+        "iterations",
+        "total_iterations",
+        "cost",
+        "reprojection_rms",
+    ):
         with pytest.raises(AttributeError):
             setattr(res, name, getattr(res, name))
 
@@ -188,9 +207,17 @@ def test_repr(rng):
 
 
 def _fields(res):
-    return (np.array(res.R).tobytes(), np.array(res.t).tobytes(), np.array(res.rvec).tobytes(),
-            res.status, res.method, res.iterations, res.total_iterations,
-            float(res.cost).hex(), float(res.reprojection_rms).hex())
+    return (
+        np.array(res.R).tobytes(),
+        np.array(res.t).tobytes(),
+        np.array(res.rvec).tobytes(),
+        res.status,
+        res.method,
+        res.iterations,
+        res.total_iterations,
+        float(res.cost).hex(),
+        float(res.reprojection_rms).hex(),
+    )
 
 
 @pytest.mark.parametrize("method", scenes.ALL_METHODS)
@@ -199,19 +226,31 @@ def test_deterministic(rng, method):
     (copies at different alignments inside larger buffers)."""
     K = scenes.make_K()
     for k in range(10):
-        scene = scenes.make_scene(rng, 7 + 11 * k, distance=("near", "far")[k % 2],
-                                  fov=("wide", "narrow")[(k // 2) % 2], relative_noise=2e-3,
-                                  weights=True)
+        scene = scenes.make_scene(
+            rng,
+            7 + 11 * k,
+            distance=("near", "far")[k % 2],
+            fov=("wide", "narrow")[(k // 2) % 2],
+            relative_noise=2e-3,
+            weights=True,
+        )
         pix = scenes.to_pixels(scene.image_points, K)
         args = (scene.object_points, pix, K)
         first = _fields(napose.solve(*args, weights=scene.weights, method=method))
         assert _fields(napose.solve(*args, weights=scene.weights, method=method)) == first
         for offset in (1, 3):
+
             def shifted(a):
                 buffer = np.empty(a.size + offset)
                 view = buffer[offset:].reshape(a.shape)
                 view[...] = a
                 return view
-            again = napose.solve(shifted(scene.object_points), shifted(pix), shifted(K),
-                                 weights=shifted(scene.weights), method=method)
+
+            again = napose.solve(
+                shifted(scene.object_points),
+                shifted(pix),
+                shifted(K),
+                weights=shifted(scene.weights),
+                method=method,
+            )
             assert _fields(again) == first

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
 
 ITER_METHODS = ("perspective+iter", "affine+iter", "auto")
 
@@ -58,7 +58,8 @@ def levenberg_marquardt(R, t, p, d, w=None, max_iterations=200):
                 R, t, improved = R1, t1, True
                 lam = max(lam / 10.0, 1e-12)
                 small = np.linalg.norm(step[:3]) < 1e-15 and np.linalg.norm(step[3:]) < (
-                    1e-15 * np.linalg.norm(t))
+                    1e-15 * np.linalg.norm(t)
+                )
                 J = J1
                 break
             lam *= 10.0
@@ -68,23 +69,35 @@ def levenberg_marquardt(R, t, p, d, w=None, max_iterations=200):
 
 
 def _noisy_scenes(rng, count):
-    kinds = [("near", "wide", 2e-3), ("near", "narrow", 2e-4), ("far", "wide", 1e-3),
-             ("near", "wide", 1e-2)]
+    kinds = [
+        ("near", "wide", 2e-3),
+        ("near", "narrow", 2e-4),
+        ("far", "wide", 1e-3),
+        ("near", "wide", 1e-2),
+    ]
     for k in range(count):
         distance, fov, noise = kinds[k % len(kinds)]
-        yield scenes.make_scene(rng, int(rng.integers(6, 60)), distance=distance, fov=fov,
-                                noise=noise, weights=bool(k % 2))
+        yield scenes.make_scene(
+            rng,
+            int(rng.integers(6, 60)),
+            distance=distance,
+            fov=fov,
+            noise=noise,
+            weights=bool(k % 2),
+        )
 
 
 @pytest.mark.parametrize("method", ITER_METHODS)
 def test_result_is_stationary_point_of_J(rng, method):
     worst = []
     for scene in _noisy_scenes(rng, 40):
-        res = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                           method=method)
+        res = napose.solve(
+            scene.object_points, scene.image_points, weights=scene.weights, method=method
+        )
         assert res.success, f"{scene.label}: {res.status}"
-        rho = newton_decrement_ratio(res.R, res.t, scene.object_points, scene.image_points,
-                                     scene.weights)
+        rho = newton_decrement_ratio(
+            res.R, res.t, scene.object_points, scene.image_points, scene.weights
+        )
         worst.append((rho, scene.label))
     rho, label = max(worst)
     assert rho < 1e-10, f"{label}: Newton decrement / J = {rho:.2e}"
@@ -95,12 +108,19 @@ def test_stationarity_measure_detects_non_stationary_poses(rng):
     points of J on noisy data, and the decrement ratio says so."""
     rhos_closed_form, rhos_truth = [], []
     for scene in _noisy_scenes(rng, 20):
-        res = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                           method="perspective")
-        rhos_closed_form.append(newton_decrement_ratio(
-            res.R, res.t, scene.object_points, scene.image_points, scene.weights))
-        rhos_truth.append(newton_decrement_ratio(
-            scene.R, scene.t, scene.object_points, scene.image_points, scene.weights))
+        res = napose.solve(
+            scene.object_points, scene.image_points, weights=scene.weights, method="perspective"
+        )
+        rhos_closed_form.append(
+            newton_decrement_ratio(
+                res.R, res.t, scene.object_points, scene.image_points, scene.weights
+            )
+        )
+        rhos_truth.append(
+            newton_decrement_ratio(
+                scene.R, scene.t, scene.object_points, scene.image_points, scene.weights
+            )
+        )
     assert np.median(rhos_closed_form) > 1e-6
     assert np.median(rhos_truth) > 1e-3
 
@@ -108,10 +128,12 @@ def test_stationarity_measure_detects_non_stationary_poses(rng):
 @pytest.mark.parametrize("method", ITER_METHODS)
 def test_cost_not_above_generic_optimizer_from_truth(rng, method):
     for scene in _noisy_scenes(rng, 30):
-        res = napose.solve(scene.object_points, scene.image_points, weights=scene.weights,
-                           method=method)
-        R_lm, t_lm, J_lm = levenberg_marquardt(scene.R, scene.t, scene.object_points,
-                                               scene.image_points, scene.weights)
+        res = napose.solve(
+            scene.object_points, scene.image_points, weights=scene.weights, method=method
+        )
+        R_lm, t_lm, J_lm = levenberg_marquardt(
+            scene.R, scene.t, scene.object_points, scene.image_points, scene.weights
+        )
         J = scenes.cost_J(res.R, res.t, scene.object_points, scene.image_points, scene.weights)
         assert J <= J_lm * (1.0 + 1e-9), f"{scene.label}: J {J:.17e} > LM's {J_lm:.17e}"
         rot, trans = scenes.pose_errors(res.R, res.t, R_lm, t_lm)

@@ -18,9 +18,9 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+import scenes
 
 import napose
-import scenes
 
 NUM_THREADS = 8
 PROBLEMS_PER_THREAD = 6
@@ -40,8 +40,9 @@ def _solve_K(i: int) -> Call:
     K = scenes.make_K()
     pixels = scenes.to_pixels(scene.image_points, K)
     method = scenes.ALL_METHODS[i % len(scenes.ALL_METHODS)]
-    return lambda: napose.solve(scene.object_points, pixels, K, weights=scene.weights,
-                                method=method)
+    return lambda: napose.solve(
+        scene.object_points, pixels, K, weights=scene.weights, method=method
+    )
 
 
 def _solve_normalized(i: int) -> Call:
@@ -64,11 +65,13 @@ def _solve_planar(i: int) -> Call:
 def _solve_camera(i: int) -> Call:
     scene = _scene(i)
     if i % 2:
-        camera = napose.Camera(800.0, 790.0, 320.0, 240.0, dist=[-0.2, 0.05, 1e-3, -1e-3],
-                               model="radtan")
+        camera = napose.Camera(
+            800.0, 790.0, 320.0, 240.0, dist=[-0.2, 0.05, 1e-3, -1e-3], model="radtan"
+        )
     else:
-        camera = napose.Camera(400.0, 400.0, 320.0, 240.0, dist=[0.02, -0.01, 0.003, -0.001],
-                               model="fisheye")
+        camera = napose.Camera(
+            400.0, 400.0, 320.0, 240.0, dist=[0.02, -0.01, 0.003, -0.001], model="fisheye"
+        )
     X = scenes.camera_points(scene.R, scene.t, scene.object_points)
     pixels = camera.project(X)
     return lambda: napose.solve(scene.object_points, pixels, camera)
@@ -78,8 +81,9 @@ def _solve_bearings(i: int) -> Call:
     scene = _scene(i, weights=i % 2 == 0)
     bearings = np.column_stack([scene.image_points, np.ones(scene.n)]) * (1.0 + i)
     method = scenes.ALL_METHODS[i % (len(scenes.ALL_METHODS) - 1)]  # every one but "lhm"
-    return lambda: napose.solve_bearings(scene.object_points, bearings, weights=scene.weights,
-                                         method=method)
+    return lambda: napose.solve_bearings(
+        scene.object_points, bearings, weights=scene.weights, method=method
+    )
 
 
 def _with_outliers(i: int):
@@ -89,7 +93,9 @@ def _with_outliers(i: int):
     pixels = scenes.to_pixels(scene.image_points, K)
     rng = np.random.default_rng(3000 + i)
     moved = rng.choice(scene.n, size=scene.n // 4, replace=False)
-    pixels[moved] += rng.uniform(20.0, 100.0, size=(len(moved), 2)) * rng.choice([-1, 1], (len(moved), 2))
+    pixels[moved] += rng.uniform(20.0, 100.0, size=(len(moved), 2)) * rng.choice(
+        [-1, 1], (len(moved), 2)
+    )
     return scene, K, pixels
 
 
@@ -101,8 +107,9 @@ def _estimate(i: int) -> Call:
 def _refine(i: int) -> Call:
     scene, K, pixels = _with_outliers(i)
     loss = napose.LOSSES[i % len(napose.LOSSES)]
-    return lambda: napose.refine(scene.object_points, pixels, K, scene.R, scene.t, loss=loss,
-                                 loss_scale_px=2.0)
+    return lambda: napose.refine(
+        scene.object_points, pixels, K, scene.R, scene.t, loss=loss, loss_scale_px=2.0
+    )
 
 
 def _solve_ml(i: int) -> Call:
@@ -121,9 +128,13 @@ def _solve_batch(i: int) -> Call:
 
 def _estimate_batch(i: int) -> Call:
     problems = [_with_outliers(3 * i + k) for k in range(3)]
-    return lambda: napose.estimate_batch([scene.object_points for scene, _, _ in problems],
-                                         [pixels for _, _, pixels in problems], problems[0][1],
-                                         seed=i, threads=2)
+    return lambda: napose.estimate_batch(
+        [scene.object_points for scene, _, _ in problems],
+        [pixels for _, _, pixels in problems],
+        problems[0][1],
+        seed=i,
+        threads=2,
+    )
 
 
 CALLS: dict[str, Callable[[int], Call]] = {
@@ -140,17 +151,39 @@ CALLS: dict[str, Callable[[int], Call]] = {
 }
 
 
-_FIELDS = ("R", "t", "rvec", "cost", "reprojection_rms", "covariance", "camera_center_covariance",
-           "sigma", "inlier_mask", "success", "status", "iterations")
-_LABELS = ("status", "method", "iterations", "total_iterations", "ambiguous", "num_inliers",
-           "num_trials", "dof", "loss")
+_FIELDS = (
+    "R",
+    "t",
+    "rvec",
+    "cost",
+    "reprojection_rms",
+    "covariance",
+    "camera_center_covariance",
+    "sigma",
+    "inlier_mask",
+    "success",
+    "status",
+    "iterations",
+)
+_LABELS = (
+    "status",
+    "method",
+    "iterations",
+    "total_iterations",
+    "ambiguous",
+    "num_inliers",
+    "num_trials",
+    "dof",
+    "loss",
+)
 
 
 def fingerprint(result) -> bytes:
     """Every field of the result (PoseResult, RobustResult, RefineResult or BatchResult), as
     bytes: equal fingerprints are bit-identical results."""
-    parts = [np.asarray(getattr(result, name)).tobytes() for name in _FIELDS
-             if hasattr(result, name)]
+    parts = [
+        np.asarray(getattr(result, name)).tobytes() for name in _FIELDS if hasattr(result, name)
+    ]
     parts.append(repr([getattr(result, name, None) for name in _LABELS]).encode())
     parts += [fingerprint(alternative) for alternative in getattr(result, "alternatives", ())]
     return b"|".join(parts)
@@ -212,7 +245,8 @@ def test_fresh_interpreter_bit_identical():
         "import sys; sys.path.insert(0, sys.argv[1]); import test_threads as t; "
         "print('\\n'.join(f'{name} {t.digest(name)}' for name in t.CALLS))"
     )
-    out = subprocess.run([sys.executable, "-c", code, here], check=True, capture_output=True,
-                         text=True, timeout=300).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", code, here], check=True, capture_output=True, text=True, timeout=300
+    ).stdout
     fresh = dict(line.split(" ", 1) for line in out.strip().splitlines())
     assert fresh == {name: digest(name) for name in CALLS}

@@ -7,12 +7,12 @@ import re
 
 import numpy as np
 import pytest
+import scenes
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import napose
-import scenes
 
 
 def _valid(n=10, seed=0):
@@ -39,8 +39,14 @@ def _raises(argument, *args, **kwargs):
 
 @pytest.mark.parametrize(
     "bad",
-    [np.zeros(9), np.zeros((10, 4)), np.zeros((10, 2)), np.zeros((10, 3, 1)), np.zeros(()),
-     np.zeros((3, 10))],
+    [
+        np.zeros(9),
+        np.zeros((10, 4)),
+        np.zeros((10, 2)),
+        np.zeros((10, 3, 1)),
+        np.zeros(()),
+        np.zeros((3, 10)),
+    ],
     ids=["1-D", "(n,4)", "(n,2)", "3-D", "0-D", "transposed"],
 )
 def test_object_points_shape(bad):
@@ -49,8 +55,8 @@ def test_object_points_shape(bad):
 
 
 @pytest.mark.parametrize(
-    "bad", [np.zeros(20), np.zeros((10, 3)), np.zeros((10, 1)), np.zeros((10, 2, 1)),
-            np.zeros((2, 10))],
+    "bad",
+    [np.zeros(20), np.zeros((10, 3)), np.zeros((10, 1)), np.zeros((10, 2, 1)), np.zeros((2, 10))],
     ids=["1-D", "(n,3)", "(n,1)", "3-D", "transposed"],
 )
 def test_image_points_shape(bad):
@@ -93,12 +99,17 @@ def test_K_shape(shape):
 @pytest.mark.parametrize("argument", ["object_points", "image_points", "weights", "K"])
 def test_non_finite(argument, value):
     obj, pix, K, w, _ = _valid()
-    args = {"object_points": obj.copy(), "image_points": pix.copy(), "K": K.copy(),
-            "weights": w.copy()}
+    args = {
+        "object_points": obj.copy(),
+        "image_points": pix.copy(),
+        "K": K.copy(),
+        "weights": w.copy(),
+    }
     bad = args[argument]
     bad.flat[bad.size // 2 if argument != "K" else 2] = value  # K: cx
-    _raises(argument, args["object_points"], args["image_points"], args["K"],
-            weights=args["weights"])
+    _raises(
+        argument, args["object_points"], args["image_points"], args["K"], weights=args["weights"]
+    )
 
 
 def test_negative_weight():
@@ -159,8 +170,9 @@ def test_refused_dtypes(argument, dtype):
     obj, pix, K, w, _ = _valid()
     args = {"object_points": obj, "image_points": pix, "K": K, "weights": w}
     args[argument] = args[argument].astype(dtype)
-    _raises(argument, args["object_points"], args["image_points"], args["K"],
-            weights=args["weights"])
+    _raises(
+        argument, args["object_points"], args["image_points"], args["K"], weights=args["weights"]
+    )
 
 
 def test_ragged_lists_refused():
@@ -178,8 +190,7 @@ def test_integer_input_accepted(rng):
     K_int = np.array([[800, 0, 320], [0, 800, 240], [0, 0, 1]])
     pix = scenes.to_pixels(scenes.project(R, t, p_int.astype(float)), K_int.astype(float))
     for method in ("auto", "perspective", "perspective+iter"):
-        res = napose.solve(p_int, pix, K_int, weights=np.full(20, 2, dtype=np.int32),
-                           method=method)
+        res = napose.solve(p_int, pix, K_int, weights=np.full(20, 2, dtype=np.int32), method=method)
         assert res.success, res.status
         rot, trans = scenes.pose_errors(res.R, res.t, R, t)
         assert rot < 1e-8 and trans < 1e-8
@@ -204,8 +215,9 @@ def test_non_contiguous_and_list_input(rng):
         res = napose.solve(obj, img)
         np.testing.assert_array_equal(res.R, ref.R)
         np.testing.assert_array_equal(res.t, ref.t)
-    res32 = napose.solve(scene.object_points.astype(np.float32),
-                         scene.image_points.astype(np.float32))
+    res32 = napose.solve(
+        scene.object_points.astype(np.float32), scene.image_points.astype(np.float32)
+    )
     assert res32.success
     assert scenes.rotation_angle(res32.R, ref.R) < 1e-4
 
@@ -229,10 +241,18 @@ def test_buffers_and_array_variants_give_the_float64_answer(rng):
         a.flags.writeable = False
     variants = [
         (*frozen, scene.weights),
-        (memoryview(scene.object_points), memoryview(pix), memoryview(K),
-         array.array("d", scene.weights)),
-        (scene.object_points.astype(">f8"), pix.astype(">f8"), K.astype(">f8"),
-         scene.weights.astype(">f8")),
+        (
+            memoryview(scene.object_points),
+            memoryview(pix),
+            memoryview(K),
+            array.array("d", scene.weights),
+        ),
+        (
+            scene.object_points.astype(">f8"),
+            pix.astype(">f8"),
+            K.astype(">f8"),
+            scene.weights.astype(">f8"),
+        ),
         tuple(a.view(_Subclass) for a in (scene.object_points, pix, K, scene.weights)),
     ]
     for obj, img, K_variant, w in variants:
@@ -245,12 +265,15 @@ def test_buffers_and_array_variants_give_the_float64_answer(rng):
     np.testing.assert_array_equal(res_b.R, ref_b.R)
 
 
-@pytest.mark.parametrize("convert", [np.asarray, lambda a: a.tolist(), memoryview],
-                         ids=["float64", "list", "memoryview"])
+@pytest.mark.parametrize(
+    "convert", [np.asarray, lambda a: a.tolist(), memoryview], ids=["float64", "list", "memoryview"]
+)
 def test_shape_errors_are_the_same_on_every_path(convert):
     """The same message whether the array is read in place by C++ or converted first."""
     obj, pix, K, _, _ = _valid()
-    with pytest.raises(ValueError, match=re.escape("object_points: expected shape (n, 3), got (10, 2)")):
+    with pytest.raises(
+        ValueError, match=re.escape("object_points: expected shape (n, 3), got (10, 2)")
+    ):
         napose.solve(convert(np.ascontiguousarray(obj[:, :2])), pix, K)
     with pytest.raises(ValueError, match=re.escape("K: expected shape (3, 3), got (3, 4)")):
         napose.solve(obj, pix, convert(np.zeros((3, 4))))
@@ -271,8 +294,9 @@ def test_inputs_not_modified(rng):
         np.testing.assert_array_equal(before, after)
 
 
-@pytest.mark.parametrize("method", ["auto", "affine", "perspective", "affine+iter",
-                                    "perspective+iter"])
+@pytest.mark.parametrize(
+    "method", ["auto", "affine", "perspective", "affine+iter", "perspective+iter"]
+)
 @pytest.mark.parametrize("n", [0, 1, 2, 3])
 def test_too_few_points_is_a_result(method, n):
     obj, pix, K, _, _ = _valid(n=10)
@@ -340,9 +364,12 @@ def test_non_finite_anywhere_names_the_argument(n, seed, argument, bad, position
     rng = np.random.default_rng(seed)
     scene = scenes.make_scene(rng, n, distance="near", fov="wide", weights=True)
     K = scenes.make_K()
-    args = {"object_points": scene.object_points.copy(),
-            "image_points": scenes.to_pixels(scene.image_points, K), "K": K,
-            "weights": scene.weights.copy()}
+    args = {
+        "object_points": scene.object_points.copy(),
+        "image_points": scenes.to_pixels(scene.image_points, K),
+        "K": K,
+        "weights": scene.weights.copy(),
+    }
     target = args[argument]
     if argument == "K":
         entries = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2)]  # the free entries of K
@@ -350,8 +377,13 @@ def test_non_finite_anywhere_names_the_argument(n, seed, argument, bad, position
     else:
         target.flat[int(position * target.size)] = bad
     with pytest.raises(ValueError, match=_name(argument)):
-        napose.solve(args["object_points"], args["image_points"], args["K"],
-                     weights=args["weights"], method=method)
+        napose.solve(
+            args["object_points"],
+            args["image_points"],
+            args["K"],
+            weights=args["weights"],
+            method=method,
+        )
 
 
 @given(
@@ -404,8 +436,9 @@ def _scalar_calls():
         "refine": lambda **kw: napose.refine(obj, pix, K, R, t, **kw),
         "refine_bearings": lambda **kw: napose.refine_bearings(obj, bearings, R, t, **kw),
         "solve_batch": lambda **kw: napose.solve_batch(batch_obj, batch_pix, K, **kw),
-        "estimate_batch": lambda **kw: napose.estimate_batch(batch_obj, batch_pix, K,
-                                                             **{**fast, **kw}),
+        "estimate_batch": lambda **kw: napose.estimate_batch(
+            batch_obj, batch_pix, K, **{**fast, **kw}
+        ),
         "Camera": lambda **kw: napose.Camera(**{**camera, **kw}),
         "from_K": lambda **kw: napose.Camera.from_K(**{"K": K, **kw}),
         "project": lambda **kw: _FISHEYE.project(obj + [0, 0, 9], **kw),
@@ -415,30 +448,49 @@ def _scalar_calls():
 
 _SCALAR_CALLS = _scalar_calls()
 _NUMBERS = {
-    "solve": ["tol"], "solve_fisheye": ["tol"], "solve_bearings": ["tol"],
-    "estimate": ["max_error_px", "confidence"], "estimate_bearings": ["max_error_rad", "confidence"],
-    "refine": ["loss_scale_px", "sigma_px"], "refine_bearings": ["loss_scale_rad", "sigma_rad"],
-    "estimate_batch": ["max_error_px", "confidence"], "Camera": ["fx", "fy", "cx", "cy", "skew"],
+    "solve": ["tol"],
+    "solve_fisheye": ["tol"],
+    "solve_bearings": ["tol"],
+    "estimate": ["max_error_px", "confidence"],
+    "estimate_bearings": ["max_error_rad", "confidence"],
+    "refine": ["loss_scale_px", "sigma_px"],
+    "refine_bearings": ["loss_scale_rad", "sigma_rad"],
+    "estimate_batch": ["max_error_px", "confidence"],
+    "Camera": ["fx", "fy", "cx", "cy", "skew"],
 }
 _INTEGERS = {
-    "solve": ["max_iterations"], "solve_fisheye": ["max_iterations"],
-    "solve_bearings": ["max_iterations"], "refine": ["max_iterations"],
+    "solve": ["max_iterations"],
+    "solve_fisheye": ["max_iterations"],
+    "solve_bearings": ["max_iterations"],
+    "refine": ["max_iterations"],
     "refine_bearings": ["max_iterations"],
     "estimate": ["min_trials", "max_trials", "min_inliers", "seed"],
     "estimate_bearings": ["min_trials", "max_trials", "min_inliers", "seed"],
     "estimate_batch": ["min_trials", "max_trials", "min_inliers", "seed", "threads"],
     "solve_batch": ["threads"],
 }
-_NAMES = {"solve": ["method"], "solve_fisheye": ["method"], "solve_bearings": ["method"],
-          "solve_batch": ["method"], "refine": ["loss"], "refine_bearings": ["loss"],
-          "Camera": ["model"], "from_K": ["model"]}
+_NAMES = {
+    "solve": ["method"],
+    "solve_fisheye": ["method"],
+    "solve_bearings": ["method"],
+    "solve_batch": ["method"],
+    "refine": ["loss"],
+    "refine_bearings": ["loss"],
+    "Camera": ["model"],
+    "from_K": ["model"],
+}
 _FLAGS = {"project": ["return_mask"], "unproject": ["return_mask"]}
 _OPTIONAL = {"tol", "sigma_px", "sigma_rad", "threads"}
 
 
 def _cases(table, bad_values):
-    return [(call, argument, value) for call, arguments in table.items() for argument in arguments
-            for value in bad_values if not (value is None and argument in _OPTIONAL)]
+    return [
+        (call, argument, value)
+        for call, arguments in table.items()
+        for argument in arguments
+        for value in bad_values
+        if not (value is None and argument in _OPTIONAL)
+    ]
 
 
 _NOT_NUMBERS = [True, False, np.bool_(True), "4", b"4", None, [4.0], 1 + 2j]
@@ -449,21 +501,42 @@ _NOT_FLAGS = [None, 1, 0, "True", 1.0]
 
 @pytest.mark.parametrize(
     ("call", "argument", "value"),
-    _cases(_NUMBERS, _NOT_NUMBERS) + _cases(_INTEGERS, _NOT_INTEGERS)
-    + _cases(_NAMES, _NOT_NAMES) + _cases(_FLAGS, _NOT_FLAGS))
+    _cases(_NUMBERS, _NOT_NUMBERS)
+    + _cases(_INTEGERS, _NOT_INTEGERS)
+    + _cases(_NAMES, _NOT_NAMES)
+    + _cases(_FLAGS, _NOT_FLAGS),
+)
 def test_scalar_arguments_follow_one_rule(call, argument, value):
     with pytest.raises(ValueError, match=f"^{argument}: "):
         _SCALAR_CALLS[call](**{argument: value})
 
 
-@pytest.mark.parametrize(("call", "argument"),
-                         [(c, a) for table in (_NUMBERS, _INTEGERS) for c, args in table.items()
-                          for a in args])
+@pytest.mark.parametrize(
+    ("call", "argument"),
+    [(c, a) for table in (_NUMBERS, _INTEGERS) for c, args in table.items() for a in args],
+)
 def test_scalar_arguments_accept_python_and_numpy_numbers(call, argument):
-    good = {"tol": 1e-8, "confidence": 0.99, "max_error_px": 4, "max_error_rad": 0.01,
-            "loss_scale_px": 2, "loss_scale_rad": 0.001, "sigma_px": 1, "sigma_rad": 0.001,
-            "fx": 500, "fy": 510, "cx": 320, "cy": 240, "skew": 0, "max_iterations": 50,
-            "min_trials": 5, "max_trials": 50, "min_inliers": 6, "seed": 7, "threads": 2}
+    good = {
+        "tol": 1e-8,
+        "confidence": 0.99,
+        "max_error_px": 4,
+        "max_error_rad": 0.01,
+        "loss_scale_px": 2,
+        "loss_scale_rad": 0.001,
+        "sigma_px": 1,
+        "sigma_rad": 0.001,
+        "fx": 500,
+        "fy": 510,
+        "cx": 320,
+        "cy": 240,
+        "skew": 0,
+        "max_iterations": 50,
+        "min_trials": 5,
+        "max_trials": 50,
+        "min_inliers": 6,
+        "seed": 7,
+        "threads": 2,
+    }
     value = good[argument]
     kinds = [value, np.int64(value) if isinstance(value, int) else np.float32(value)]
     if argument in _NUMBERS.get(call, []):

@@ -10,5 +10,7 @@ def command_line(args: argparse.Namespace) -> str:
     arguments (options left empty are left out)."""
     options = " ".join(
         f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}"
-        for k, v in vars(args).items() if k not in ("command", "bench", "run") and v != "")
+        for k, v in vars(args).items()
+        if k not in ("command", "bench", "run") and v != ""
+    )
     return f"napose bench {args.bench} {options}"

@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 import napose
 from napose.bench.planar import Grid
 from napose.console import wide_console
@@ -48,8 +49,8 @@ METHODS = ("napose ml", "napose auto", "cv2 iterative", "cv2 refineLM", "poselib
 def rotation_vector(R: np.ndarray) -> np.ndarray:
     """w with exp(hat(w)) = R, |w| < pi (from the quaternion, accurate for small angles)."""
     angle = math.atan2(
-        0.5 * math.sqrt((R[2, 1] - R[1, 2]) ** 2 + (R[0, 2] - R[2, 0]) ** 2
-                        + (R[1, 0] - R[0, 1]) ** 2),
+        0.5
+        * math.sqrt((R[2, 1] - R[1, 2]) ** 2 + (R[0, 2] - R[2, 0]) ** 2 + (R[1, 0] - R[0, 1]) ** 2),
         0.5 * (np.trace(R) - 1.0),
     )
     axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
@@ -88,14 +89,19 @@ def _cv2_iterative(cv2, p, pixels, start):
 
 
 def _cv2_refine_lm(cv2, p, pixels, start):
-    rvec, tvec = cv2.solvePnPRefineLM(p, pixels, K, None, start.rvec.copy().reshape(3, 1),
-                                      start.t.copy().reshape(3, 1))
+    rvec, tvec = cv2.solvePnPRefineLM(
+        p, pixels, K, None, start.rvec.copy().reshape(3, 1), start.t.copy().reshape(3, 1)
+    )
     return cv2.Rodrigues(rvec)[0], tvec.ravel()
 
 
 def _poselib_refine(poselib, p, pixels, start):
-    camera = {"model": "PINHOLE", "width": WIDTH, "height": HEIGHT,
-              "params": [FOCAL, FOCAL, K[0, 2], K[1, 2]]}
+    camera = {
+        "model": "PINHOLE",
+        "width": WIDTH,
+        "height": HEIGHT,
+        "params": [FOCAL, FOCAL, K[0, 2], K[1, 2]],
+    }
     pose = poselib.CameraPose()
     pose.R = np.array(start.R)
     pose.t = np.array(start.t)
@@ -161,14 +167,17 @@ def accuracy(config, trials: int, rng: np.random.Generator, peers: dict) -> dict
         p, pixels, R_true, t_true = make_scene(rng, distance, n, shape)
         ml = napose.solve(p, pixels, K, refine="ml")
         start = ml.start
-        poses = {"napose ml": (ml.R, ml.t) if ml.success else None,
-                 "napose auto": (start.R, start.t) if start.success else None}
+        poses = {
+            "napose ml": (ml.R, ml.t) if ml.success else None,
+            "napose auto": (start.R, start.t) if start.success else None,
+        }
         for name, peer in peers.items():
             # OpenCV's refusal of the data (cv2.error) fails the trial (counted); any other
             # exception of a peer (an API that changed, say) is an error of the command.
             try:
-                poses[name] = peer(p, pixels, start) if start.success or name == "cv2 iterative" \
-                    else None
+                poses[name] = (
+                    peer(p, pixels, start) if start.success or name == "cv2 iterative" else None
+                )
             except _cv2_error():
                 poses[name] = None
         for column, name in enumerate(names):
@@ -183,16 +192,19 @@ def accuracy(config, trials: int, rng: np.random.Generator, peers: dict) -> dict
     common = np.all(ok, axis=1)
     ml_cost = cost[:, names.index("napose ml")]
     return {
-        name: {"rms_rotation_deg": _rms(rotation[common, column]),
-               "rms_translation_rel": _rms(translation[common, column]),
-               "rms_rotation_deg_own": _rms(rotation[ok[:, column], column]),
-               "rms_translation_rel_own": _rms(translation[ok[:, column], column]),
-               "failures": int(trials - np.sum(ok[:, column])),
-               # Trials where the method's reprojection cost exceeds napose ml's, or is below it,
-               # by more than 1e-9 of it.
-               "higher_cost_than_ml": int(np.sum(cost[:, column] > ml_cost * (1.0 + 1e-9))),
-               "lower_cost_than_ml": int(np.sum(cost[:, column] < ml_cost * (1.0 - 1e-9))),
-               "common_trials": int(np.sum(common)), "trials": trials}
+        name: {
+            "rms_rotation_deg": _rms(rotation[common, column]),
+            "rms_translation_rel": _rms(translation[common, column]),
+            "rms_rotation_deg_own": _rms(rotation[ok[:, column], column]),
+            "rms_translation_rel_own": _rms(translation[ok[:, column], column]),
+            "failures": int(trials - np.sum(ok[:, column])),
+            # Trials where the method's reprojection cost exceeds napose ml's, or is below it,
+            # by more than 1e-9 of it.
+            "higher_cost_than_ml": int(np.sum(cost[:, column] > ml_cost * (1.0 + 1e-9))),
+            "lower_cost_than_ml": int(np.sum(cost[:, column] < ml_cost * (1.0 - 1e-9))),
+            "common_trials": int(np.sum(common)),
+            "trials": trials,
+        }
         for column, name in enumerate(names)
     }
 
@@ -258,8 +270,14 @@ def plot(results: dict, path: Path) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), dpi=80)
     pooled = np.concatenate([np.array(r["nees"]) for r in results.values()])
     bins = np.linspace(0.0, 30.0, 61)
-    left.hist(pooled, bins=bins, density=True, color="tab:blue", alpha=0.6,
-              label=f"napose ML, {len(pooled)} trials (all configurations)")
+    left.hist(
+        pooled,
+        bins=bins,
+        density=True,
+        color="tab:blue",
+        alpha=0.6,
+        label=f"napose ML, {len(pooled)} trials (all configurations)",
+    )
     x = np.linspace(0.0, 30.0, 301)
     half = x / 2.0
     left.plot(x, half * half * np.exp(-half) / 4.0, "k-", label="chi2(6) density")
@@ -286,13 +304,19 @@ def _label(config) -> str:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--trials", type=int, default=1000,
-                        help="accuracy trials per configuration (default 1000)")
-    parser.add_argument("--nees-trials", type=int, default=1000,
-                        help="NEES trials per configuration (default 1000)")
+    parser.add_argument(
+        "--trials", type=int, default=1000, help="accuracy trials per configuration (default 1000)"
+    )
+    parser.add_argument(
+        "--nees-trials", type=int, default=1000, help="NEES trials per configuration (default 1000)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--out", type=Path, default=Path("bench-ml"),
-                        help="directory for ml.json and nees.png (default ./bench-ml)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("bench-ml"),
+        help="directory for ml.json and nees.png (default ./bench-ml)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -312,10 +336,12 @@ def run(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - started
 
     columns = [name for name in METHODS if name in next(iter(accuracy_results.values()))]
-    accuracy_title = (f"RMS rotation error (deg) / RMS relative translation error (%) over the "
-                      f"trials where every method succeeded (out of {args.trials} per "
-                      f"configuration), 1 px noise, f = {FOCAL:g} [failures: no pose or an "
-                      "error above 10 degrees]")
+    accuracy_title = (
+        f"RMS rotation error (deg) / RMS relative translation error (%) over the "
+        f"trials where every method succeeded (out of {args.trials} per "
+        f"configuration), 1 px noise, f = {FOCAL:g} [failures: no pose or an "
+        "error above 10 degrees]"
+    )
     accuracy_rows = []
     for label, row in accuracy_results.items():
         cells = [f"{label} ({next(iter(row.values()))['common_trials']})"]
@@ -326,40 +352,70 @@ def run(args: argparse.Namespace) -> int:
                 cell += f" [{r['failures']}]"
             cells.append(cell)
         accuracy_rows.append(cells)
-    cost_title = (f"Trials (out of {args.trials}) where the method's reprojection cost is above / "
-                  "below napose ml's by more than 1e-9 of it")
-    cost_rows = [[label, *(f"{row[name]['higher_cost_than_ml']} / {row[name]['lower_cost_than_ml']}"
-                           for name in columns[1:])]
-                 for label, row in accuracy_results.items()]
-    nees_title = (f"NEES of napose ML, {args.nees_trials} trials per configuration "
-                  "(chi2(6): mean 6, 95 % below 12.59)")
-    nees_header = ["configuration", "mean, sigma given", "95 % band of the mean",
-                   "fraction < 12.59", "KS distance", "mean, not ambiguous (count ambiguous)",
-                   "mean, sigma estimated", "6 dof / (dof - 2)", "failures"]
+    cost_title = (
+        f"Trials (out of {args.trials}) where the method's reprojection cost is above / "
+        "below napose ml's by more than 1e-9 of it"
+    )
+    cost_rows = [
+        [
+            label,
+            *(
+                f"{row[name]['higher_cost_than_ml']} / {row[name]['lower_cost_than_ml']}"
+                for name in columns[1:]
+            ),
+        ]
+        for label, row in accuracy_results.items()
+    ]
+    nees_title = (
+        f"NEES of napose ML, {args.nees_trials} trials per configuration "
+        "(chi2(6): mean 6, 95 % below 12.59)"
+    )
+    nees_header = [
+        "configuration",
+        "mean, sigma given",
+        "95 % band of the mean",
+        "fraction < 12.59",
+        "KS distance",
+        "mean, not ambiguous (count ambiguous)",
+        "mean, sigma estimated",
+        "6 dof / (dof - 2)",
+        "failures",
+    ]
     nees_rows = [
-        [label, f"{r['mean_nees']:.3f}", f"[{r['band_95'][0]:.3f}, {r['band_95'][1]:.3f}]",
-         f"{r['fraction_below_chi2_95']:.3f}", f"{r['ks_statistic']:.3f}",
-         f"{r['mean_nees_not_ambiguous']:.3f} ({r['num_ambiguous']})",
-         f"{r['mean_nees_sigma_estimated']:.3f}", f"{r['expected_sigma_estimated']:.3f}",
-         str(r["failures"])]
+        [
+            label,
+            f"{r['mean_nees']:.3f}",
+            f"[{r['band_95'][0]:.3f}, {r['band_95'][1]:.3f}]",
+            f"{r['fraction_below_chi2_95']:.3f}",
+            f"{r['ks_statistic']:.3f}",
+            f"{r['mean_nees_not_ambiguous']:.3f} ({r['num_ambiguous']})",
+            f"{r['mean_nees_sigma_estimated']:.3f}",
+            f"{r['expected_sigma_estimated']:.3f}",
+            str(r["failures"]),
+        ]
         for label, r in nees_results.items()
     ]
-    grids = [Grid(accuracy_title, "", ["configuration", *columns], accuracy_rows, 1),
-             Grid(cost_title, "", ["configuration", *columns[1:]], cost_rows, 1),
-             Grid(nees_title, "", nees_header, nees_rows, 1)]
+    grids = [
+        Grid(accuracy_title, "", ["configuration", *columns], accuracy_rows, 1),
+        Grid(cost_title, "", ["configuration", *columns[1:]], cost_rows, 1),
+        Grid(nees_title, "", nees_header, nees_rows, 1),
+    ]
     for grid in grids:
         console.print(grid.rich())
 
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {
         "command": f"napose bench ml --trials {args.trials} --nees-trials {args.nees_trials} "
-                   f"--seed {args.seed}",
+        f"--seed {args.seed}",
         "versions": versions(),
         "seconds": elapsed,
-        "focal_px": FOCAL, "noise_px": NOISE_PX, "geometry": DISTANCES,
+        "focal_px": FOCAL,
+        "noise_px": NOISE_PX,
+        "geometry": DISTANCES,
         "accuracy": accuracy_results,
-        "nees": {label: {k: v for k, v in r.items() if k != "nees"}
-                 for label, r in nees_results.items()},
+        "nees": {
+            label: {k: v for k, v in r.items() if k != "nees"} for label, r in nees_results.items()
+        },
     }
     (args.out / "ml.json").write_text(json.dumps(summary, indent=2))
     (args.out / "ml.md").write_text("\n".join(grid.markdown() for grid in grids))
@@ -370,4 +426,3 @@ def run(args: argparse.Namespace) -> int:
         plot(nees_results, args.out / "nees.png")
         console.print(f"wrote {args.out / 'nees.png'}")
     return 0
-

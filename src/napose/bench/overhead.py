@@ -38,13 +38,25 @@ _ESTIMATE_BATCH = "napose.estimate_batch, max_trials=1"
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--points", type=int, default=10, help="points per problem (default 10)")
-    parser.add_argument("--methods", nargs="+", default=["affine+iter", "auto"],
-                        help="solve methods (default: affine+iter auto)")
+    parser.add_argument(
+        "--methods",
+        nargs="+",
+        default=["affine+iter", "auto"],
+        help="solve methods (default: affine+iter auto)",
+    )
     parser.add_argument("--problems", type=int, default=200, help="problems (default 200)")
-    parser.add_argument("--rounds", type=int, default=15,
-                        help="timed rounds over the problems; the median is reported (default 15)")
-    parser.add_argument("--batch-size", type=int, default=20000,
-                        help="problems in the solve_batch throughput measurement (default 20000)")
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=15,
+        help="timed rounds over the problems; the median is reported (default 15)",
+    )
+    parser.add_argument(
+        "--batch-size",
+        type=int,
+        default=20000,
+        help="problems in the solve_batch throughput measurement (default 20000)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--json", default="", help="also write the results as JSON to this file")
 
@@ -90,7 +102,9 @@ def _calls(P: np.ndarray, D: np.ndarray, methods: list[str]) -> dict[str, tuple[
         calls[f"napose.solve_batch, {method}, per pose"] = _batch(P, D, method=method)
     calls[_ESTIMATE] = (_loop(napose.estimate, P, D, camera_or_K=_K, **_ONE_TRIAL), len(P))
     calls[f"{_ESTIMATE_BATCH}, per pose"] = (
-        lambda: napose.estimate_batch(P, D, _K, threads=1, **_ONE_TRIAL), len(P))
+        lambda: napose.estimate_batch(P, D, _K, threads=1, **_ONE_TRIAL),
+        len(P),
+    )
     return calls
 
 
@@ -113,14 +127,18 @@ def _noop_calls(P: np.ndarray, D: np.ndarray) -> dict[str, tuple[Callable, int]]
 
 def _field_calls(result: napose.PoseResult, count: int) -> dict[str, tuple[Callable, int]]:
     """Reading each field of a PoseResult `count` times."""
+
     def reader(name):
         def call():
             for _ in range(count):
                 getattr(result, name)
+
         return call
 
-    return {f"result.{name}": (reader(name), count)
-            for name in ("R", "t", "rvec", "status", "success", "cost")}
+    return {
+        f"result.{name}": (reader(name), count)
+        for name in ("R", "t", "rvec", "status", "success", "cost")
+    }
 
 
 def _throughput(P: np.ndarray, D: np.ndarray, method: str, repeats: int = 5) -> list[dict]:
@@ -135,9 +153,14 @@ def _throughput(P: np.ndarray, D: np.ndarray, method: str, repeats: int = 5) -> 
             napose.solve_batch(P, D, _K, method=method, threads=threads)
             seconds.append(time.perf_counter() - start)
             cpu_seconds.append(time.process_time() - start_cpu)
-        rows.append({"method": method, "threads": threads,
-                     "poses_per_second": len(P) / float(np.median(seconds)),
-                     "cpu_us_per_pose": float(np.median(cpu_seconds)) / len(P) * 1e6})
+        rows.append(
+            {
+                "method": method,
+                "threads": threads,
+                "poses_per_second": len(P) / float(np.median(seconds)),
+                "cpu_us_per_pose": float(np.median(cpu_seconds)) / len(P) * 1e6,
+            }
+        )
     return rows
 
 
@@ -154,35 +177,61 @@ def _print(title: str, rows: list[tuple[str, str]]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.points < 4 or args.problems < 1 or args.rounds < 1 or args.batch_size < 1:
-        raise SystemExit("napose bench overhead: --points >= 4, --problems, --rounds, --batch-size >= 1")
+        raise SystemExit(
+            "napose bench overhead: --points >= 4, --problems, --rounds, --batch-size >= 1"
+        )
     rng = np.random.default_rng(args.seed)
     P, D = _stack([random_scene(rng, args.points, _NOISE_PX) for _ in range(args.problems)])
     solve_us = _median_us(_calls(P, D, args.methods), args.rounds)
-    overhead_us = {method: solve_us[f"napose.solve, {method}"]
-                   - solve_us[f"napose.solve_batch, {method}, per pose"] for method in args.methods}
+    overhead_us = {
+        method: solve_us[f"napose.solve, {method}"]
+        - solve_us[f"napose.solve_batch, {method}, per pose"]
+        for method in args.methods
+    }
     overhead_us["estimate"] = solve_us[_ESTIMATE] - solve_us[f"{_ESTIMATE_BATCH}, per pose"]
     noop_us = _median_us(_noop_calls(P[:, :3].copy(), D[:, :3].copy()), args.rounds)
     field_us = _median_us(_field_calls(napose.solve(P[0], D[0], _K), args.problems), args.rounds)
     Pb, Db = _stack([random_scene(rng, args.points, _NOISE_PX) for _ in range(args.batch_size)])
     throughput = [row for method in args.methods for row in _throughput(Pb, Db, method)]
 
-    _print(f"n = {args.points}: median CPU us per pose",
-           [(name, f"{us:.3f}") for name, us in solve_us.items()]
-           + [(f"call overhead, {method}", f"{us:.3f}") for method, us in overhead_us.items()])
-    _print("3 points (too_few_points): median CPU us per call", [(k, f"{v:.3f}") for k, v in noop_us.items()])
-    _print("reading a PoseResult: median CPU us per read", [(k, f"{v:.3f}") for k, v in field_us.items()])
-    _print(f"napose.solve_batch, n = {args.points}, {args.batch_size} problems: poses / s "
-           "(wall-clock), process CPU us per pose",
-           [(f"{row['method']}, {row['threads']} thread(s)",
-             f"{row['poses_per_second']:>10,.0f}  {row['cpu_us_per_pose']:.3f}") for row in throughput])
+    _print(
+        f"n = {args.points}: median CPU us per pose",
+        [(name, f"{us:.3f}") for name, us in solve_us.items()]
+        + [(f"call overhead, {method}", f"{us:.3f}") for method, us in overhead_us.items()],
+    )
+    _print(
+        "3 points (too_few_points): median CPU us per call",
+        [(k, f"{v:.3f}") for k, v in noop_us.items()],
+    )
+    _print(
+        "reading a PoseResult: median CPU us per read",
+        [(k, f"{v:.3f}") for k, v in field_us.items()],
+    )
+    _print(
+        f"napose.solve_batch, n = {args.points}, {args.batch_size} problems: poses / s "
+        "(wall-clock), process CPU us per pose",
+        [
+            (
+                f"{row['method']}, {row['threads']} thread(s)",
+                f"{row['poses_per_second']:>10,.0f}  {row['cpu_us_per_pose']:.3f}",
+            )
+            for row in throughput
+        ],
+    )
     if args.json:
         report = {
             "command": command_line(args),
-            "machine": {"platform": platform.platform(), "processor": platform.processor(),
-                        "cpu_count": os.cpu_count()},
+            "machine": {
+                "platform": platform.platform(),
+                "processor": platform.processor(),
+                "cpu_count": os.cpu_count(),
+            },
             "napose": napose.__version__,
-            "solve_us": solve_us, "overhead_us": overhead_us, "noop_us": noop_us,
-            "field_us": field_us, "batch": throughput,
+            "solve_us": solve_us,
+            "overhead_us": overhead_us,
+            "noop_us": noop_us,
+            "field_us": field_us,
+            "batch": throughput,
         }
         with open(args.json, "w") as f:
             json.dump(report, f, indent=1)

@@ -64,8 +64,9 @@ MIN_FLIP_DEG = 1.0
 
 # IPPE_SQUARE's required layout: corner i of a square of side 1, in this order.
 MARKER = np.array([[-0.5, 0.5, 0.0], [0.5, 0.5, 0.0], [0.5, -0.5, 0.0], [-0.5, -0.5, 0.0]])
-BOARD = np.array([[x, y, 0.0] for y in np.linspace(-1 / 3, 1 / 3, 5)
-                  for x in np.linspace(-0.5, 0.5, 7)])
+BOARD = np.array(
+    [[x, y, 0.0] for y in np.linspace(-1 / 3, 1 / 3, 5) for x in np.linspace(-0.5, 0.5, 7)]
+)
 OBJECT_POINTS = {"marker": MARKER, "board": BOARD}
 
 
@@ -101,16 +102,22 @@ class Config:
 
 
 def configurations() -> list[Config]:
-    return [Config(target, tilt, distance, noise) for target in TARGETS for distance in DISTANCES
-            for noise in NOISES_PX for tilt in TILTS_DEG]
+    return [
+        Config(target, tilt, distance, noise)
+        for target in TARGETS
+        for distance in DISTANCES
+        for noise in NOISES_PX
+        for tilt in TILTS_DEG
+    ]
 
 
 def make_scene(config: Config, rng: np.random.Generator):
     """(object_points, pixels, R, t, sight): one noisy view; X_cam = R p + t; ``sight`` the unit
     sight ray of the target's centre (the object frame's origin)."""
     p = OBJECT_POINTS[config.target]
-    centre = rng.uniform([IMAGE_SIZE[0] / 4, IMAGE_SIZE[1] / 4],
-                         [3 * IMAGE_SIZE[0] / 4, 3 * IMAGE_SIZE[1] / 4])
+    centre = rng.uniform(
+        [IMAGE_SIZE[0] / 4, IMAGE_SIZE[1] / 4], [3 * IMAGE_SIZE[0] / 4, 3 * IMAGE_SIZE[1] / 4]
+    )
     sight = np.linalg.solve(K, np.append(centre, 1.0))
     sight /= np.linalg.norm(sight)
     phi, yaw = rng.uniform(-np.pi, np.pi, 2)
@@ -189,8 +196,9 @@ def run_config(config: Config, trials: int, seed: int) -> tuple[dict[str, Tally]
         defined = flips[-1] >= MIN_FLIP_DEG
 
         def is_right(R):
-            return R is not None and (rotation_error_deg(R, R_true)
-                                      < rotation_error_deg(R, R_mirror))
+            return R is not None and (
+                rotation_error_deg(R, R_true) < rotation_error_deg(R, R_mirror)
+            )
 
         for solver, tally in tallies.items():
             answer = solve(solver, p, pixels)
@@ -200,7 +208,8 @@ def run_config(config: Config, trials: int, seed: int) -> tuple[dict[str, Tally]
             tally.either.append((right or is_right(answer.alternative)) if defined else None)
             tally.ambiguous.append(answer.ambiguous)
             tally.errors_deg.append(
-                np.nan if answer.R is None else rotation_error_deg(answer.R, R_true))
+                np.nan if answer.R is None else rotation_error_deg(answer.R, R_true)
+            )
     return tallies, flips
 
 
@@ -248,27 +257,31 @@ def run_bench(trials: int = DEFAULT_TRIALS, seed: int = 0) -> dict:
     napose."""
     results = []
     totals: dict[str, dict[str, Tally]] = {
-        target: {solver: Tally() for solver in solvers_for(target)} for target in TARGETS}
+        target: {solver: Tally() for solver in solvers_for(target)} for target in TARGETS
+    }
     for config in configurations():
         tallies, flips = run_config(config, trials, seed)
         if config.tilt_deg > 0.0:
             for solver, tally in tallies.items():
                 totals[config.target][solver].extend(tally)
-        results.append({
-            "target": config.target,
-            "tilt_deg": config.tilt_deg,
-            "distance": config.distance,
-            "distance_widths": DISTANCES[config.distance],
-            "noise_px": config.noise_px,
-            "flip_median_deg": float(np.median(flips)),
-            "solvers": {solver: summarize(solver, tally) for solver, tally in tallies.items()},
-        })
+        results.append(
+            {
+                "target": config.target,
+                "tilt_deg": config.tilt_deg,
+                "distance": config.distance,
+                "distance_widths": DISTANCES[config.distance],
+                "noise_px": config.noise_px,
+                "flip_median_deg": float(np.median(flips)),
+                "solvers": {solver: summarize(solver, tally) for solver, tally in tallies.items()},
+            }
+        )
     summary = {}
     for target, tallies in totals.items():
         stats = {solver: summarize(solver, tally) for solver, tally in tallies.items()}
         for solver_stats in stats.values():
             solver_stats["time_ratio_to_napose"] = (
-                solver_stats["median_us"] / stats["napose"]["median_us"])
+                solver_stats["median_us"] / stats["napose"]["median_us"]
+            )
         summary[target] = stats
     return {"results": results, "summary": summary}
 
@@ -290,17 +303,21 @@ class Grid:
     def rich(self) -> Table:
         table = Table(box=box.SIMPLE_HEAD, title=self.title, caption=self.caption)
         for k, header in enumerate(self.headers):
-            table.add_column(header, justify="left" if k < self.text_columns else "right",
-                             no_wrap=True)
+            table.add_column(
+                header, justify="left" if k < self.text_columns else "right", no_wrap=True
+            )
         for row in self.rows:
             table.add_row(*row)
         return table
 
     def markdown(self) -> str:
         align = [":--" if k < self.text_columns else "--:" for k in range(len(self.headers))]
-        lines = [f"**{self.title}**", "",
-                 "| " + " | ".join(h.replace("\n", " ") for h in self.headers) + " |",
-                 "|" + "|".join(align) + "|"]
+        lines = [
+            f"**{self.title}**",
+            "",
+            "| " + " | ".join(h.replace("\n", " ") for h in self.headers) + " |",
+            "|" + "|".join(align) + "|",
+        ]
         lines += ["| " + " | ".join(row) + " |" for row in self.rows]
         return "\n".join([*lines, "", self.caption, ""])
 
@@ -311,30 +328,43 @@ def config_grid(document: dict, target: str) -> Grid:
     solvers = solvers_for(target)
     headers = ["tilt", "dist", "noise", "flip"]
     for solver in solvers:
-        names = (["med", "rms", "ok"] + (["amb"] if solver == "napose" else [])
-                 + (["eith"] if solver in TWO_POSES else []))
+        names = (
+            ["med", "rms", "ok"]
+            + (["amb"] if solver == "napose" else [])
+            + (["eith"] if solver in TWO_POSES else [])
+        )
         headers += [f"{LABELS[solver]}\n{name}" for name in names]
     rows = []
     for row in document["results"]:
         if row["target"] != target:
             continue
-        cells = [f"{row['tilt_deg']:.0f}", row["distance"], f"{row['noise_px']:g}",
-                 f"{row['flip_median_deg']:.1f}"]
+        cells = [
+            f"{row['tilt_deg']:.0f}",
+            row["distance"],
+            f"{row['noise_px']:g}",
+            f"{row['flip_median_deg']:.1f}",
+        ]
         for solver in solvers:
             stats = row["solvers"][solver]
-            cells += [_cell(stats["median_deg"], 2), _cell(stats["rms_deg"], 2),
-                      _cell(stats["right_pct"], 1)]
+            cells += [
+                _cell(stats["median_deg"], 2),
+                _cell(stats["rms_deg"], 2),
+                _cell(stats["right_pct"], 1),
+            ]
             if solver == "napose":
                 cells.append(_cell(stats["ambiguous_pct"], 1))
             if solver in TWO_POSES:
                 cells.append(_cell(stats["either_pct"], 1))
         rows.append(cells)
     return Grid(
-        title=(f"{target} ({len(OBJECT_POINTS[target])} points), {document['trials']} trials "
-               "per row"),
-        caption=("flip: median angle between the true pose and its mirror (deg); med, rms: "
-                 "rotation error vs truth (deg); ok: % right (nearer the truth than its mirror); "
-                 "amb: % flagged ambiguous; eith: % one of the two poses returned right"),
+        title=(
+            f"{target} ({len(OBJECT_POINTS[target])} points), {document['trials']} trials per row"
+        ),
+        caption=(
+            "flip: median angle between the true pose and its mirror (deg); med, rms: "
+            "rotation error vs truth (deg); ok: % right (nearer the truth than its mirror); "
+            "amb: % flagged ambiguous; eith: % one of the two poses returned right"
+        ),
         headers=headers,
         rows=rows,
     )
@@ -345,33 +375,73 @@ def summary_grid(document: dict) -> Grid:
     rows = []
     for target, stats in document["summary"].items():
         for solver, s in stats.items():
-            rows.append([
-                target, LABELS[solver], str(s["failures"]), _cell(s["median_deg"], 3),
-                _cell(s["rms_deg"], 2), _cell(s["rms_right_deg"], 3), _cell(s["right_pct"], 1),
-                _cell(s.get("either_pct"), 1), _cell(s.get("ambiguous_pct"), 1),
-                _cell(s.get("wrong_flagged_pct"), 1), _cell(s.get("right_flagged_pct"), 1),
-                _cell(s["median_us"], 1), _cell(s["time_ratio_to_napose"], 2)])
+            rows.append(
+                [
+                    target,
+                    LABELS[solver],
+                    str(s["failures"]),
+                    _cell(s["median_deg"], 3),
+                    _cell(s["rms_deg"], 2),
+                    _cell(s["rms_right_deg"], 3),
+                    _cell(s["right_pct"], 1),
+                    _cell(s.get("either_pct"), 1),
+                    _cell(s.get("ambiguous_pct"), 1),
+                    _cell(s.get("wrong_flagged_pct"), 1),
+                    _cell(s.get("right_flagged_pct"), 1),
+                    _cell(s["median_us"], 1),
+                    _cell(s["time_ratio_to_napose"], 2),
+                ]
+            )
     return Grid(
-        title=(f"tilted views ({TILTS_DEG[1]:.0f} to {TILTS_DEG[-1]:.0f} deg), every distance "
-               "and noise"),
-        caption=("rms ok: RMS rotation error over the trials where the pose is right; amb: % "
-                 "flagged, and of napose's wrong / right picks the % flagged; us: median time of "
-                 "one call from Python; x napose: that time over napose's"),
-        headers=["target", "solver", "failed", "med", "rms", "rms ok", "ok %", "either %",
-                 "amb %", "amb of wrong %", "amb of right %", "us", "x napose"],
+        title=(
+            f"tilted views ({TILTS_DEG[1]:.0f} to {TILTS_DEG[-1]:.0f} deg), every distance "
+            "and noise"
+        ),
+        caption=(
+            "rms ok: RMS rotation error over the trials where the pose is right; amb: % "
+            "flagged, and of napose's wrong / right picks the % flagged; us: median time of "
+            "one call from Python; x napose: that time over napose's"
+        ),
+        headers=[
+            "target",
+            "solver",
+            "failed",
+            "med",
+            "rms",
+            "rms ok",
+            "ok %",
+            "either %",
+            "amb %",
+            "amb of wrong %",
+            "amb of right %",
+            "us",
+            "x napose",
+        ],
         rows=rows,
         text_columns=2,
     )
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--trials", type=int, default=DEFAULT_TRIALS,
-                        help=f"trials per configuration (default {DEFAULT_TRIALS})")
+    parser.add_argument(
+        "--trials",
+        type=int,
+        default=DEFAULT_TRIALS,
+        help=f"trials per configuration (default {DEFAULT_TRIALS})",
+    )
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--json", type=Path, default=None, metavar="PATH",
-                        help="also write everything as JSON to PATH")
-    parser.add_argument("--markdown", action="store_true",
-                        help="print the tables as Markdown (as in docs/planar.md)")
+    parser.add_argument(
+        "--json",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="also write everything as JSON to PATH",
+    )
+    parser.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the tables as Markdown (as in docs/planar.md)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -391,8 +461,11 @@ def run(args: argparse.Namespace) -> int:
         "tilts_deg": list(TILTS_DEG),
         "distances_widths": DISTANCES,
         "noises_px": list(NOISES_PX),
-        "machine": {"platform": platform.platform(), "processor": platform.processor(),
-                    "python": platform.python_version()},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor(),
+            "python": platform.python_version(),
+        },
         "versions": versions(),
         **run_bench(args.trials, args.seed),
     }

@@ -50,8 +50,14 @@ FALSE_SUCCESS_RATIOS = (1.0, 0.95)
 FALSE_SUCCESS_MIN_INLIERS = (4, 5, 6, 8, 10)
 RATIOS = (0.0, 0.25, 0.5, 0.75, 0.9)
 SIZES = (50, 200, 1000, 2000)
-METHODS = ("napose", "opencv-epnp", "opencv-iterative", "opencv-usac-default",
-           "opencv-usac-magsac", "poselib")
+METHODS = (
+    "napose",
+    "opencv-epnp",
+    "opencv-iterative",
+    "opencv-usac-default",
+    "opencv-usac-magsac",
+    "poselib",
+)
 
 
 def make_scene(rng: np.random.Generator, n: int, outlier_ratio: float, planar: bool):
@@ -75,36 +81,62 @@ def _rotation(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(angle) / angle * W + (1.0 - np.cos(angle)) / angle**2 * (W @ W)
 
 
-def run_method(method: str, p: np.ndarray, pixels: np.ndarray, seed: int, intrinsics=K,
-               image_size=IMAGE_SIZE):
+def run_method(
+    method: str, p: np.ndarray, pixels: np.ndarray, seed: int, intrinsics=K, image_size=IMAGE_SIZE
+):
     """(R, t) of one method on one scene (pixels of the pinhole ``intrinsics``, an image of
     ``image_size``), or None when it returns no pose."""
     if method == "napose":
-        r = napose.estimate(p, pixels, intrinsics, max_error_px=THRESHOLD_PX,
-                            confidence=CONFIDENCE, min_trials=MIN_ITERATIONS,
-                            max_trials=MAX_ITERATIONS, seed=seed)
+        r = napose.estimate(
+            p,
+            pixels,
+            intrinsics,
+            max_error_px=THRESHOLD_PX,
+            confidence=CONFIDENCE,
+            min_trials=MIN_ITERATIONS,
+            max_trials=MAX_ITERATIONS,
+            seed=seed,
+        )
         return (r.R, r.t) if r.success else None
     if method == "poselib":
         import poselib
 
-        camera = {"model": "PINHOLE", "width": image_size[0], "height": image_size[1],
-                  "params": [intrinsics[0, 0], intrinsics[1, 1], intrinsics[0, 2],
-                             intrinsics[1, 2]]}
-        options = {"max_reproj_error": THRESHOLD_PX, "success_prob": CONFIDENCE,
-                   "max_iterations": MAX_ITERATIONS, "min_iterations": MIN_ITERATIONS,
-                   "seed": seed}
+        camera = {
+            "model": "PINHOLE",
+            "width": image_size[0],
+            "height": image_size[1],
+            "params": [intrinsics[0, 0], intrinsics[1, 1], intrinsics[0, 2], intrinsics[1, 2]],
+        }
+        options = {
+            "max_reproj_error": THRESHOLD_PX,
+            "success_prob": CONFIDENCE,
+            "max_iterations": MAX_ITERATIONS,
+            "min_iterations": MIN_ITERATIONS,
+            "seed": seed,
+        }
         pose, info = poselib.estimate_absolute_pose(pixels, p, camera, options, {})
         if info["num_inliers"] < 3:
             return None
         return np.asarray(pose.R), np.asarray(pose.t)
     import cv2
 
-    flags = {"opencv-epnp": cv2.SOLVEPNP_EPNP, "opencv-iterative": cv2.SOLVEPNP_ITERATIVE,
-             "opencv-usac-default": cv2.USAC_DEFAULT, "opencv-usac-magsac": cv2.USAC_MAGSAC}[method]
+    flags = {
+        "opencv-epnp": cv2.SOLVEPNP_EPNP,
+        "opencv-iterative": cv2.SOLVEPNP_ITERATIVE,
+        "opencv-usac-default": cv2.USAC_DEFAULT,
+        "opencv-usac-magsac": cv2.USAC_MAGSAC,
+    }[method]
     try:
         ok, rvec, tvec, _ = cv2.solvePnPRansac(
-            p, pixels, intrinsics, None, iterationsCount=MAX_ITERATIONS,
-            reprojectionError=THRESHOLD_PX, confidence=CONFIDENCE, flags=flags)
+            p,
+            pixels,
+            intrinsics,
+            None,
+            iterationsCount=MAX_ITERATIONS,
+            reprojectionError=THRESHOLD_PX,
+            confidence=CONFIDENCE,
+            flags=flags,
+        )
     except cv2.error:
         return None
     if not ok:
@@ -128,7 +160,11 @@ def _cell(method: str, n: int, ratio: float, planar: bool, scenes: int, seed: in
             rotation.append(error)
             translation.append(float(np.linalg.norm(pose[1] - t) / np.linalg.norm(t)))
     return {
-        "method": method, "n": n, "outlier_ratio": ratio, "planar": planar, "scenes": scenes,
+        "method": method,
+        "n": n,
+        "outlier_ratio": ratio,
+        "planar": planar,
+        "scenes": scenes,
         "success_rate": successes / scenes,
         "median_rotation_deg": statistics.median(rotation) if rotation else None,
         "median_translation_rel": statistics.median(translation) if translation else None,
@@ -143,19 +179,32 @@ def false_successes(n: int, ratio: float, scenes: int, seed: int) -> list[dict]:
     found = []  # (num_inliers, pose accepted, rotation error) per scene
     for k in range(scenes):
         p, pixels, R, _ = make_scene(rng, n, ratio, planar=False)
-        r = napose.estimate(p, pixels, K, max_error_px=THRESHOLD_PX, confidence=CONFIDENCE,
-                            min_trials=MIN_ITERATIONS, max_trials=MAX_ITERATIONS, min_inliers=3,
-                            seed=seed + k)
+        r = napose.estimate(
+            p,
+            pixels,
+            K,
+            max_error_px=THRESHOLD_PX,
+            confidence=CONFIDENCE,
+            min_trials=MIN_ITERATIONS,
+            max_trials=MAX_ITERATIONS,
+            min_inliers=3,
+            seed=seed + k,
+        )
         found.append((r.num_inliers, r.success, rotation_error_deg(r.R, R)))
     rows = []
     for min_inliers in FALSE_SUCCESS_MIN_INLIERS:
         claimed = [(count >= min_inliers and ok, error) for count, ok, error in found]
-        rows.append({
-            "n": n, "outlier_ratio": ratio, "min_inliers": min_inliers, "scenes": scenes,
-            "false_success_rate": sum(c and e >= SUCCESS_DEG for c, e in claimed) / scenes,
-            "true_success_rate": sum(c and e < SUCCESS_DEG for c, e in claimed) / scenes,
-            "max_inliers": max(count for count, _, _ in found),
-        })
+        rows.append(
+            {
+                "n": n,
+                "outlier_ratio": ratio,
+                "min_inliers": min_inliers,
+                "scenes": scenes,
+                "false_success_rate": sum(c and e >= SUCCESS_DEG for c, e in claimed) / scenes,
+                "true_success_rate": sum(c and e < SUCCESS_DEG for c, e in claimed) / scenes,
+                "max_inliers": max(count for count, _, _ in found),
+            }
+        )
     return rows
 
 
@@ -181,54 +230,98 @@ def real_data(methods, seed: int) -> list[dict]:
             pixels, object_points = match.pixels, match.object_points
             m = int(extra * len(pixels))
             pixels = np.vstack([pixels, rng.uniform((0, 0), (camera.width, camera.height), (m, 2))])
-            object_points = np.vstack([object_points,
-                                       object_points[rng.integers(0, len(object_points), m)]])
+            object_points = np.vstack(
+                [object_points, object_points[rng.integers(0, len(object_points), m)]]
+            )
             unconfirmed = 1.0 - np.count_nonzero(match.is_correct) / len(pixels)
-            scenes.append((match, camera, np.ascontiguousarray(object_points),
-                           np.ascontiguousarray(pixels), unconfirmed))
+            scenes.append(
+                (
+                    match,
+                    camera,
+                    np.ascontiguousarray(object_points),
+                    np.ascontiguousarray(pixels),
+                    unconfirmed,
+                )
+            )
         for method in methods:
             rotation, translation, times, failures = [], [], [], 0
             for match, camera, object_points, pixels, _ in scenes:
                 start = time.perf_counter()
-                pose = run_method(method, object_points, pixels, seed, camera.intrinsic_matrix(),
-                                  (camera.width, camera.height))
+                pose = run_method(
+                    method,
+                    object_points,
+                    pixels,
+                    seed,
+                    camera.intrinsic_matrix(),
+                    (camera.width, camera.height),
+                )
                 times.append(time.perf_counter() - start)
                 if pose is None:
                     failures += 1
                     continue
                 rotation.append(rotation_error_deg(pose[0], match.image.R))
-                translation.append(float(np.linalg.norm(pose[1] - match.image.t)
-                                         / np.linalg.norm(match.image.t)))
-            rows.append({
-                "method": method, "extra_outliers": extra, "images": len(scenes),
-                "outlier_ratio": float(np.mean([s[4] for s in scenes])), "failures": failures,
-                "max_rotation_deg": max(rotation) if rotation else None,
-                "max_translation_rel": max(translation) if translation else None,
-                "median_time_ms": 1e3 * statistics.median(times),
-            })
+                translation.append(
+                    float(np.linalg.norm(pose[1] - match.image.t) / np.linalg.norm(match.image.t))
+                )
+            rows.append(
+                {
+                    "method": method,
+                    "extra_outliers": extra,
+                    "images": len(scenes),
+                    "outlier_ratio": float(np.mean([s[4] for s in scenes])),
+                    "failures": failures,
+                    "max_rotation_deg": max(rotation) if rotation else None,
+                    "max_translation_rel": max(translation) if translation else None,
+                    "median_time_ms": 1e3 * statistics.median(times),
+                }
+            )
     return rows
 
 
-REAL_HEADER = ["random matches", "unconfirmed %", "method", "no pose", "max rot. diff. deg",
-               "max rel. t diff.", "time ms"]
+REAL_HEADER = [
+    "random matches",
+    "unconfirmed %",
+    "method",
+    "no pose",
+    "max rot. diff. deg",
+    "max rel. t diff.",
+    "time ms",
+]
 
 
 def _real_rows(rows: list[dict]):
     for row in rows:
-        yield [f"{row['extra_outliers']:g}x", f"{100 * row['outlier_ratio']:.0f}", row["method"],
-               f"{row['failures']} of {row['images']}", _format(row["max_rotation_deg"], ".4f"),
-               _format(row["max_translation_rel"], ".2e"), f"{row['median_time_ms']:.3f}"]
+        yield [
+            f"{row['extra_outliers']:g}x",
+            f"{100 * row['outlier_ratio']:.0f}",
+            row["method"],
+            f"{row['failures']} of {row['images']}",
+            _format(row["max_rotation_deg"], ".4f"),
+            _format(row["max_translation_rel"], ".2e"),
+            f"{row['median_time_ms']:.3f}",
+        ]
 
 
-FALSE_SUCCESS_HEADER = ["n", "outliers %", "min_inliers", "false success", "true success",
-                        "most inliers"]
+FALSE_SUCCESS_HEADER = [
+    "n",
+    "outliers %",
+    "min_inliers",
+    "false success",
+    "true success",
+    "most inliers",
+]
 
 
 def _false_success_rows(rows: list[dict]):
     for row in rows:
-        yield [str(row["n"]), f"{100 * row['outlier_ratio']:g}", str(row["min_inliers"]),
-               f"{row['false_success_rate']:.3f}", f"{row['true_success_rate']:.3f}",
-               str(row["max_inliers"])]
+        yield [
+            str(row["n"]),
+            f"{100 * row['outlier_ratio']:g}",
+            str(row["min_inliers"]),
+            f"{row['false_success_rate']:.3f}",
+            f"{row['true_success_rate']:.3f}",
+            str(row["max_inliers"]),
+        ]
 
 
 def _min_inliers_lines(rows: list[dict]) -> list[str]:
@@ -238,10 +331,16 @@ def _min_inliers_lines(rows: list[dict]) -> list[str]:
         mine = [row for row in rows if row["min_inliers"] == min_inliers]
         worst = max(row["false_success_rate"] for row in mine)
         sizes = sorted({row["n"] for row in mine if row["false_success_rate"] > 0})
-        lines.append(f"min_inliers {min_inliers}: "
-                     + ("no false success." if not sizes else
-                        f"false successes up to {worst:.2f} of the scenes, at n = "
-                        + ", ".join(map(str, sizes)) + "."))
+        lines.append(
+            f"min_inliers {min_inliers}: "
+            + (
+                "no false success."
+                if not sizes
+                else f"false successes up to {worst:.2f} of the scenes, at n = "
+                + ", ".join(map(str, sizes))
+                + "."
+            )
+        )
     return lines
 
 
@@ -250,23 +349,33 @@ def _verdict(cells: list[dict]) -> list[str]:
     outliers at least 3 times faster than PoseLib (median over the cells of the time ratio)."""
     by_key: dict[tuple, dict[str, dict]] = {}
     for cell in cells:
-        by_key.setdefault((cell["planar"], cell["n"], cell["outlier_ratio"]), {})[cell["method"]] = cell
+        by_key.setdefault((cell["planar"], cell["n"], cell["outlier_ratio"]), {})[
+            cell["method"]
+        ] = cell
     short = []
     for (planar, n, ratio), row in sorted(by_key.items()):
         peers = [c["success_rate"] for m, c in row.items() if m != "napose"]
         if "napose" in row and peers and row["napose"]["success_rate"] < max(peers):
-            short.append(f"{'planar' if planar else 'general'} n={n} {int(100 * ratio)} %: "
-                         f"napose {row['napose']['success_rate']:.2f} < best peer {max(peers):.2f}")
-    lines = ["Success at least the best peer's in every cell: "
-             + ("yes." if not short else "no, short in " + "; ".join(short) + ".")]
-    ratios = [row["poselib"]["median_time_ms"] / row["napose"]["median_time_ms"]
-              for (_, _, ratio), row in by_key.items()
-              if ratio == 0.5 and "napose" in row and "poselib" in row]
+            short.append(
+                f"{'planar' if planar else 'general'} n={n} {int(100 * ratio)} %: "
+                f"napose {row['napose']['success_rate']:.2f} < best peer {max(peers):.2f}"
+            )
+    lines = [
+        "Success at least the best peer's in every cell: "
+        + ("yes." if not short else "no, short in " + "; ".join(short) + ".")
+    ]
+    ratios = [
+        row["poselib"]["median_time_ms"] / row["napose"]["median_time_ms"]
+        for (_, _, ratio), row in by_key.items()
+        if ratio == 0.5 and "napose" in row and "poselib" in row
+    ]
     if ratios:
         speedup = statistics.median(ratios)
-        lines.append(f"At 50 % outliers napose is {speedup:.2f}x as fast as PoseLib (median over "
-                     f"the cells; from {min(ratios):.2f}x to {max(ratios):.2f}x): the 3x aim is "
-                     + ("met." if speedup >= 3.0 else "not met."))
+        lines.append(
+            f"At 50 % outliers napose is {speedup:.2f}x as fast as PoseLib (median over "
+            f"the cells; from {min(ratios):.2f}x to {max(ratios):.2f}x): the 3x aim is "
+            + ("met." if speedup >= 3.0 else "not met.")
+        )
     return lines
 
 
@@ -277,19 +386,38 @@ def _format(value, spec: str) -> str:
 def _rows(cells: list[dict]):
     for cell in cells:
         yield [
-            "planar" if cell["planar"] else "general", str(cell["n"]),
-            f"{int(100 * cell['outlier_ratio'])}", cell["method"],
-            f"{cell['success_rate']:.2f}", _format(cell["median_rotation_deg"], ".4f"),
-            _format(cell["median_translation_rel"], ".2e"), f"{cell['median_time_ms']:.3f}",
+            "planar" if cell["planar"] else "general",
+            str(cell["n"]),
+            f"{int(100 * cell['outlier_ratio'])}",
+            cell["method"],
+            f"{cell['success_rate']:.2f}",
+            _format(cell["median_rotation_deg"], ".4f"),
+            _format(cell["median_translation_rel"], ".2e"),
+            f"{cell['median_time_ms']:.3f}",
         ]
 
 
-HEADER = ["object", "n", "outliers %", "method", "success", "rot. err. deg", "rel. t err.",
-          "time ms"]
+HEADER = [
+    "object",
+    "n",
+    "outliers %",
+    "method",
+    "success",
+    "rot. err. deg",
+    "rel. t err.",
+    "time ms",
+]
 
 
-def _markdown(cells: list[dict], false_success: list[dict], real: list[dict], command: str,
-              machine: str, versions: dict, seconds: float | None) -> str:
+def _markdown(
+    cells: list[dict],
+    false_success: list[dict],
+    real: list[dict],
+    command: str,
+    machine: str,
+    versions: dict,
+    seconds: float | None,
+) -> str:
     lines = [
         "# Robust estimation: napose.estimate against OpenCV and PoseLib",
         "",
@@ -298,7 +426,8 @@ def _markdown(cells: list[dict], false_success: list[dict], real: list[dict], co
         f"Command: `{command}`",
         "",
         f"Machine: {machine}. Versions: "
-        + ", ".join(f"{name} {version}" for name, version in versions.items()) + "."
+        + ", ".join(f"{name} {version}" for name, version in versions.items())
+        + "."
         + ("" if seconds is None else f" Run time: {seconds / 60:.0f} min."),
         "",
         "## Verdict",
@@ -387,29 +516,56 @@ def _versions() -> dict:
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="values of n")
-    parser.add_argument("--ratios", type=float, nargs="+", default=list(RATIOS),
-                        help="outlier ratios in [0, 1)")
+    parser.add_argument(
+        "--ratios", type=float, nargs="+", default=list(RATIOS), help="outlier ratios in [0, 1)"
+    )
     parser.add_argument("--scenes", type=int, default=20, help="scenes per cell")
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--false-success-scenes", type=int, default=100,
-                        help="scenes per row of the false-success study (0: skip it)")
-    parser.add_argument("--no-real-data", action="store_true",
-                        help="skip the COLMAP scene's SIFT matches")
+    parser.add_argument(
+        "--false-success-scenes",
+        type=int,
+        default=100,
+        help="scenes per row of the false-success study (0: skip it)",
+    )
+    parser.add_argument(
+        "--no-real-data", action="store_true", help="skip the COLMAP scene's SIFT matches"
+    )
     parser.add_argument("--json", type=Path, default=None, help="write every cell to this file")
-    parser.add_argument("--markdown", type=Path, default=None,
-                        help="write the report (verdict and table) to this file, e.g. docs/robust.md")
-    parser.add_argument("--from-json", type=Path, default=None,
-                        help="run nothing: print and report the cells of a JSON file written before")
-    parser.add_argument("--machine", default=f"{platform.machine()}, {os.cpu_count()} cores",
-                        help="the machine, as written in the report")
+    parser.add_argument(
+        "--markdown",
+        type=Path,
+        default=None,
+        help="write the report (verdict and table) to this file, e.g. docs/robust.md",
+    )
+    parser.add_argument(
+        "--from-json",
+        type=Path,
+        default=None,
+        help="run nothing: print and report the cells of a JSON file written before",
+    )
+    parser.add_argument(
+        "--machine",
+        default=f"{platform.machine()}, {os.cpu_count()} cores",
+        help="the machine, as written in the report",
+    )
 
 
 def _command(args: argparse.Namespace) -> str:
     """The command that reproduces these cells."""
-    words = ["napose bench robust", "--sizes", *map(str, args.sizes), "--ratios",
-             *(f"{r:g}" for r in args.ratios), "--scenes", str(args.scenes), "--seed", str(args.seed),
-             "--false-success-scenes", str(args.false_success_scenes)]
+    words = [
+        "napose bench robust",
+        "--sizes",
+        *map(str, args.sizes),
+        "--ratios",
+        *(f"{r:g}" for r in args.ratios),
+        "--scenes",
+        str(args.scenes),
+        "--seed",
+        str(args.seed),
+        "--false-success-scenes",
+        str(args.false_success_scenes),
+    ]
     if args.no_real_data:
         words.append("--no-real-data")
     if list(args.methods) != list(METHODS):
@@ -421,16 +577,27 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    if (not all(0.0 <= r < 1.0 for r in args.ratios) or min(args.sizes) < 6 or args.scenes < 1
-            or args.false_success_scenes < 0):
-        print("napose bench robust: ratios must lie in [0, 1), sizes be >= 6, scenes >= 1, "
-              "false-success scenes >= 0", file=sys.stderr)
+    if (
+        not all(0.0 <= r < 1.0 for r in args.ratios)
+        or min(args.sizes) < 6
+        or args.scenes < 1
+        or args.false_success_scenes < 0
+    ):
+        print(
+            "napose bench robust: ratios must lie in [0, 1), sizes be >= 6, scenes >= 1, "
+            "false-success scenes >= 0",
+            file=sys.stderr,
+        )
         return 2
     console = Console(width=max(Console().width, 110))
     if args.from_json:
         saved = json.loads(args.from_json.read_text())
-        cells, command, machine, versions = (saved["cells"], saved["command"], saved["machine"],
-                                             saved["versions"])
+        cells, command, machine, versions = (
+            saved["cells"],
+            saved["command"],
+            saved["machine"],
+            saved["versions"],
+        )
         false_success, seconds = saved.get("false_success", []), saved.get("seconds")
         real = saved.get("real_data", [])
     else:
@@ -441,13 +608,15 @@ def run(args: argparse.Namespace) -> int:
                 for ratio in args.ratios:
                     for method in args.methods:
                         cells.append(_cell(method, n, ratio, planar, args.scenes, args.seed))
-                    console.print(f"{'planar' if planar else 'general'} n={n} "
-                                  f"{int(100 * ratio)} % outliers done", style="dim")
+                    console.print(
+                        f"{'planar' if planar else 'general'} n={n} "
+                        f"{int(100 * ratio)} % outliers done",
+                        style="dim",
+                    )
         if args.false_success_scenes:
             for n in args.sizes:
                 for ratio in FALSE_SUCCESS_RATIOS:
-                    false_success += false_successes(n, ratio, args.false_success_scenes,
-                                                     args.seed)
+                    false_success += false_successes(n, ratio, args.false_success_scenes, args.seed)
                 console.print(f"false successes n={n} done", style="dim")
         real = [] if args.no_real_data else real_data(args.methods, args.seed)
         command, machine, versions = _command(args), args.machine, _versions()
@@ -468,8 +637,10 @@ def run(args: argparse.Namespace) -> int:
         for line in _min_inliers_lines(false_success):
             console.print(line)
     if real:
-        table = Table(title="The COLMAP scene from SIFT matches: differences to the "
-                            "bundle-adjusted poses (largest over the 4 images)")
+        table = Table(
+            title="The COLMAP scene from SIFT matches: differences to the "
+            "bundle-adjusted poses (largest over the 4 images)"
+        )
         for name in REAL_HEADER:
             table.add_column(name, justify="left" if name == "method" else "right")
         for row in _real_rows(real):
@@ -478,14 +649,27 @@ def run(args: argparse.Namespace) -> int:
     for line in _verdict(cells):
         console.print(line)
     console.print(f"Command: {command}")
-    console.print(f"Machine: {machine}; run time "
-                  + ("unknown" if seconds is None else f"{seconds / 60:.1f} min"))
+    console.print(
+        f"Machine: {machine}; run time "
+        + ("unknown" if seconds is None else f"{seconds / 60:.1f} min")
+    )
     if args.json:
-        args.json.write_text(json.dumps({"command": command, "machine": machine,
-                                         "versions": versions, "seconds": seconds, "cells": cells,
-                                         "false_success": false_success, "real_data": real},
-                                        indent=1))
+        args.json.write_text(
+            json.dumps(
+                {
+                    "command": command,
+                    "machine": machine,
+                    "versions": versions,
+                    "seconds": seconds,
+                    "cells": cells,
+                    "false_success": false_success,
+                    "real_data": real,
+                },
+                indent=1,
+            )
+        )
     if args.markdown:
-        args.markdown.write_text(_markdown(cells, false_success, real, command, machine, versions,
-                                           seconds))
+        args.markdown.write_text(
+            _markdown(cells, false_success, real, command, machine, versions, seconds)
+        )
     return 0

@@ -42,19 +42,40 @@ _BATCH_N = 10
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES),
-                        help="numbers of points (default: 6 10 20 50 100 1000 10000)")
-    parser.add_argument("--problems", type=int, default=20,
-                        help="problems per size and shape (default 20)")
-    parser.add_argument("--rounds", type=int, default=9,
-                        help="timed rounds over the problems per method; the median is reported (default 9)")
-    parser.add_argument("--batch-size", type=int, default=20000,
-                        help="problems of n = 10 in the solve_batch measurement (default 20000)")
+    parser.add_argument(
+        "--sizes",
+        type=int,
+        nargs="+",
+        default=list(SIZES),
+        help="numbers of points (default: 6 10 20 50 100 1000 10000)",
+    )
+    parser.add_argument(
+        "--problems", type=int, default=20, help="problems per size and shape (default 20)"
+    )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=9,
+        help="timed rounds over the problems per method; the median is reported (default 9)",
+    )
+    parser.add_argument(
+        "--batch-size",
+        type=int,
+        default=20000,
+        help="problems of n = 10 in the solve_batch measurement (default 20000)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--json", default="bench_speed.json", help="output JSON (default bench_speed.json)")
-    parser.add_argument("--png", default="bench_speed.png",
-                        help="output log-log plot of time against n (default bench_speed.png; '' for none)")
-    parser.add_argument("--markdown", default="", help="also write the tables as Markdown to this file")
+    parser.add_argument(
+        "--json", default="bench_speed.json", help="output JSON (default bench_speed.json)"
+    )
+    parser.add_argument(
+        "--png",
+        default="bench_speed.png",
+        help="output log-log plot of time against n (default bench_speed.png; '' for none)",
+    )
+    parser.add_argument(
+        "--markdown", default="", help="also write the tables as Markdown to this file"
+    )
 
 
 @dataclass(frozen=True)
@@ -92,17 +113,25 @@ def _opencv_solver(cv2, flag: int) -> Solver:
 
 
 def _poselib_solver(poselib) -> Solver:
-    camera = {"model": "PINHOLE", "width": 640, "height": 480,
-              "params": [_K[0, 0], _K[1, 1], _K[0, 2], _K[1, 2]]}
+    camera = {
+        "model": "PINHOLE",
+        "width": 640,
+        "height": 480,
+        "params": [_K[0, 0], _K[1, 1], _K[0, 2], _K[1, 2]],
+    }
 
     def call(problem, start):
-        return poselib.refine_absolute_pose(problem.pixels, problem.object_points, start, camera, {})
+        return poselib.refine_absolute_pose(
+            problem.pixels, problem.object_points, start, camera, {}
+        )
 
     return Solver(call, lambda answer: np.array(answer[0].R))
 
 
 def _solvers(planar: bool) -> dict[str, Solver]:
-    solvers = {name: _napose_solver(name) for name in NAPOSE_METHODS if not (planar and name == "lhm")}
+    solvers = {
+        name: _napose_solver(name) for name in NAPOSE_METHODS if not (planar and name == "lhm")
+    }
     try:
         import cv2
     except ImportError:
@@ -129,8 +158,9 @@ def _poselib_starts(problems: list[Problem]) -> list[object]:
         return [None] * len(problems)
     starts = []
     for problem in problems:
-        _ok, rvec, tvec = cv2.solvePnP(problem.object_points, problem.pixels, _K, None,
-                                       flags=cv2.SOLVEPNP_EPNP)
+        _ok, rvec, tvec = cv2.solvePnP(
+            problem.object_points, problem.pixels, _K, None, flags=cv2.SOLVEPNP_EPNP
+        )
         start = poselib.CameraPose()
         start.R = cv2.Rodrigues(rvec)[0]
         start.t = np.asarray(tvec, dtype=np.float64).reshape(3)
@@ -142,15 +172,18 @@ def _problems(rng: np.random.Generator, n: int, count: int, planar: bool) -> lis
     return [Problem(*random_scene(rng, n, _NOISE_PX, planar)) for _ in range(count)]
 
 
-def _measure(problems: list[Problem], starts: list[object], solvers: dict[str, Solver],
-             rounds: int) -> dict[str, dict]:
+def _measure(
+    problems: list[Problem], starts: list[object], solvers: dict[str, Solver], rounds: int
+) -> dict[str, dict]:
     """Median microseconds per call and median rotation error (degrees) of every solver."""
     pairs = list(zip(problems, starts))
     errors: dict[str, list[float]] = {}
     for name, solver in solvers.items():  # the first call of each is also the warm-up
         poses = [solver.pose(solver.call(problem, start)) for problem, start in pairs]
-        errors[name] = [np.inf if R is None or not np.all(np.isfinite(R)) else rotation_error_deg(R, problem.R)
-                        for R, problem in zip(poses, problems)]
+        errors[name] = [
+            np.inf if R is None or not np.all(np.isfinite(R)) else rotation_error_deg(R, problem.R)
+            for R, problem in zip(poses, problems)
+        ]
     times: dict[str, list[float]] = {name: [] for name in solvers}
     for _ in range(rounds):
         for name, solver in solvers.items():
@@ -182,12 +215,23 @@ def _batch_throughput(rng: np.random.Generator, size: int, repeats: int = 5) -> 
             start = time.perf_counter()
             napose.solve_batch(P, D, _K, threads=threads)
             seconds.append(time.perf_counter() - start)
-        rows.append({"call": "solve_batch", "threads": threads or f"None ({os.cpu_count()})",
-                     "poses_per_second": size / float(np.median(seconds))})
+        rows.append(
+            {
+                "call": "solve_batch",
+                "threads": threads or f"None ({os.cpu_count()})",
+                "poses_per_second": size / float(np.median(seconds)),
+            }
+        )
     start = time.perf_counter()
     for b in range(size):
         napose.solve(P[b], D[b], _K)
-    rows.append({"call": "solve loop", "threads": 1, "poses_per_second": size / (time.perf_counter() - start)})
+    rows.append(
+        {
+            "call": "solve loop",
+            "threads": 1,
+            "poses_per_second": size / (time.perf_counter() - start),
+        }
+    )
     return rows
 
 
@@ -202,16 +246,26 @@ def _ratios(results: list[dict]) -> list[dict]:
                 if peer in NAPOSE_METHODS:
                     continue
                 mine = row["methods"][ours]
-                ratios.append({
-                    "object": row["object"], "n": row["n"], "napose": ours, "peer": peer,
-                    "time_ratio": mine["median_us"] / theirs["median_us"],
-                    "error_ratio": (mine["rotation_error_deg_median"] / theirs["rotation_error_deg_median"]
-                                    if theirs["rotation_error_deg_median"] > 0 else float("nan")),
-                })
+                ratios.append(
+                    {
+                        "object": row["object"],
+                        "n": row["n"],
+                        "napose": ours,
+                        "peer": peer,
+                        "time_ratio": mine["median_us"] / theirs["median_us"],
+                        "error_ratio": (
+                            mine["rotation_error_deg_median"] / theirs["rotation_error_deg_median"]
+                            if theirs["rotation_error_deg_median"] > 0
+                            else float("nan")
+                        ),
+                    }
+                )
     return ratios
 
 
-def _tables(results: list[dict], ratios: list[dict], batch: list[dict]) -> list[tuple[str, list[str], list[list[str]]]]:
+def _tables(
+    results: list[dict], ratios: list[dict], batch: list[dict]
+) -> list[tuple[str, list[str], list[list[str]]]]:
     """The run as (title, column names, rows of cells): per shape, the times (with auto's ratio to
     OpenCV SQPnP) and the rotation errors; then the batch throughput."""
     tables = []
@@ -220,16 +274,49 @@ def _tables(results: list[dict], ratios: list[dict], batch: list[dict]) -> list[
         if not rows:
             continue
         names = list(rows[0]["methods"])
-        sqpnp = {r["n"]: r for r in ratios
-                 if r["object"] == shape and r["napose"] == "auto" and r["peer"] == "opencv-sqpnp"}
-        tables.append((f"{shape} objects: median us per call", ["n", *names, "auto / sqpnp"],
-                       [[str(row["n"]), *(f"{row['methods'][m]['median_us']:.1f}" for m in names),
-                         f"{sqpnp[row['n']]['time_ratio']:.3f}" if row["n"] in sqpnp else "-"] for row in rows]))
-        tables.append((f"{shape} objects: median rotation error, deg", ["n", *names, "auto / sqpnp"],
-                       [[str(row["n"]), *(f"{row['methods'][m]['rotation_error_deg_median']:.4f}" for m in names),
-                         f"{sqpnp[row['n']]['error_ratio']:.3f}" if row["n"] in sqpnp else "-"] for row in rows]))
-    tables.append((f"napose.solve_batch, auto, n = {_BATCH_N}", ["call", "threads", "poses / s"],
-                   [[row["call"], str(row["threads"]), f"{row['poses_per_second']:,.0f}"] for row in batch]))
+        sqpnp = {
+            r["n"]: r
+            for r in ratios
+            if r["object"] == shape and r["napose"] == "auto" and r["peer"] == "opencv-sqpnp"
+        }
+        tables.append(
+            (
+                f"{shape} objects: median us per call",
+                ["n", *names, "auto / sqpnp"],
+                [
+                    [
+                        str(row["n"]),
+                        *(f"{row['methods'][m]['median_us']:.1f}" for m in names),
+                        f"{sqpnp[row['n']]['time_ratio']:.3f}" if row["n"] in sqpnp else "-",
+                    ]
+                    for row in rows
+                ],
+            )
+        )
+        tables.append(
+            (
+                f"{shape} objects: median rotation error, deg",
+                ["n", *names, "auto / sqpnp"],
+                [
+                    [
+                        str(row["n"]),
+                        *(f"{row['methods'][m]['rotation_error_deg_median']:.4f}" for m in names),
+                        f"{sqpnp[row['n']]['error_ratio']:.3f}" if row["n"] in sqpnp else "-",
+                    ]
+                    for row in rows
+                ],
+            )
+        )
+    tables.append(
+        (
+            f"napose.solve_batch, auto, n = {_BATCH_N}",
+            ["call", "threads", "poses / s"],
+            [
+                [row["call"], str(row["threads"]), f"{row['poses_per_second']:,.0f}"]
+                for row in batch
+            ],
+        )
+    )
     return tables
 
 
@@ -251,7 +338,12 @@ def _print_tables(tables: list[tuple[str, list[str], list[list[str]]]]) -> None:
 def _markdown(tables: list[tuple[str, list[str], list[list[str]]]]) -> str:
     lines = []
     for title, columns, rows in tables:
-        lines += [f"**{title}**", "", "| " + " | ".join(columns) + " |", "|---:" * len(columns) + "|"]
+        lines += [
+            f"**{title}**",
+            "",
+            "| " + " | ".join(columns) + " |",
+            "|---:" * len(columns) + "|",
+        ]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
         lines.append("")
     return "\n".join(lines)
@@ -270,9 +362,14 @@ def _plot(results: list[dict], path: str) -> None:
             continue
         for name in rows[0]["methods"]:
             ns = [r["n"] for r in rows]
-            ax.plot(ns, [r["methods"][name]["median_us"] for r in rows], marker="o",
-                    color=f"C{_ALL_SOLVERS.index(name)}",  # the same colour in both panels
-                    linestyle="-" if name in NAPOSE_METHODS else "--", label=name)
+            ax.plot(
+                ns,
+                [r["methods"][name]["median_us"] for r in rows],
+                marker="o",
+                color=f"C{_ALL_SOLVERS.index(name)}",  # the same colour in both panels
+                linestyle="-" if name in NAPOSE_METHODS else "--",
+                label=name,
+            )
         ax.legend(fontsize="small")
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -288,7 +385,9 @@ def _plot(results: list[dict], path: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.problems < 1 or args.rounds < 1 or min(args.sizes) < 4 or args.batch_size < 1:
-        raise SystemExit("napose bench speed: --problems, --rounds, --batch-size >= 1 and --sizes >= 4")
+        raise SystemExit(
+            "napose bench speed: --problems, --rounds, --batch-size >= 1 and --sizes >= 4"
+        )
     from napose.reproduce.methods import versions
 
     rng = np.random.default_rng(args.seed)
@@ -298,8 +397,13 @@ def run(args: argparse.Namespace) -> int:
         for n in args.sizes:
             problems = _problems(rng, n, args.problems, planar)
             starts = _poselib_starts(problems)
-            results.append({"object": "planar" if planar else "general", "n": n,
-                            "methods": _measure(problems, starts, solvers, args.rounds)})
+            results.append(
+                {
+                    "object": "planar" if planar else "general",
+                    "n": n,
+                    "methods": _measure(problems, starts, solvers, args.rounds),
+                }
+            )
             print(f"napose bench speed: {results[-1]['object']} n = {n} done", flush=True)
     ratios = _ratios(results)
     batch = _batch_throughput(rng, args.batch_size)
@@ -307,11 +411,19 @@ def run(args: argparse.Namespace) -> int:
     _print_tables(tables)
     report = {
         "command": command_line(args),
-        "machine": {"platform": platform.platform(), "processor": platform.processor(),
-                    "cpu_count": os.cpu_count()},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor(),
+            "cpu_count": os.cpu_count(),
+        },
         "versions": versions(),
-        "settings": {"noise_px": _NOISE_PX, "f_px": float(_K[0, 0]), "problems": args.problems,
-                     "rounds": args.rounds, "seed": args.seed},
+        "settings": {
+            "noise_px": _NOISE_PX,
+            "f_px": float(_K[0, 0]),
+            "problems": args.problems,
+            "rounds": args.rounds,
+            "seed": args.seed,
+        },
         "results": results,
         "ratios": ratios,
         "batch": batch,

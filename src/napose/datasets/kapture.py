@@ -52,9 +52,7 @@ def read_array(path, config) -> np.ndarray:
     dtype, row_length = _layout(Path(config))
     flat = np.fromfile(path, dtype=dtype)
     if flat.size % row_length != 0:
-        raise ValueError(
-            f"{path}: {flat.size} values of {dtype} do not make rows of {row_length}"
-        )
+        raise ValueError(f"{path}: {flat.size} values of {dtype} do not make rows of {row_length}")
     return flat.reshape(-1, row_length)
 
 

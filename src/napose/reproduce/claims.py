@@ -50,7 +50,8 @@ def evaluate(runs: dict[str, TableRun]) -> list[dict]:
             ratio = s["lhm"]["mean_iterations"] / s[column]["mean_iterations"]
             claims.append(
                 _claim(
-                    "iteration-ratio", table,
+                    "iteration-ratio",
+                    table,
                     f"LHM needs >= 10 times the iterations of {column} (paper: "
                     f"{PAPER[table]['lhm']['mean_iterations']:g} / "
                     f"{PAPER[table][column]['mean_iterations']:g})",
@@ -63,7 +64,8 @@ def evaluate(runs: dict[str, TableRun]) -> list[dict]:
             if mine is not None:
                 claims.append(
                     _claim(
-                        "iter-matches-lhm", table,
+                        "iter-matches-lhm",
+                        table,
                         f"{column} is as accurate as LHM (RMS theta within 5 %, on the {count} "
                         "trials where neither is erroneous)",
                         bool(mine <= 1.05 * theirs),
@@ -77,8 +79,11 @@ def evaluate(runs: dict[str, TableRun]) -> list[dict]:
         if table == "I":
             claims.append(
                 _claim(
-                    "auto-no-erroneous", table, "napose auto: 0 % erroneous",
-                    auto["erroneous"] == 0, f"{auto['erroneous']} of {run.trials} erroneous",
+                    "auto-no-erroneous",
+                    table,
+                    "napose auto: 0 % erroneous",
+                    auto["erroneous"] == 0,
+                    f"{auto['erroneous']} of {run.trials} erroneous",
                 )
             )
         else:
@@ -86,11 +91,14 @@ def evaluate(runs: dict[str, TableRun]) -> list[dict]:
             published = min(PAPER[table][m]["erroneous_pct"] for m in PRINTED[table])
             claims.append(
                 _claim(
-                    "auto-fewer-erroneous", table,
+                    "auto-fewer-erroneous",
+                    table,
                     "napose auto: fewer erroneous trials than every paper column (reproduced and "
                     "published)",
-                    bool(auto["erroneous_pct"] < s[fewest]["erroneous_pct"]
-                         and auto["erroneous_pct"] < published),
+                    bool(
+                        auto["erroneous_pct"] < s[fewest]["erroneous_pct"]
+                        and auto["erroneous_pct"] < published
+                    ),
                     f"{auto['erroneous_pct']:.3g} % vs {fewest} {s[fewest]['erroneous_pct']:.3g} %"
                     f" (published best {published:.3g} %)",
                 )
@@ -98,11 +106,13 @@ def evaluate(runs: dict[str, TableRun]) -> list[dict]:
         sqpnp = s.get("opencv-sqpnp")
         claims.append(
             _claim(
-                "auto-vs-sqpnp", table,
+                "auto-vs-sqpnp",
+                table,
                 "napose auto: erroneous % at or below OpenCV SQPNP's (refusals count as erroneous)",
                 None if sqpnp is None else bool(auto["erroneous_pct"] <= sqpnp["erroneous_pct"]),
-                "OpenCV not run" if sqpnp is None else
-                f"{auto['erroneous_pct']:.3g} % vs {sqpnp['erroneous_pct']:.3g} % "
+                "OpenCV not run"
+                if sqpnp is None
+                else f"{auto['erroneous_pct']:.3g} % vs {sqpnp['erroneous_pct']:.3g} % "
                 f"({sqpnp['refused']} refused)",
             )
         )
@@ -111,7 +121,8 @@ def evaluate(runs: dict[str, TableRun]) -> list[dict]:
             continue
         claims.append(
             _claim(
-                "auto-iterations", table,
+                "auto-iterations",
+                table,
                 f"napose auto: mean iterations of the winning start <= the paper's LHM "
                 f"({published_lhm:g})",
                 bool(auto["mean_iterations"] <= published_lhm),
@@ -124,13 +135,17 @@ def evaluate(runs: dict[str, TableRun]) -> list[dict]:
         paired = {m: v for m, v in paired.items() if v[0] is not None}
         claims.append(
             _claim(
-                "auto-rms-theta", table,
+                "auto-rms-theta",
+                table,
                 "napose auto: RMS theta no worse than any paper column (within 1 %), each "
                 "compared on the trials where neither is erroneous",
                 bool(all(mine <= theirs * RMS_MARGIN for mine, theirs, _ in paired.values()))
-                if paired else None,
-                "; ".join(f"{mine:.4g} vs {m} {theirs:.4g} deg ({count} trials)"
-                          for m, (mine, theirs, count) in paired.items()),
+                if paired
+                else None,
+                "; ".join(
+                    f"{mine:.4g} vs {m} {theirs:.4g} deg ({count} trials)"
+                    for m, (mine, theirs, count) in paired.items()
+                ),
             )
         )
     return claims

@@ -57,44 +57,89 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.description = __doc__
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     run = parser.add_argument_group("run")
-    run.add_argument("--trials", type=int, default=DEFAULT_TRIALS,
-                     help=f"trials per table (default {DEFAULT_TRIALS})")
+    run.add_argument(
+        "--trials",
+        type=int,
+        default=DEFAULT_TRIALS,
+        help=f"trials per table (default {DEFAULT_TRIALS})",
+    )
     run.add_argument("--seed", type=int, default=0, help="random seed, >= 0 (default 0)")
-    run.add_argument("--table", type=_table_choice, default="both",
-                     help="I, II or both (default both)")
-    run.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
-                     help="worker processes (default: min(2, CPUs)); results do not depend on it")
-    run.add_argument("--no-peers", action="store_true",
-                     help="do not run OpenCV and PoseLib (also the behaviour when missing)")
+    run.add_argument(
+        "--table", type=_table_choice, default="both", help="I, II or both (default both)"
+    )
+    run.add_argument(
+        "--workers",
+        type=int,
+        default=min(2, os.cpu_count() or 1),
+        help="worker processes (default: min(2, CPUs)); results do not depend on it",
+    )
+    run.add_argument(
+        "--no-peers",
+        action="store_true",
+        help="do not run OpenCV and PoseLib (also the behaviour when missing)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     protocol = parser.add_argument_group("protocol (defaults: the reconstruction)")
-    protocol.add_argument("--n", type=int, default=_DEFAULTS.n,
-                          help=f"correspondences per trial (default {_DEFAULTS.n})")
-    protocol.add_argument("--sigma-i", type=float, default=_DEFAULTS.sigma_i,
-                          help=f"Table I image noise, f = 1 (default {_DEFAULTS.sigma_i:g})")
-    protocol.add_argument("--sigma-ii", type=float, default=_DEFAULTS.sigma_ii,
-                          help=f"Table II image noise, f = 1 (default {_DEFAULTS.sigma_ii:g})")
-    protocol.add_argument("--erroneous-deg", type=float, default=_DEFAULTS.erroneous_deg,
-                          help=f"erroneous above this rotation error (default "
-                               f"{_DEFAULTS.erroneous_deg:g})")
+    protocol.add_argument(
+        "--n",
+        type=int,
+        default=_DEFAULTS.n,
+        help=f"correspondences per trial (default {_DEFAULTS.n})",
+    )
+    protocol.add_argument(
+        "--sigma-i",
+        type=float,
+        default=_DEFAULTS.sigma_i,
+        help=f"Table I image noise, f = 1 (default {_DEFAULTS.sigma_i:g})",
+    )
+    protocol.add_argument(
+        "--sigma-ii",
+        type=float,
+        default=_DEFAULTS.sigma_ii,
+        help=f"Table II image noise, f = 1 (default {_DEFAULTS.sigma_ii:g})",
+    )
+    protocol.add_argument(
+        "--erroneous-deg",
+        type=float,
+        default=_DEFAULTS.erroneous_deg,
+        help=f"erroneous above this rotation error (default {_DEFAULTS.erroneous_deg:g})",
+    )
     tolerance = parser.add_argument_group("Theorem 6 tolerance of the AF+iter / Per+iter columns")
-    tolerance.add_argument("--tol-iter", type=float, default=None,
-                           help="use this tolerance instead of the calibration")
-    tolerance.add_argument("--calibration-trials", type=int, default=DEFAULT_CALIBRATION_TRIALS,
-                           help=f"trials of the calibration set (default "
-                                f"{DEFAULT_CALIBRATION_TRIALS})")
-    tolerance.add_argument("--calibrate", action="store_true",
-                           help="only calibrate: print the whole calibration grid and stop")
+    tolerance.add_argument(
+        "--tol-iter", type=float, default=None, help="use this tolerance instead of the calibration"
+    )
+    tolerance.add_argument(
+        "--calibration-trials",
+        type=int,
+        default=DEFAULT_CALIBRATION_TRIALS,
+        help=f"trials of the calibration set (default {DEFAULT_CALIBRATION_TRIALS})",
+    )
+    tolerance.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="only calibrate: print the whole calibration grid and stop",
+    )
     output = parser.add_argument_group("output")
     output.add_argument("--json", type=Path, metavar="PATH", help="write every result as JSON")
-    output.add_argument("--out", type=Path, metavar="DIR",
-                        help="write figures (PNG, needs matplotlib) and CSV files")
-    output.add_argument("--sweep", action="store_true",
-                        help="also sweep the noise level (x " + ", ".join(
-                            f"{f:g}" for f in SWEEP_FACTORS) + " of each table's sigma)")
-    output.add_argument("--sweep-trials", type=int, default=DEFAULT_SWEEP_TRIALS,
-                        help=f"trials per noise level of the sweep (default "
-                             f"{DEFAULT_SWEEP_TRIALS})")
+    output.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="write figures (PNG, needs matplotlib) and CSV files",
+    )
+    output.add_argument(
+        "--sweep",
+        action="store_true",
+        help="also sweep the noise level (x "
+        + ", ".join(f"{f:g}" for f in SWEEP_FACTORS)
+        + " of each table's sigma)",
+    )
+    output.add_argument(
+        "--sweep-trials",
+        type=int,
+        default=DEFAULT_SWEEP_TRIALS,
+        help=f"trials per noise level of the sweep (default {DEFAULT_SWEEP_TRIALS})",
+    )
 
 
 def _fail(message: str) -> SystemExit:
@@ -112,8 +157,9 @@ def _check(args: argparse.Namespace) -> Protocol:
     if args.n < 4:
         raise _fail(f"--n must be >= 4, got {args.n} (Perspect needs 6 and refuses fewer)")
     try:
-        protocol = Protocol(n=args.n, sigma_i=args.sigma_i, sigma_ii=args.sigma_ii,
-                            erroneous_deg=args.erroneous_deg)
+        protocol = Protocol(
+            n=args.n, sigma_i=args.sigma_i, sigma_ii=args.sigma_ii, erroneous_deg=args.erroneous_deg
+        )
     except ValueError as error:
         raise _fail(str(error)) from None
     if args.out is not None and importlib.util.find_spec("matplotlib") is None:
@@ -123,9 +169,24 @@ def _check(args: argparse.Namespace) -> Protocol:
 
 def command_line(args: argparse.Namespace) -> str:
     """The command that reproduces this run (every option that shapes the results)."""
-    words = ["napose", "reproduce", "--trials", str(args.trials), "--seed", str(args.seed),
-             "--table", args.table, "--n", str(args.n), "--sigma-i", f"{args.sigma_i:g}",
-             "--sigma-ii", f"{args.sigma_ii:g}", "--erroneous-deg", f"{args.erroneous_deg:g}"]
+    words = [
+        "napose",
+        "reproduce",
+        "--trials",
+        str(args.trials),
+        "--seed",
+        str(args.seed),
+        "--table",
+        args.table,
+        "--n",
+        str(args.n),
+        "--sigma-i",
+        f"{args.sigma_i:g}",
+        "--sigma-ii",
+        f"{args.sigma_ii:g}",
+        "--erroneous-deg",
+        f"{args.erroneous_deg:g}",
+    ]
     if args.tol_iter is not None:
         words += ["--tol-iter", f"{args.tol_iter:g}"]
     else:
@@ -143,9 +204,11 @@ def _calibrate_job(job: tuple) -> Calibration:
 
 
 def _calibrate_all(jobs: list[tuple], pool) -> list[Calibration]:
-    return list(pool.map(_calibrate_job, jobs)) if pool is not None else [
-        _calibrate_job(job) for job in jobs
-    ]
+    return (
+        list(pool.map(_calibrate_job, jobs))
+        if pool is not None
+        else [_calibrate_job(job) for job in jobs]
+    )
 
 
 def _calibration_grid_table(c: Calibration) -> Table:
@@ -158,13 +221,24 @@ def _calibration_grid_table(c: Calibration) -> Table:
         ),
         title_justify="left",
     )
-    for header in ("tol", "mean iterations", "median to fixed point [deg]",
-                   "RMS to fixed point [deg]", "median translation [m]", ""):
+    for header in (
+        "tol",
+        "mean iterations",
+        "median to fixed point [deg]",
+        "RMS to fixed point [deg]",
+        "median translation [m]",
+        "",
+    ):
         out.add_column(Text(header), justify="right")
     for row in c.grid:
-        out.add_row(f"{row.tol:.3g}", f"{row.mean_iterations:.3f}", f"{row.median_deg:.3g}",
-                    f"{row.rms_deg:.3g}", f"{row.median_translation_m:.3g}",
-                    "<- chosen" if row.tol == c.tol else "")
+        out.add_row(
+            f"{row.tol:.3g}",
+            f"{row.mean_iterations:.3f}",
+            f"{row.median_deg:.3g}",
+            f"{row.rms_deg:.3g}",
+            f"{row.median_translation_m:.3g}",
+            "<- chosen" if row.tol == c.tol else "",
+        )
     return out
 
 
@@ -179,8 +253,9 @@ def _calibration_line(c: Calibration) -> str:
 
 
 def _sweep_table(rows: list[dict], table: str, names: list[str]) -> Table:
-    out = Table(title=f"Noise sweep, Table {table}: % erroneous / RMS theta [deg]",
-                title_justify="left")
+    out = Table(
+        title=f"Noise sweep, Table {table}: % erroneous / RMS theta [deg]", title_justify="left"
+    )
     out.add_column("sigma", justify="right")
     out.add_column("tol", justify="right")
     for name in names:
@@ -188,9 +263,14 @@ def _sweep_table(rows: list[dict], table: str, names: list[str]) -> Table:
     for sigma in sorted({r["sigma"] for r in rows if r["table"] == table}):
         level = {r["method"]: r for r in rows if r["table"] == table and r["sigma"] == sigma}
         tol = next(iter(level.values()))["iter_tol"]
-        out.add_row(f"{sigma:.3g}", f"{tol:.3g}", *(
-            f"{number(level[m]['erroneous_pct'])} / {number(level[m]['rms_theta_deg'])}"
-            for m in names))
+        out.add_row(
+            f"{sigma:.3g}",
+            f"{tol:.3g}",
+            *(
+                f"{number(level[m]['erroneous_pct'])} / {number(level[m]['rms_theta_deg'])}"
+                for m in names
+            ),
+        )
     return out
 
 
@@ -225,22 +305,38 @@ def run(args: argparse.Namespace) -> int:
             for table in tables:
                 console.print(_calibration_grid_table(calibrations[table]))
             if args.json is not None:
-                _write_json(args.json, {
-                    "protocol": _protocol_json(args, protocol, tables, {}, calibrations, names,
-                                               availability, with_grid=True),
-                })
+                _write_json(
+                    args.json,
+                    {
+                        "protocol": _protocol_json(
+                            args,
+                            protocol,
+                            tables,
+                            {},
+                            calibrations,
+                            names,
+                            availability,
+                            with_grid=True,
+                        ),
+                    },
+                )
             return 0
-        tols = {t: args.tol_iter if args.tol_iter is not None else calibrations[t].tol
-                for t in tables}
+        tols = {
+            t: args.tol_iter if args.tol_iter is not None else calibrations[t].tol for t in tables
+        }
         sweep_tols: dict[tuple[str, float], float] = {}
         if args.sweep:
-            levels = [(t, protocol.with_sigma(t, protocol.sigma(t) * f)) for t in tables
-                      for f in SWEEP_FACTORS]
+            levels = [
+                (t, protocol.with_sigma(t, protocol.sigma(t) * f))
+                for t in tables
+                for f in SWEEP_FACTORS
+            ]
             if args.tol_iter is None:
                 with _status(console, "calibrating the sweep's noise levels ...", args.quiet):
                     found = _calibrate_all(
                         [(level, t, args.seed, args.calibration_trials) for t, level in levels],
-                        pool)
+                        pool,
+                    )
                 sweep_tols = {(t, level.sigma(t)): c.tol for (t, level), c in zip(levels, found)}
             else:
                 sweep_tols = {(t, level.sigma(t)): args.tol_iter for t, level in levels}
@@ -250,8 +346,12 @@ def run(args: argparse.Namespace) -> int:
         runs = {}
         sweep_rows: list[dict] = []
         with Progress(
-            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-            TimeElapsedColumn(), console=Console(stderr=True), disable=args.quiet,
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=Console(stderr=True),
+            disable=args.quiet,
             transient=True,
         ) as progress:
             task = progress.add_task("trials", total=total)
@@ -261,15 +361,23 @@ def run(args: argparse.Namespace) -> int:
 
             for table in tables:
                 progress.update(task, description=f"Table {table}")
-                runs[table] = run_table(protocol, args.seed, table, args.trials, names,
-                                        tols[table], pool, advance)
+                runs[table] = run_table(
+                    protocol, args.seed, table, args.trials, names, tols[table], pool, advance
+                )
                 runs[table].calibration = calibrations.get(table)
             if args.sweep:
                 progress.update(task, description="noise sweep")
                 sweep_rows = run_sweep(
-                    protocol, args.seed, tables, args.sweep_trials, names,
-                    lambda level, t: sweep_tols[(t, level.sigma(t))], SWEEP_FACTORS, pool,
-                    advance)
+                    protocol,
+                    args.seed,
+                    tables,
+                    args.sweep_trials,
+                    names,
+                    lambda level, t: sweep_tols[(t, level.sigma(t))],
+                    SWEEP_FACTORS,
+                    pool,
+                    advance,
+                )
     finally:
         if pool is not None:
             pool.close()
@@ -285,21 +393,28 @@ def run(args: argparse.Namespace) -> int:
 
     if args.json is not None:
         document = {
-            "protocol": _protocol_json(args, protocol, tables, tols, calibrations, names,
-                                       availability),
+            "protocol": _protocol_json(
+                args, protocol, tables, tols, calibrations, names, availability
+            ),
             "tables": {t: run.summaries() for t, run in runs.items()},
-            "paper": {"I": PAPER["I"], "II": PAPER["II"],
-                      "printed": {t: list(v) for t, v in PRINTED.items()}},
+            "paper": {
+                "I": PAPER["I"],
+                "II": PAPER["II"],
+                "printed": {t: list(v) for t, v in PRINTED.items()},
+            },
             "claims": claims,
-            "diagnostics": {t: {"trials_with_true_points_behind_camera":
-                                run.points_behind_camera} for t, run in runs.items()},
+            "diagnostics": {
+                t: {"trials_with_true_points_behind_camera": run.points_behind_camera}
+                for t, run in runs.items()
+            },
         }
         if args.sweep:
             document["sweep"] = sweep_rows
         _write_json(args.json, document)
     if args.out is not None:
-        _write_out(args.out, list(runs.values()), sweep_rows,
-                   {t: protocol.sigma(t) for t in tables})
+        _write_out(
+            args.out, list(runs.values()), sweep_rows, {t: protocol.sigma(t) for t in tables}
+        )
         console.print(f"Figures and CSV files written to {args.out}")
     return 0
 
@@ -315,8 +430,11 @@ def _print_results(console, args, protocol, runs, calibrations, names, claims, n
     )
     for table, run in runs.items():
         c = calibrations.get(table)
-        console.print(_calibration_line(c) if c is not None else
-                      f"Table {table}: Theorem 6 tol {run.iter_tol:g} (--tol-iter).")
+        console.print(
+            _calibration_line(c)
+            if c is not None
+            else f"Table {table}: Theorem 6 tol {run.iter_tol:g} (--tol-iter)."
+        )
         summaries = run.summaries()
         console.print(paper_table(table, summaries, run.trials, run.iter_tol))
         others = [m for m in names if m not in PAPER_METHODS]
@@ -330,16 +448,22 @@ def _print_results(console, args, protocol, runs, calibrations, names, claims, n
         )
     console.print("Claims:")
     for claim in claims:
-        mark = {True: "[green]holds[/]", False: "[red]does not hold[/]",
-                None: "[yellow]not evaluated[/]"}[claim["holds"]]
-        console.print(f"  Table {claim['table']}: {claim['claim']}: {mark} ({claim['detail']})",
-                      highlight=False)
+        mark = {
+            True: "[green]holds[/]",
+            False: "[red]does not hold[/]",
+            None: "[yellow]not evaluated[/]",
+        }[claim["holds"]]
+        console.print(
+            f"  Table {claim['table']}: {claim['claim']}: {mark} ({claim['detail']})",
+            highlight=False,
+        )
     for note in notes:
         console.print(f"Note: {note}")
 
 
-def _protocol_json(args, protocol, tables, tols, calibrations, names, availability,
-                   with_grid: bool = False) -> dict:
+def _protocol_json(
+    args, protocol, tables, tols, calibrations, names, availability, with_grid: bool = False
+) -> dict:
     return {
         **protocol.as_dict(),
         "seed": args.seed,
@@ -348,13 +472,17 @@ def _protocol_json(args, protocol, tables, tols, calibrations, names, availabili
         "methods": names,
         "iter_tol": tols,
         "calibration": {t: c.as_dict(with_grid) for t, c in calibrations.items()},
-        "lhm": {"tol": "napose's default (objpose.m's TOL 1e-5, EPSILON 1e-8)",
-                "max_iterations": LHM_MAX_ITERATIONS},
-        "auto": "napose.solve(method=\"auto\", tol=iter_tol, max_iterations=100): the +iter columns' stopping rule",
+        "lhm": {
+            "tol": "napose's default (objpose.m's TOL 1e-5, EPSILON 1e-8)",
+            "max_iterations": LHM_MAX_ITERATIONS,
+        },
+        "auto": 'napose.solve(method="auto", tol=iter_tol, max_iterations=100): the +iter columns\' stopping rule',
         "poselib": {"ransac": POSELIB_RANSAC, "bundle": POSELIB_BUNDLE},
         "opencv": "cv2.solvePnP with K = I, no distortion",
-        "peers": {name: "run" if missing is None else missing
-                  for name, missing in availability.items()} or "not run (--no-peers)",
+        "peers": {
+            name: "run" if missing is None else missing for name, missing in availability.items()
+        }
+        or "not run (--no-peers)",
         "versions": versions(),
         "command": command_line(args),
         "rows": [key for key, _ in ROWS],

@@ -41,8 +41,17 @@ def write_trials_csv(path: Path, runs: Sequence[TableRun]) -> None:
         writer = csv.writer(handle)
         writer.writerow(
             [
-                "table", "trial", "method", "rotation_error_deg", "error_x_m", "error_y_m",
-                "error_z_m", "iterations", "total_iterations", "status", "refusal",
+                "table",
+                "trial",
+                "method",
+                "rotation_error_deg",
+                "error_x_m",
+                "error_y_m",
+                "error_z_m",
+                "iterations",
+                "total_iterations",
+                "status",
+                "refusal",
             ]
         )
         for run in runs:
@@ -51,10 +60,16 @@ def write_trials_csv(path: Path, runs: Sequence[TableRun]) -> None:
                     dt = trials.translation_error_m[k]
                     writer.writerow(
                         [
-                            run.table, k, name, _csv_number(trials.rotation_deg[k]),
-                            _csv_number(dt[0]), _csv_number(dt[1]), _csv_number(dt[2]),
+                            run.table,
+                            k,
+                            name,
+                            _csv_number(trials.rotation_deg[k]),
+                            _csv_number(dt[0]),
+                            _csv_number(dt[1]),
+                            _csv_number(dt[2]),
                             _csv_number(trials.iterations[k]),
-                            _csv_number(trials.total_iterations[k]), trials.status[k],
+                            _csv_number(trials.total_iterations[k]),
+                            trials.status[k],
                             trials.refusal[k] or "",
                         ]
                     )
@@ -69,16 +84,16 @@ def write_summary_csv(path: Path, runs: Sequence[TableRun]) -> None:
     keys = [key for key, _ in ROWS]
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(
-            ["table", "method", *keys, "refused", *(f"paper_{key}" for key in keys)]
-        )
+        writer.writerow(["table", "method", *keys, "refused", *(f"paper_{key}" for key in keys)])
         for run in runs:
             for name, summary in run.summaries().items():
                 published = PAPER[run.table].get(name, {})
                 writer.writerow(
                     [
-                        run.table, name,
-                        *(_csv_value(summary[key]) for key in keys), summary["refused"],
+                        run.table,
+                        name,
+                        *(_csv_value(summary[key]) for key in keys),
+                        summary["refused"],
                         *(_csv_value(published.get(key)) for key in keys),
                     ]
                 )
@@ -105,7 +120,11 @@ def rotation_error_figure(path: Path, run: TableRun) -> None:
             continue
         share = 100.0 * np.arange(1, errors.size + 1) / run.trials
         axes.step(
-            np.maximum(errors, 1e-6), share, where="post", color=color, linestyle=style,
+            np.maximum(errors, 1e-6),
+            share,
+            where="post",
+            color=color,
+            linestyle=style,
             label=label,
         )
     axes.axvline(run.protocol.erroneous_deg, color="grey", linewidth=0.8)
@@ -134,8 +153,12 @@ def iterations_figure(path: Path, runs: Sequence[TableRun]) -> None:
             counts = counts[np.isfinite(counts)]
             color, style = _STYLE[name]
             axes.hist(
-                np.maximum(counts, 1.0), bins=bins, histtype="step", color=color,
-                linestyle=style, label=f"{HEADERS[name]} (mean {np.mean(counts):.3g})",
+                np.maximum(counts, 1.0),
+                bins=bins,
+                histtype="step",
+                color=color,
+                linestyle=style,
+                label=f"{HEADERS[name]} (mean {np.mean(counts):.3g})",
             )
         axes.set_xscale("log")
         axes.set_xlabel("iterations (napose auto: of the winning start)")
@@ -146,8 +169,17 @@ def iterations_figure(path: Path, runs: Sequence[TableRun]) -> None:
 
 
 def write_sweep_csv(path: Path, rows: Sequence[dict]) -> None:
-    fields = ["table", "sigma", "factor", "iter_tol", "method", "erroneous_pct",
-              "rms_theta_deg", "mean_iterations", "refused"]
+    fields = [
+        "table",
+        "sigma",
+        "factor",
+        "iter_tol",
+        "method",
+        "erroneous_pct",
+        "rms_theta_deg",
+        "mean_iterations",
+        "refused",
+    ]
     with path.open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=fields, extrasaction="ignore")
         writer.writeheader()
@@ -171,12 +203,21 @@ def sweep_figure(path: Path, rows: Sequence[dict], protocol_sigma: dict[str, flo
         top = figure.add_subplot(2, len(tables), column + 1)
         bottom = figure.add_subplot(2, len(tables), len(tables) + column + 1, sharex=top)
         for name in methods:
-            points = sorted((r["sigma"], r["erroneous_pct"], r["rms_theta_deg"])
-                            for r in mine if r["method"] == name)
+            points = sorted(
+                (r["sigma"], r["erroneous_pct"], r["rms_theta_deg"])
+                for r in mine
+                if r["method"] == name
+            )
             sigma = [p[0] for p in points]
             color, style = _STYLE[name]
-            (line,) = top.plot(sigma, [p[1] for p in points], color=color, linestyle=style,
-                               marker="o", markersize=3)
+            (line,) = top.plot(
+                sigma,
+                [p[1] for p in points],
+                color=color,
+                linestyle=style,
+                marker="o",
+                markersize=3,
+            )
             handles[HEADERS[name]] = line
             rms = [np.nan if p[2] is None else p[2] for p in points]
             bottom.plot(sigma, rms, color=color, linestyle=style, marker="o", markersize=3)
@@ -190,6 +231,7 @@ def sweep_figure(path: Path, rows: Sequence[dict], protocol_sigma: dict[str, flo
         top.set_ylabel("% erroneous")
         bottom.set_ylabel("RMS rotation error [deg] (non-erroneous)")
         bottom.set_xlabel("image noise sigma (normalized coordinates, f = 1)")
-    figure.legend(list(handles.values()), list(handles), loc="outside lower center",
-                  ncols=5, fontsize="small")
+    figure.legend(
+        list(handles.values()), list(handles), loc="outside lower center", ncols=5, fontsize="small"
+    )
     figure.savefig(path, dpi=120)

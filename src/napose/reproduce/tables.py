@@ -123,8 +123,6 @@ def others_table(
         out.add_column(HEADERS[method], justify="right")
     for key, label in ROWS:
         out.add_row(Text(label), *(number(summaries[m][key]) for m in names))
-    out.add_row(
-        "Mean total iter.", *(number(summaries[m]["mean_total_iterations"]) for m in names)
-    )
+    out.add_row("Mean total iter.", *(number(summaries[m]["mean_total_iterations"]) for m in names))
     out.add_row("Refused trials", *(str(summaries[m]["refused"]) for m in names))
     return out
