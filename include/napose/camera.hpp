@@ -36,13 +36,11 @@
 
 #include <Eigen/Core>
 
+#include "napose/detail/polynomial.hpp"
+#include "napose/types.hpp"
 #include "napose/validate.hpp"
 
 namespace napose {
-
-namespace camera_detail {
-inline constexpr double kPi = 3.14159265358979323846;
-}  // namespace camera_detail
 
 struct Camera {
   enum class Model : std::uint8_t { kPinhole, kRadialTangential, kFisheye };
@@ -59,8 +57,8 @@ struct Camera {
 
   // The valid range (see above), derived from k by make_camera(); not to be set by hand.
   double max_r2 = std::numeric_limits<double>::infinity();
-  double max_theta = camera_detail::kPi;
-  double max_theta_d = camera_detail::kPi;
+  double max_theta = kPi;
+  double max_theta_d = kPi;
 
   Eigen::Matrix3d K() const {
     Eigen::Matrix3d K;
@@ -110,86 +108,7 @@ struct UnprojectOptions {
   int max_iterations = 50;  // Newton steps (radtan: 2D steps after the radial start)
 };
 
-namespace camera_detail {
-
-constexpr int kMaxPolynomialDegree = 6;
-
-// p[0] + p[1] x + ... + p[degree] x^degree.
-inline double polynomial(const double* p, int degree, double x) {
-  double y = p[degree];
-  for (int i = degree - 1; i >= 0; --i) y = y * x + p[i];
-  return y;
-}
-
-// A root of p in [a, b], where p(a) = pa and p(b) have opposite signs, by bisection to the last
-// bit.
-inline double bisect_root(const double* p, int degree, double a, double b, double pa) {
-  for (int i = 0; i < 2100; ++i) {
-    const double mid = 0.5 * (a + b);
-    if (!(mid > a && mid < b)) break;
-    const double pm = polynomial(p, degree, mid);
-    if (pm == 0.0) return mid;
-    if ((pm < 0.0) == (pa < 0.0)) {
-      a = mid;
-      pa = pm;
-    } else {
-      b = mid;
-    }
-  }
-  return 0.5 * (a + b);
-}
-
-// The real roots of p (degree <= kMaxPolynomialDegree) in [lo, hi], ascending, written to roots
-// (room for kMaxPolynomialDegree); returns how many. p is monotonic between the roots of p', found
-// the same way, so each such piece holds at most one root, found by bisection. A root of even
-// multiplicity counts only where p is exactly 0 at it.
-inline int real_roots(const double* p, int degree, double lo, double hi, double* roots) {
-  while (degree > 0 && p[degree] == 0.0) --degree;
-  if (degree == 0) return 0;
-  if (degree == 1) {
-    const double x = -p[0] / p[1];
-    if (!(x >= lo && x <= hi)) return 0;
-    roots[0] = x;
-    return 1;
-  }
-  double derivative[kMaxPolynomialDegree] = {};
-  for (int i = 0; i < degree; ++i) derivative[i] = (i + 1) * p[i + 1];
-  double critical[kMaxPolynomialDegree] = {};
-  const int num_critical = real_roots(derivative, degree - 1, lo, hi, critical);
-
-  int count = 0;
-  const auto add = [&](double x) {
-    if (count == 0 || x > roots[count - 1]) roots[count++] = x;
-  };
-  double a = lo;
-  double pa = polynomial(p, degree, lo);
-  for (int j = 0; j <= num_critical; ++j) {
-    const double b = j < num_critical ? critical[j] : hi;
-    const double pb = polynomial(p, degree, b);
-    if (pa == 0.0) {
-      add(a);
-    } else if (pb != 0.0 && (pa < 0.0) != (pb < 0.0)) {
-      add(bisect_root(p, degree, a, b, pa));
-    }
-    a = b;
-    pa = pb;
-  }
-  if (pa == 0.0) add(a);
-  return count;
-}
-
-// The smallest positive root of p, which has p(0) = 1 > 0 (+inf if none), searched up to Cauchy's
-// bound on the roots' magnitude (or up to hi, if smaller).
-inline double first_positive_root(const double* p, int degree, double hi) {
-  while (degree > 0 && p[degree] == 0.0) --degree;
-  if (degree == 0) return std::numeric_limits<double>::infinity();
-  double bound = 0.0;
-  for (int i = 0; i < degree; ++i) bound = std::fmax(bound, std::fabs(p[i] / p[degree]));
-  hi = std::fmin(hi, 1.0 + bound);
-  double roots[kMaxPolynomialDegree];
-  const int count = real_roots(p, degree, 0.0, hi, roots);
-  return count > 0 ? roots[0] : std::numeric_limits<double>::infinity();
-}
+namespace detail {
 
 // The radial factor g(r2) of the radial-tangential model and d g / d r2.
 inline double radial_factor(const Camera& c, double r2, double* derivative) {
@@ -352,7 +271,7 @@ inline Eigen::Vector3d unit_scaled(const Eigen::Vector3d& X, int* e) {
   return Eigen::Vector3d(std::ldexp(X(0), -*e), std::ldexp(X(1), -*e), std::ldexp(X(2), -*e));
 }
 
-}  // namespace camera_detail
+}  // namespace detail
 
 // Builds a camera, checking its parameters: fx, fy > 0, every value finite, and as many
 // coefficients as the model takes (pinhole: none; radtan: 4, 5 or 8; fisheye: 4), leaving the model
@@ -416,20 +335,20 @@ inline std::optional<InputError> make_camera(Camera::Model model, double fx, dou
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 4; ++j) q[i + j + 1] += 2.0 * (dN[i] * D[j] - N[j] * dD[i]);
     const double inf = std::numeric_limits<double>::infinity();
-    c.max_r2 = std::fmin(camera_detail::first_positive_root(q, 6, inf),
-                         camera_detail::first_positive_root(D, 3, inf));
+    c.max_r2 =
+        std::fmin(detail::first_positive_root(q, 6, inf), detail::first_positive_root(D, 3, inf));
     // The tangential terms can fold the plane earlier: the first radius where the smallest
     // Jacobian determinant over its circle reaches 0, found on a grid of angles from the axis
     // (steps of 0.02 degrees) and refined by bisection.
     if (k[2] != 0.0 || k[3] != 0.0) {
       constexpr int kSteps = 4096;
-      const double step = 0.5 * camera_detail::kPi / kSteps;
+      const double step = 0.5 * kPi / kSteps;
       double previous = 0.0;
       for (int i = 1; i < kSteps; ++i) {
         const double angle = i * step;
         const double r2 = std::tan(angle) * std::tan(angle);
         if (!(r2 < c.max_r2)) break;
-        if (camera_detail::min_jacobian_determinant(c, r2) > 0.0) {
+        if (detail::min_jacobian_determinant(c, r2) > 0.0) {
           previous = angle;
           continue;
         }
@@ -437,7 +356,7 @@ inline std::optional<InputError> make_camera(Camera::Model model, double fx, dou
         for (int j = 0; j < 200; ++j) {
           const double mid = 0.5 * (lo + hi);
           if (!(mid > lo && mid < hi)) break;
-          if (camera_detail::min_jacobian_determinant(c, std::tan(mid) * std::tan(mid)) > 0.0) {
+          if (detail::min_jacobian_determinant(c, std::tan(mid) * std::tan(mid)) > 0.0) {
             lo = mid;
           } else {
             hi = mid;
@@ -450,10 +369,9 @@ inline std::optional<InputError> make_camera(Camera::Model model, double fx, dou
   } else if (model == Camera::Model::kFisheye) {
     // d theta_d / d theta = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3 + 9 k4 s^4 with s = theta^2.
     const double slope[5] = {1.0, 3.0 * k[0], 5.0 * k[1], 7.0 * k[2], 9.0 * k[3]};
-    constexpr double kPi = camera_detail::kPi;
-    const double s = camera_detail::first_positive_root(slope, 4, kPi * kPi);
+    const double s = detail::first_positive_root(slope, 4, kPi * kPi);
     c.max_theta = std::fmin(kPi, std::sqrt(s));
-    c.max_theta_d = camera_detail::fisheye_theta_d(c, c.max_theta);
+    c.max_theta_d = detail::fisheye_theta_d(c, c.max_theta);
   }
   // Coefficients so extreme (|p1|, |p2| of 1e300) that the model folds at the axis itself.
   if (!(c.max_r2 > 0.0 && c.max_theta > 0.0))
@@ -478,7 +396,7 @@ inline std::optional<InputError> make_camera(Camera::Model model, const Eigen::M
 // (pinhole), atan(sqrt(max_r2)) (radtan), max_theta (fisheye).
 inline double max_angle(const Camera& c) {
   switch (c.model) {
-    case Camera::Model::kPinhole: return camera_detail::kPi / 2.0;
+    case Camera::Model::kPinhole: return kPi / 2.0;
     case Camera::Model::kRadialTangential: return std::atan(std::sqrt(c.max_r2));
     case Camera::Model::kFisheye: return c.max_theta;
   }
@@ -490,11 +408,11 @@ inline double max_angle(const Camera& c) {
 inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X) {
   if (!X.allFinite() || X.isZero(0.0)) return false;
   int e;
-  const Eigen::Vector3d X_cam = camera_detail::unit_scaled(X, &e);
+  const Eigen::Vector3d X_cam = detail::unit_scaled(X, &e);
   switch (c.model) {
     case Camera::Model::kPinhole: return X_cam(2) > 0.0;
     case Camera::Model::kRadialTangential:
-      return X_cam(2) > 0.0 && camera_detail::radtan_in_range(c, X_cam.head<2>() / X_cam(2));
+      return X_cam(2) > 0.0 && detail::radtan_in_range(c, X_cam.head<2>() / X_cam(2));
     case Camera::Model::kFisheye: return std::atan2(X_cam.head<2>().norm(), X_cam(2)) < c.max_theta;
   }
   return false;
@@ -509,11 +427,11 @@ inline bool in_valid_range(const Camera& c, const Eigen::Vector3d& X) {
 inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vector3d& X,
                                              Eigen::Matrix<double, 2, 3>* jacobian) {
   int e;
-  const Eigen::Vector3d X_cam = camera_detail::unit_scaled(X, &e);
+  const Eigen::Vector3d X_cam = detail::unit_scaled(X, &e);
   Eigen::Vector2d distorted;
   Eigen::Matrix<double, 2, 3> d_distorted;
   if (c.model == Camera::Model::kFisheye) {
-    distorted = camera_detail::fisheye_distort(c, X_cam, jacobian ? &d_distorted : nullptr);
+    distorted = detail::fisheye_distort(c, X_cam, jacobian ? &d_distorted : nullptr);
   } else {
     const double inv_z = 1.0 / X_cam(2);
     const Eigen::Vector2d normalized = X_cam.head<2>() * inv_z;
@@ -522,7 +440,7 @@ inline Eigen::Vector2d project_with_jacobian(const Camera& c, const Eigen::Vecto
       d_normalized << inv_z, 0.0, -normalized(0) * inv_z, 0.0, inv_z, -normalized(1) * inv_z;
     if (c.model == Camera::Model::kRadialTangential) {
       Eigen::Matrix2d d_radtan;
-      distorted = camera_detail::radtan_distort(c, normalized, jacobian ? &d_radtan : nullptr);
+      distorted = detail::radtan_distort(c, normalized, jacobian ? &d_radtan : nullptr);
       if (jacobian) d_distorted = d_radtan * d_normalized;
     } else {
       distorted = normalized;
@@ -540,7 +458,7 @@ inline Eigen::Vector2d project(const Camera& c, const Eigen::Vector3d& X_cam) {
   return project_with_jacobian(c, X_cam, nullptr);
 }
 
-namespace camera_detail {
+namespace detail {
 
 // unproject() (below) but for its last check.
 inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
@@ -561,11 +479,11 @@ inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
     case Camera::Model::kRadialTangential: {
       const double rho = std::hypot(m(0), m(1));  // finite where m.norm() would overflow
       Eigen::Vector2d x = m;
-      if (rho > 0.0) x *= camera_detail::radial_inverse(c, rho) / rho;
+      if (rho > 0.0) x *= detail::radial_inverse(c, rho) / rho;
       // Into the valid disc: halving a finite x reaches the origin's neighbourhood in at most
       // about 2100 steps.
-      for (int i = 0; i < 2200 && !camera_detail::radtan_in_range(c, x); ++i) x *= 0.5;
-      if (!camera_detail::radtan_in_range(c, x)) return UnprojectStatus::kOutOfRange;
+      for (int i = 0; i < 2200 && !detail::radtan_in_range(c, x); ++i) x *= 0.5;
+      if (!detail::radtan_in_range(c, x)) return UnprojectStatus::kOutOfRange;
       // |project(x) - pixel|, from the distorted point: K2 (distorted - m) would cancel where m's
       // skew term dwarfs the pixel (a tiny fy).
       const Eigen::Vector2d center(c.cx, c.cy);
@@ -573,7 +491,7 @@ inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
         return (K2 * distorted + center - pixel).norm();
       };
       Eigen::Matrix2d J;
-      const Eigen::Vector2d distorted = camera_detail::radtan_distort(c, x, &J);
+      const Eigen::Vector2d distorted = detail::radtan_distort(c, x, &J);
       Eigen::Vector2d error = distorted - m;
       double residual = pixel_error(distorted);
       for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
@@ -581,7 +499,7 @@ inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
         // where the distortion is that steep (coefficients of 1e200), which made the step 0.
         const double scale = J.cwiseAbs().maxCoeff();
         const Eigen::Matrix2d Js = J / scale;
-        const double det = camera_detail::determinant(Js);
+        const double det = detail::determinant(Js);
         if (!(det > 0.0)) return UnprojectStatus::kOutOfRange;
         const Eigen::Vector2d step = -Eigen::Vector2d(Js(1, 1) * error(0) - Js(0, 1) * error(1),
                                                       -Js(1, 0) * error(0) + Js(0, 0) * error(1)) /
@@ -598,12 +516,12 @@ inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
         double lambda = 1.0;
         for (int halving = 0; halving < 60 && !accepted; ++halving, lambda *= 0.5) {
           const Eigen::Vector2d trial = x + lambda * step;
-          if (!camera_detail::radtan_in_range(c, trial)) {
+          if (!detail::radtan_in_range(c, trial)) {
             left_range = true;
             continue;
           }
           Eigen::Matrix2d J_trial;
-          const Eigen::Vector2d distorted_trial = camera_detail::radtan_distort(c, trial, &J_trial);
+          const Eigen::Vector2d distorted_trial = detail::radtan_distort(c, trial, &J_trial);
           const double residual_trial = pixel_error(distorted_trial);
           if (residual_trial < residual) {
             x = trial;
@@ -631,8 +549,8 @@ inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
       double lo = 0.0, hi = c.max_theta;
       double theta = std::fmin(theta_d, 0.5 * (lo + hi));
       for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
-        const double f = camera_detail::fisheye_theta_d(c, theta) - theta_d;
-        const double step = f / camera_detail::fisheye_slope(c, theta);
+        const double f = detail::fisheye_theta_d(c, theta) - theta_d;
+        const double step = f / detail::fisheye_slope(c, theta);
         if (std::fabs(f) * px_per_radian <= options.tol_px ||
             std::fabs(step) <= kRoundoff * theta) {
           *bearing << std::sin(theta) * direction, std::cos(theta);
@@ -655,7 +573,7 @@ inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
   return UnprojectStatus::kOutOfRange;
 }
 
-}  // namespace camera_detail
+}  // namespace detail
 
 // The unit bearing of a pixel: the inverse of project() on the valid range. The distortion is
 // inverted by Newton's method with the analytic Jacobian (radtan: in 2D, started from the inverse
@@ -671,7 +589,7 @@ inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
 // input.
 inline UnprojectStatus unproject(const Camera& c, const Eigen::Vector2d& pixel,
                                  Eigen::Vector3d* bearing, const UnprojectOptions& options = {}) {
-  const UnprojectStatus status = camera_detail::invert(c, pixel, bearing, options);
+  const UnprojectStatus status = detail::invert(c, pixel, bearing, options);
   if (status == UnprojectStatus::kOk && !project(c, *bearing).allFinite()) {
     bearing->setConstant(std::numeric_limits<double>::quiet_NaN());
     return UnprojectStatus::kOverflow;

@@ -82,12 +82,12 @@ struct BearingCorrespondences {
   double w(int i) const { return weights ? weights[i] : 1.0; }
 };
 
-// The weights as the solvers sum them (moments.hpp, cost.hpp): w_i 2^-e, exact (a power of two),
-// with e = 0 while the largest weight lies in [2^-256, 2^256] (results bit-identical to unscaled
-// weights) and otherwise the binary exponent that brings the largest into [1, 2), so that sums of
-// weights of any magnitude (1e-320 as well as 1e300) neither underflow nor overflow. Ratios of
-// weighted sums (centroids, Omega up to a factor, every pose) do not depend on it; a weighted sum
-// is brought back by unscale().
+// The weights as the solvers sum them (solvers/moments.hpp, cost.hpp): w_i 2^-e, exact (a power of
+// two), with e = 0 while the largest weight lies in [2^-256, 2^256] (results bit-identical to
+// unscaled weights) and otherwise the binary exponent that brings the largest into [1, 2), so that
+// sums of weights of any magnitude (1e-320 as well as 1e300) neither underflow nor overflow. Ratios
+// of weighted sums (centroids, Omega up to a factor, every pose) do not depend on it; a weighted
+// sum is brought back by unscale().
 struct WeightScale {
   int exponent = 0;
   double operator()(double w) const { return exponent == 0 ? w : std::ldexp(w, -exponent); }

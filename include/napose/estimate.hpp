@@ -1,9 +1,10 @@
 // napose/estimate.hpp: robust pose estimation from correspondences with outliers: LO-MSAC
 // (Torr and Zisserman's MSAC score, Chum, Matas and Kittler's local optimization) with the P3P
-// minimal solver (p3p.hpp) for the hypotheses, napose's own non-minimal solver on the inliers
-// (Theorem 6 started from the hypothesis) for the local optimization, and a final refinement on the
-// inliers: by default the maximum-likelihood pose (ml_refine.hpp: least squares on the reprojection
-// errors), or solve() (kAuto: Theorem 5 or its planar form, then Theorem 6, from every start).
+// minimal solver (solvers/p3p.hpp) for the hypotheses, napose's own non-minimal solver on the
+// inliers (Theorem 6 started from the hypothesis) for the local optimization, and a final
+// refinement on the inliers: by default the maximum-likelihood pose (refine.hpp: least squares on
+// the reprojection errors), or solve() (kAuto: Theorem 5 or its planar form, then Theorem 6, from
+// every start).
 //
 // Score (MSAC): sum over the points of positive weight of min(e_i^2, T^2), T the threshold; the
 // hypothesis of least score wins. A point is an inlier when e_i < T and it lies in front of the
@@ -28,7 +29,7 @@
 // bounded by [min_trials, max_trials]. The final refinement (options.final_refinement), on the
 // inliers of the best pose, repeated from the pose reached while the inlier set changes (at most
 // kMaxRefineSteps times):
-//   - kMl (default): Levenberg-Marquardt on sum_i w_i |r_i|^2 over the inliers (ml_refine.hpp,
+//   - kMl (default): Levenberg-Marquardt on sum_i w_i |r_i|^2 over the inliers (refine.hpp,
 //     squared loss) from the best pose, r_i the residual whose norm is e_i: K2 (P2 X_i / z_i - d_i)
 //     in pixels (pinhole, exact); J_i X_i / (b_i . X_i) in pixels to first order (bearings with
 //     Jacobians); the tangent-plane residual E_i^T X_i / (b_i . X_i), radians to first order
@@ -39,7 +40,7 @@
 //   - kNone: the best locally optimized pose.
 //
 // Success: at least options.min_inliers inliers and a pose that the final refinement accepted
-// (solve()'s status; ml_refine()'s kOk). Otherwise the status is kTooFewPoints (too few inliers)
+// (solve()'s status; refine()'s kOk). Otherwise the status is kTooFewPoints (too few inliers)
 // or the refinement's status.
 //
 // min_inliers (default 6). P3P's 3 points always fit their own hypothesis exactly, so a consensus
@@ -58,7 +59,7 @@
 // Preconditions: validate(c) and validate(options) hold; inlier_mask has room for c.n entries.
 // Memory: a RobustWorkspace holds every per-point buffer; it is sized once per call (no allocation
 // at all when it is already large enough); nothing is allocated in the trial loop nor in the final
-// refinement (ml_refine() and solve() work in fixed-size sums). No exceptions.
+// refinement (refine() and solve() work in fixed-size sums). No exceptions.
 #pragma once
 
 #include <array>
@@ -73,10 +74,11 @@
 #include "napose/camera.hpp"
 #include "napose/correspondences.hpp"
 #include "napose/cost.hpp"
-#include "napose/ml_refine.hpp"
-#include "napose/p3p.hpp"
+#include "napose/detail/sampler.hpp"
 #include "napose/pose.hpp"
+#include "napose/refine.hpp"
 #include "napose/solve.hpp"
+#include "napose/solvers/p3p.hpp"
 #include "napose/status.hpp"
 #include "napose/validate.hpp"
 
@@ -160,44 +162,11 @@ struct RobustWorkspace {
   }
 };
 
-namespace estimate_detail {
-
-// xoshiro256** (Blackman and Vigna), seeded through splitmix64.
-class Sampler {
- public:
-  explicit Sampler(std::uint64_t seed) {
-    for (std::uint64_t& word : s_) {
-      seed += 0x9E3779B97F4A7C15ull;
-      std::uint64_t z = seed;
-      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-      z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-      word = z ^ (z >> 31);
-    }
-  }
-  std::uint64_t next() {
-    const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
-    const std::uint64_t t = s_[1] << 17;
-    s_[2] ^= s_[0];
-    s_[3] ^= s_[1];
-    s_[1] ^= s_[2];
-    s_[0] ^= s_[3];
-    s_[2] ^= t;
-    s_[3] = rotl(s_[3], 45);
-    return result;
-  }
-  // Uniform in [0, m), m < 2^32 (multiply-shift on the top 32 bits; bias below 2^-32 m).
-  int below(int m) {
-    return static_cast<int>(((next() >> 32) * static_cast<std::uint64_t>(m)) >> 32);
-  }
-
- private:
-  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  std::array<std::uint64_t, 4> s_;
-};
+namespace detail {
 
 // Pinhole: the image points as q_i = K2 d_i (pixels less the principal point; view.normalization
 // maps them back to d_i), so that the pixel error is K2 P2 X_i / z_i - q_i, exactly, and the
-// maximum-likelihood refinement is ml_refine() through the pinhole camera (K2, no principal point).
+// maximum-likelihood refinement is refine() through the pinhole camera (K2, no principal point).
 struct PinholeProblem {
   Correspondences view;  // image points q_i (ws.points2), weights ws.weights
   const double* user_weights;
@@ -212,15 +181,15 @@ struct PinholeProblem {
     return (view.normalization.K2 * (X.head<2>() / X.z()) - q).squaredNorm();
   }
   // The pixel residuals K2 P2 X_i / z_i - q_i over the points of positive weight in the view.
-  MlRefineResult ml_refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
-    return napose::ml_refine(view, camera, R, t);
+  RefineResult refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
+    return napose::refine(view, camera, R, t);
   }
 };
 
 // The first-order pixel residual of a bearing through the camera's Jacobian J_i (2x3) at b_i:
 // r_i = J_i X_i / (b_i . X_i) (J_i b_i = 0, so this is J_i (X_i / (b_i . X_i) - b_i)), and
 // d r_i / dX = (J_i - r_i b_i^T) / (b_i . X_i). False when the point is not in front (b_i . X_i <=
-// 0). The Residual interface of ml_refine.hpp.
+// 0). The Residual interface of refine.hpp.
 struct JacobianPixelResidual {
   const BearingCorrespondences& view;  // unit bearings, identity frame
   const double* jacobians;             // n x 6 (2x3 row-major)
@@ -257,12 +226,11 @@ struct BearingProblem {
     return (J * X).squaredNorm() / X2;
   }
   // The first-order pixel residuals (with Jacobians), else the tangent-plane residuals
-  // (ml_refine.hpp), over the points of positive weight in the view.
-  MlRefineResult ml_refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
+  // (refine.hpp), over the points of positive weight in the view.
+  RefineResult refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
     if (jacobians)
-      return ml_detail::refine(view, JacobianPixelResidual{view, jacobians}, R, t,
-                               MlRefineOptions{});
-    return napose::ml_refine(view, R, t);
+      return refine_residuals(view, JacobianPixelResidual{view, jacobians}, R, t, RefineOptions{});
+    return napose::refine(view, R, t);
   }
 };
 
@@ -321,8 +289,7 @@ inline bool theorem6_from(const Correspondences& view, const Eigen::Matrix3d& R0
   const Moments m = accumulate_moments(view);
   ObjectShape shape;
   PerspectiveSystem sys;
-  if (detail::check_geometry(m, Method::kAuto, &shape) != Status::kOk ||
-      !build_perspective_system(m, &sys))
+  if (check_geometry(m, Method::kAuto, &shape) != Status::kOk || !build_perspective_system(m, &sys))
     return false;
   *R = refine_theorem6(sys, R0, kDefaultTheorem6Tol, SolveOptions{}.max_iterations,
                        std::numeric_limits<double>::infinity(), true)
@@ -339,8 +306,7 @@ inline bool theorem6_from(const BearingCorrespondences& view, const Eigen::Matri
   const BearingMoments m = accumulate_moments(view);
   ObjectShape shape;
   PerspectiveSystem sys;
-  if (detail::check_geometry(m, Method::kAuto, &shape) != Status::kOk ||
-      !build_perspective_system(m, &sys))
+  if (check_geometry(m, Method::kAuto, &shape) != Status::kOk || !build_perspective_system(m, &sys))
     return false;
   const Eigen::Matrix3d R_work =
       refine_theorem6(sys, m.frame * R0, kDefaultTheorem6Tol, SolveOptions{}.max_iterations,
@@ -400,7 +366,7 @@ void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, do
 }
 
 // The kMl final refinement: the maximum-likelihood pose on the inliers of the best pose
-// (problem.ml_refine() from it), then the inliers of that pose; again from the pose reached while
+// (problem.refine() from it), then the inliers of that pose; again from the pose reached while
 // the inlier set changes, at most kMaxRefineSteps times (after the last one the pose is the optimum
 // on the inlier set before). A refinement that ends in another status than kOk ends it with that
 // status (kNotConverged: its pose is kept; kDegenerate: the inliers do not determine the pose).
@@ -408,7 +374,7 @@ template <class Problem>
 void ml_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights,
                    Best* best) {
   for (int step = 0; step < kMaxRefineSteps; ++step) {
-    const MlRefineResult r = problem.ml_refine(best->R, best->t);
+    const RefineResult r = problem.refine(best->R, best->t);
     best->iterations += r.iterations;
     best->total_iterations = best->iterations;
     best->status = r.status;
@@ -495,7 +461,7 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
 
   // The pose with its cost and reprojection error over the inliers (the weights in the view).
   result.pose =
-      detail::finish(problem.view, best.R, best.t, Method::kAuto, best.status, best.iterations);
+      make_pose_result(problem.view, best.R, best.t, Method::kAuto, best.status, best.iterations);
   result.pose.total_iterations = best.total_iterations;
   if (best.num_inliers < options.min_inliers) result.pose.status = Status::kTooFewPoints;
   result.num_inliers = best.num_inliers;
@@ -503,7 +469,7 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
   return result;
 }
 
-}  // namespace estimate_detail
+}  // namespace detail
 
 // Pinhole correspondences: c.normalization maps pixels to normalized coordinates (K), the
 // threshold is options.max_error_px (in the units of c.image_points: pixels with a K).
@@ -513,7 +479,7 @@ inline RobustResult estimate(const Correspondences& c, const RobustOptions& opti
   const Eigen::Matrix2d& K2 = c.normalization.K2;
   for (int i = 0; i < c.n; ++i)
     Eigen::Map<Eigen::Vector2d>(ws->points2.data() + 2 * i) = K2 * c.d(i);
-  estimate_detail::PinholeProblem problem;
+  detail::PinholeProblem problem;
   problem.view = c;
   problem.view.image_points = ws->points2.data();
   problem.view.weights = ws->weights.data();
@@ -523,7 +489,7 @@ inline RobustResult estimate(const Correspondences& c, const RobustOptions& opti
   problem.camera.fx = K2(0, 0);
   problem.camera.skew = K2(0, 1);
   problem.camera.fy = K2(1, 1);
-  return estimate_detail::run(problem, options, options.max_error_px, ws, inlier_mask);
+  return detail::run(problem, options, options.max_error_px, ws, inlier_mask);
 }
 
 // Bearings: with pixel_jacobians (n x 6, the 2x3 d pixel / d X of the camera at each unit bearing,
@@ -534,16 +500,16 @@ inline RobustResult estimate(const BearingCorrespondences& c, const double* pixe
                              std::uint8_t* inlier_mask) {
   ws->resize(c.n, false);
   for (int i = 0; i < c.n; ++i) Eigen::Map<Eigen::Vector3d>(ws->bearings.data() + 3 * i) = c.b(i);
-  estimate_detail::BearingProblem problem;
+  detail::BearingProblem problem;
   problem.view = c;
   problem.view.bearings = ws->bearings.data();
   problem.view.weights = ws->weights.data();
   problem.view.frame.setIdentity();
   problem.user_weights = c.weights;
   problem.jacobians = pixel_jacobians;
-  return estimate_detail::run(problem, options,
-                              pixel_jacobians ? options.max_error_px : options.max_error_rad, ws,
-                              inlier_mask);
+  return detail::run(problem, options,
+                     pixel_jacobians ? options.max_error_px : options.max_error_rad, ws,
+                     inlier_mask);
 }
 
 }  // namespace napose

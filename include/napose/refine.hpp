@@ -1,208 +1,451 @@
-// napose/refine.hpp: Theorem 6, the iteration that reaches a stationary point of J (4).
+// napose/refine.hpp: maximum-likelihood refinement of a pose, with robust losses and the pose
+// covariance.
 //
-// At the estimate R_k, look for A = alpha I + hat(w) with the cost of A R_k (t eliminated) least:
-// vec(A R_k) = L(R_k) q, q = [w; alpha], L = [vec(hat(e1) R_k), vec(hat(e2) R_k), vec(hat(e3) R_k),
-// vec(R_k)], so the cost is q^T Omega_k q with Omega_k = L^T Omega L (4x4). This is the paper's
-// G^(k)T G^(k) with the corrected G of docs/math.md#sec-5-4 (row block i = B_i [-hat(p_i) + E,
-// p_i + C]); it is the same minimization because t is free: rotating about the centroid or about
-// the camera centre changes only t. q = the eigenvector of Omega_k's smallest eigenvalue with alpha
-// > 0; R_{k+1} = (the rotation about w/|w| by atan2(|w|, alpha)) R_k (Lemma 1 without an SVD);
-// t_{k+1} = t(R_{k+1}) of (13). Stop when |w| / alpha < tol; a run that stops after its first
-// update counts 1 iteration. Each step is O(1) in n: the points enter only through Omega.
+// Equation solved. From a start (R, t) (cam_from_world: X_i = R p_i + t), Levenberg-Marquardt
+// minimizes
+//   F(R, t) = sum_i w_i rho(|r_i|^2),
+//   pixels:   r_i = project(camera, R p_i + t) - u_i, in pixels (camera.hpp, distortion included);
+//   bearings: r_i = E_i^T X_i / (b_i . X_i), E_i = [e1 e2] an orthonormal basis of the plane
+//             orthogonal to b_i: tangent units (the tangents of the angle between b_i and X_i
+//             along e1 and e2; radians to first order),
+// the negative log-likelihood of Gaussian residuals of standard deviation sigma / sqrt(w_i) when
+// rho(s) = s. The robust losses, with c = options.loss_scale (pixels, or tangent units):
+//   squared   rho(s) = s
+//   huber     rho(s) = s (s <= c^2),  2 c sqrt(s) - c^2 otherwise
+//   cauchy    rho(s) = c^2 log(1 + s / c^2)
+//   truncated rho(s) = min(s, c^2)
+// are minimized by iteratively reweighted least squares: each step is a damped Gauss-Newton step
+// on sum_i W_i |r_i|^2 with W_i = w_i rho'(|r_i|^2) at the current pose, accepted only when it
+// lowers F itself (Triggs et al., "Bundle Adjustment - A Modern Synthesis", 2000, sec. 3.3, 4.3).
 //
-// Why it can fail, and the safeguard (`descent`, used by kAuto). Near R_k, with R(w) = exp(hat(w))
-// R_k,
-//   J(w) = J_k + 2 g^T w + w^T H w + O(|w|^3),  H = A + sym(Y R_k^T) - J_k I,
-// where Omega_k = [A g; g^T J_k], y = Omega vec(R_k) and Y = unvec(y) (the second-order term of exp
-// gives y^T vec(hat(w)^2 R_k) = w^T Y R_k^T w - J_k |w|^2). Theorem 6's q solves
-// (A - lambda I) w = -alpha g, lambda the smallest eigenvalue of Omega_k: a Newton step with
-// A - lambda I in place of H. Where J_k is small (data that fit), the two agree and Theorem 6
-// converges fast; where J_k is large beside A's eigenvalues (few points, strong noise, wide fields
-// of view), alpha can vanish (huge steps) or the iteration oscillates about the minimum without
-// converging. With `descent`, a Theorem 6 step that raises J by more than the rounding error of J
-// (kRiseTol trace(Omega)), that is no less than half the previous one while above 1e-6 (no
-// convergence), or that is below 1e-6 and above tol without lowering J (an oscillation about the
-// minimum, which as printed would end the iteration short of it), is replaced, from then on, by
-// Newton's step on SO(3): -|H|^-1 g (|H|: H with its
-// eigenvalues made positive, so the step descends also away from a minimum), halved up to
-// kMaxHalvings times until J does not rise. Where Theorem 6 behaves, the result is the same; the
-// paper's methods run Theorem 6 as printed.
+// Parametrization. The iteration works in a chart about the centroid c of the object points of
+// positive weight (their plain mean): the pose is (R, t_c), t_c = R c + t the camera-frame position
+// of the centroid, so that X_i = R (p_i - c) + t_c, and a step is the left perturbation
+// y = (dw, dt_c) in R^6,
+//   R <- exp(hat(dw)) R,  t_c <- t_c + dt_c,
+// dw a rotation vector (radians) and dt_c a translation (unit of the object points), both in the
+// camera frame. Then dX_i/dy = [-hat(R (p_i - c)), I]: the columns of dw scale with the object's
+// size, not with |c|, so the conditioning of J^T W J (and the degeneracy test below) does not
+// depend on where the world origin is (about R p_i itself, as |c| grows the rotation columns become
+// combinations of the translation columns: world coordinates 1e5 from the origin made good data
+// degenerate). At the end, t = t_c - R c.
+//
+// Covariance frame (documented, docs/refinement.md): the left perturbation x = (dw, dt) about the
+// world origin, R <- exp(hat(dw)) R, t <- t + dt. Since t = t_c - R c, a step y moves t by
+// dt = dt_c - hat(dw) R c = dt_c + hat(R c) dw to first order, so x = T y with
+// T = [I 0; hat(R c) I], and Sigma = T Sigma_c T^T (docs/math.md#sec-9-5).
+//
+// Levenberg-Marquardt: (H + lambda diag(H)) x = -g, H = sum J_i^T W_i J_i, g = sum J_i^T W_i r_i
+// (fixed-size 6x6, accumulated point by point: no heap allocation, O(n) per step). lambda starts at
+// 1e-4 and follows Nielsen's rule (Madsen, Nielsen, Tingleff, "Methods for Non-Linear Least Squares
+// Problems", 2004, sec. 3.2): after an accepted step it is multiplied by max(1/3, 1 - (2 q - 1)^3),
+// q the gain ratio (the decrease of F over that of its Gauss-Newton model), after a rejected one by
+// 2, 4, 8, ... in turn. Stops (kOk) when a
+// step is small (|dw| <= step_tol and |dt_c| <= step_tol * scale, scale the RMS distance of the
+// points from the camera at the start) or when an accepted step lowers F by at most cost_tol * F
+// (or to F = 0); kNotConverged after max_iterations steps tried (accepted or not). After a stop
+// with F > 0 and steps left, one undamped Gauss-Newton step (lambda = 0), kept unless it raises
+// F by more than cost_tol * F, polishes the pose (it counts as a step tried).
+//
+// Covariance at the optimum: Sigma_c = sigma^2 (J^T W J)^-1 in the centroid chart, reported as
+// Sigma = T Sigma_c T^T (6x6, order [dw; dt] in the documented frame above), W the final IRLS
+// weights. sigma is options.sigma when > 0 (the residuals' standard deviation for
+// w_i = 1), else estimated as sqrt(sum_i W_i |r_i|^2 / dof) with dof = m - 6, m = 2 * (number of
+// points with W_i > 0) (NaN covariance when dof = 0). The camera centre C = -R^T t = c - R^T t_c
+// moves by dC = -R^T hat(t) dw - R^T dt = -R^T hat(t_c) dw - R^T dt_c, so its covariance is
+// G Sigma G^T = G_c Sigma_c G_c^T with G_c = [-R^T hat(t_c), -R^T] (world frame; computed in the
+// chart, where no entry grows with |c|). For the robust losses this is the usual IRLS approximation
+// (the weights held fixed at their values at the optimum).
+//
+// Preconditions: a valid view (validate.hpp), R a rotation (validate_rotation(); the start is its
+// nearest rotation), t finite, the options valid (RefineOptions::validate()).
+// Statuses: kTooFewPoints (fewer than 3 points of positive weight), kBehindCamera (at the start, a
+// point of positive weight is behind the camera or outside the camera model's valid range,
+// in_valid_range(); bearings: b_i . X_i <= 0; steps that would move one there are rejected),
+// kDegenerate (J^T W J singular, see well_conditioned(): the points do not determine the pose, or
+// every IRLS weight is zero), kNotConverged (see above). No exceptions, no heap allocation.
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <optional>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
-#include "napose/perspective.hpp"
+#include "napose/camera.hpp"
+#include "napose/correspondences.hpp"
 #include "napose/so3.hpp"
+#include "napose/status.hpp"
+#include "napose/types.hpp"
+#include "napose/validate.hpp"
 
 namespace napose {
 
-struct RefineResult {
-  Eigen::Matrix3d R;
-  int iterations = 0;
-  bool converged = false;
-  bool abandoned = false;  // stopped because its cost exceeded abandon_cost
-  double cost = 0.0;       // vec(R)^T Omega vec(R) = min_t J(R, t)
+enum class Loss : std::uint8_t { kSquared = 0, kHuber, kCauchy, kTruncated };
+
+constexpr const char* to_string(Loss loss) {
+  switch (loss) {
+    case Loss::kSquared: return "squared";
+    case Loss::kHuber: return "huber";
+    case Loss::kCauchy: return "cauchy";
+    case Loss::kTruncated: return "truncated";
+  }
+  return "unknown";
+}
+
+struct RefineOptions {
+  Loss loss = Loss::kSquared;
+  double loss_scale = 1.0;   // c of the robust losses, in the residual's unit (pixels / tangent)
+  int max_iterations = 100;  // Levenberg-Marquardt steps tried
+  double step_tol = 1e-10;   // radians, and relative to the points' distance for dt
+  double cost_tol = 1e-12;   // relative decrease of F
+  double sigma = 0.0;        // > 0: the residuals' standard deviation; 0: estimate it
+
+  // The errors name "loss_scale", "max_iterations", "step_tol", "cost_tol" or "sigma".
+  std::optional<InputError> validate() const {
+    if (!(std::isfinite(loss_scale) && loss_scale > 0.0))
+      return InputError{"loss_scale", "must be a finite number > 0", -1};
+    if (max_iterations < 1) return InputError{"max_iterations", "must be >= 1", -1};
+    if (!(std::isfinite(step_tol) && step_tol > 0.0))
+      return InputError{"step_tol", "must be a finite number > 0", -1};
+    if (!(std::isfinite(cost_tol) && cost_tol > 0.0))
+      return InputError{"cost_tol", "must be a finite number > 0", -1};
+    if (!(std::isfinite(sigma) && sigma >= 0.0))
+      return InputError{"sigma", "must be a finite number > 0 (or 0: estimated)", -1};
+    if (loss != Loss::kSquared && loss != Loss::kHuber && loss != Loss::kCauchy &&
+        loss != Loss::kTruncated)
+      return InputError{"loss", "unknown loss", -1};
+    return std::nullopt;
+  }
 };
 
-// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite N x N matrix M
-// by inverse iteration on M + mu I (mu = 1e-12 trace(M), so that M may be singular, as on
-// noise-free data), from `start`. Accepted, with q of unit length, when the residual |M q - (q^T M
-// q) q| is below tol trace(M); false (use a full eigen-decomposition) when it is not within
-// kInverseIterations solves, as where the two smallest eigenvalues are close. The residual bounds
-// the angle to the eigenvector by residual / gap, as for a full decomposition at its rounding
-// error. Theorem 6 (4x4) starts from e4 with tol = kInverseIterationTol: near a fixed point the
-// update is q ~ e4 and the ratio of the two smallest eigenvalues is tiny, so one or two solves
-// suffice.
-constexpr int kInverseIterations = 6;
-constexpr double kInverseIterationTol = 1e-14;
-template <int N>
-bool smallest_eigenvector_by_inverse_iteration(const Eigen::Matrix<double, N, N>& M,
-                                               const Eigen::Matrix<double, N, 1>& start, double tol,
-                                               Eigen::Matrix<double, N, 1>* q) {
-  using Vector = Eigen::Matrix<double, N, 1>;
-  const double trace = M.trace();
-  if (!(trace > 0.0) || !std::isfinite(trace)) return false;
-  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(
-      M + 1e-12 * trace * Eigen::Matrix<double, N, N>::Identity());
-  if (llt.info() != Eigen::Success) return false;
-  Vector v = start;
-  for (int k = 0; k < kInverseIterations; ++k) {
-    v = llt.solve(v);
-    const double norm = v.norm();
-    if (!(norm > 0.0) || !std::isfinite(norm)) return false;
-    v /= norm;
-    const Vector Mv = M * v;
-    if ((Mv - v.dot(Mv) * v).norm() <= tol * trace) {
-      *q = v;
-      return true;
-    }
-  }
-  return false;
+struct RefineResult {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // cam_from_world
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  Status status = Status::kDegenerate;
+  int iterations = 0;  // Levenberg-Marquardt steps tried (accepted or not)
+  // F = sum w_i rho(|r_i|^2) at (R, t); and sqrt(sum w_i |r_i|^2 / sum w_i) over the points of
+  // positive weight (pixels / tangent units). NaN for kTooFewPoints, +inf for kBehindCamera.
+  double cost = std::numeric_limits<double>::quiet_NaN();
+  double reprojection_rms = std::numeric_limits<double>::quiet_NaN();
+  int num_inliers = 0;                                      // points with final IRLS weight W_i > 0
+  int dof = 0;                                              // 2 num_inliers - 6
+  double sigma = std::numeric_limits<double>::quiet_NaN();  // the sigma of the covariance
+  bool sigma_estimated = false;
+  Matrix6d covariance = Matrix6d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Matrix3d camera_center_covariance =
+      Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+
+  bool success() const { return status == Status::kOk; }
+};
+
+// R is a rotation: finite, |R^T R - I| <= tol entrywise and det(R) > 0. The error names "R".
+inline std::optional<InputError> validate_rotation(const Eigen::Matrix3d& R, double tol = 1e-6) {
+  if (!R.allFinite()) return InputError{"R", "contains NaN or Inf", -1};
+  if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= tol))
+    return InputError{"R", "is not a rotation (R^T R differs from I by more than 1e-6)", -1};
+  if (!(R.determinant() > 0.0)) return InputError{"R", "is not a rotation (det(R) < 0)", -1};
+  return std::nullopt;
 }
 
-// The Theorem 6 update at R: q = [w; alpha], the eigenvector of the smallest eigenvalue of
-// Omega_k = L^T Omega L, signed so that alpha >= 0. Usable when alpha > 0 and q is finite.
-inline Eigen::Vector4d theorem6_update(const Matrix9d& omega, const Eigen::Matrix3d& R) {
-  Eigen::Matrix<double, 9, 4> L;
-  for (int j = 0; j < 3; ++j) L.col(j) = vec_rows(hat(Eigen::Vector3d::Unit(j)) * R);
-  L.col(3) = vec_rows(R);
-  // lazyProduct: coefficient-wise products of these small fixed sizes (Eigen would otherwise take
-  // its blocked matrix-matrix path, whose set-up costs more than the products).
-  const Eigen::Matrix<double, 9, 4> omega_L = omega.lazyProduct(L);
-  const Eigen::Matrix4d omega_k = L.transpose().lazyProduct(omega_L);
-  Eigen::Vector4d q;
-  if (!smallest_eigenvector_by_inverse_iteration<4>(omega_k, Eigen::Vector4d::UnitW(),
-                                                    kInverseIterationTol, &q)) {
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(omega_k);
-    q = eig.eigenvectors().col(0);
-  }
-  if (q(3) < 0.0) q = -q;
-  return q;
-}
+namespace detail {
 
-inline bool usable_update(const Eigen::Vector4d& q) { return q(3) > 0.0 && q.allFinite(); }
-
-constexpr int kMaxHalvings = 40;
-constexpr double kRiseTol = 1e-12;
-
-// Newton's step on SO(3) at R (see above): w with R(w) = exp(hat(w)) R.
-inline Eigen::Vector3d newton_step(const Matrix9d& omega, const Eigen::Matrix3d& R) {
-  Eigen::Matrix<double, 9, 3> L;
-  for (int j = 0; j < 3; ++j) L.col(j) = vec_rows(hat(Eigen::Vector3d::Unit(j)) * R);
-  const Vector9d v = vec_rows(R);
-  const Vector9d y = omega * v;
-  const Eigen::Vector3d g = L.transpose() * y;
-  const Eigen::Matrix3d M = unvec_rows(y) * R.transpose();
-  const Eigen::Matrix3d H =
-      L.transpose().lazyProduct(Eigen::Matrix<double, 9, 3>(omega.lazyProduct(L))) +
-      0.5 * (M + M.transpose()) - v.dot(y) * Eigen::Matrix3d::Identity();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(H);
-  const Eigen::Vector3d lambda = eig.eigenvalues().cwiseAbs();
-  const double floor = 1e-12 * lambda.maxCoeff();
-  if (!(floor > 0.0)) return Eigen::Vector3d::Zero();
-  const Eigen::Vector3d h = eig.eigenvectors().transpose() * g;
-  return -(eig.eigenvectors() * h.cwiseQuotient(lambda.cwiseMax(floor)));
-}
-
-// Theorem 6 from R0 until |w| / alpha < tol or max_iterations updates. The iteration has also
-// converged when a step below 1e-6 no longer lowers J: the step is then rounding noise, as on
-// distant scenes whose Omega is ill-conditioned. A caller comparing candidates passes abandon_cost,
-// the cost to beat: the iteration converges linearly with a rate well below 1/2 (measured: about
-// 0.01-0.1), so what J can still lose is less than its last decrease, and a candidate whose cost
-// minus that decrease stays above abandon_cost cannot win and is given up (not after a switch to
-// Newton's steps, whose decrease may be cut by halving). `descent`: the safeguard above; each
-// update, Theorem 6's or Newton's, counts one iteration, and steps are |w| / alpha or |w| (radians,
-// the tangent of the angle or the angle).
-inline RefineResult refine_theorem6(const PerspectiveSystem& sys, const Eigen::Matrix3d& R0,
-                                    double tol, int max_iterations,
-                                    double abandon_cost = std::numeric_limits<double>::infinity(),
-                                    bool descent = false) {
-  RefineResult r;
-  r.R = R0;
-  r.cost = sys.cost(r.R);
-  const double rise_tol = descent ? kRiseTol * sys.omega.trace() : 0.0;
-  bool newton = false;
-  double last_step = std::numeric_limits<double>::infinity();
-  while (r.iterations < max_iterations) {
-    ++r.iterations;
-    const Eigen::Matrix3d R_previous = r.R;
-    const double previous_cost = r.cost;
-    double step = 0.0;
-    if (!newton) {
-      const Eigen::Vector4d q = theorem6_update(sys.omega, r.R);
-      if (!usable_update(q)) {
-        if (!descent) break;
-        newton = true;
+// rho(s) and rho'(s) of the loss at s = |r|^2, scale c.
+inline double loss_value(Loss loss, double c, double s, double* derivative) {
+  const double c2 = c * c;
+  switch (loss) {
+    case Loss::kSquared: *derivative = 1.0; return s;
+    case Loss::kHuber:
+      if (s <= c2) {
+        *derivative = 1.0;
+        return s;
       } else {
-        step = q.head<3>().norm() / q(3);
-        r.R = rotation_from_alpha_w(q(3), q.head<3>()) * R_previous;
-        r.cost = sys.cost(r.R);
-        if (descent &&
-            (r.cost > previous_cost + rise_tol || (step > 1e-6 && step >= 0.5 * last_step))) {
-          newton = true;
-          r.R = R_previous;
-          r.cost = previous_cost;
-        }
+        const double root = std::sqrt(s);
+        *derivative = c / root;
+        return 2.0 * c * root - c2;
       }
-    }
-    if (newton) {
-      Eigen::Vector3d w = newton_step(sys.omega, R_previous);
-      r.R = rotation_from_vector(w) * R_previous;
-      r.cost = sys.cost(r.R);
-      for (int h = 0; h < kMaxHalvings && !(r.cost <= previous_cost + rise_tol); ++h) {
-        w *= 0.5;
-        r.R = rotation_from_vector(w) * R_previous;
-        r.cost = sys.cost(r.R);
-      }
-      if (!(r.cost <= previous_cost + rise_tol)) {  // no step helped: stay
-        r.R = R_previous;
-        r.cost = previous_cost;
-        w.setZero();
-      }
-      step = w.norm();
-    }
-    if (step < 1e-6 && step >= tol && !(r.cost < previous_cost) && descent && !newton) {
-      newton = true;  // a small Theorem 6 step that does not lower J may be an oscillation
-      r.R = R_previous;
-      r.cost = previous_cost;
-      continue;
-    }
-    if (step < tol || (step < 1e-6 && !(r.cost < previous_cost))) {
-      r.converged = true;
-      break;
-    }
-    if (!newton && r.cost - (previous_cost - r.cost) > abandon_cost) {
-      r.abandoned = true;
-      break;
-    }
-    last_step = step;
+    case Loss::kCauchy: *derivative = 1.0 / (1.0 + s / c2); return c2 * std::log1p(s / c2);
+    case Loss::kTruncated: *derivative = s < c2 ? 1.0 : 0.0; return s < c2 ? s : c2;
   }
-  return r;
+  *derivative = 0.0;
+  return 0.0;
+}
+
+// The residual of a pixel: project(camera, X) - u and its Jacobian d r / dX. False outside the
+// camera model's valid range.
+struct PixelResidual {
+  const Correspondences& c;
+  const Camera& camera;
+
+  bool operator()(int i, const Eigen::Vector3d& X, Eigen::Vector2d* r,
+                  Eigen::Matrix<double, 2, 3>* dr_dX) const {
+    if (!in_valid_range(camera, X)) return false;
+    *r = project_with_jacobian(camera, X, dr_dX) -
+         Eigen::Map<const Eigen::Vector2d>(c.image_points + 2 * i);
+    return r->allFinite();
+  }
+};
+
+// An orthonormal basis E = [e1 e2] of the plane orthogonal to the unit vector b (a fixed choice:
+// e1 orthogonal to b and to the axis along which b is smallest).
+inline Eigen::Matrix<double, 3, 2> tangent_basis(const Eigen::Vector3d& b) {
+  int axis = 0;
+  b.cwiseAbs().minCoeff(&axis);
+  const Eigen::Vector3d e1 = b.cross(Eigen::Vector3d::Unit(axis)).normalized();
+  Eigen::Matrix<double, 3, 2> E;
+  E.col(0) = e1;
+  E.col(1) = b.cross(e1);
+  return E;
+}
+
+// The tangent-plane residual of a bearing, E^T X / (b . X), and d r / dX = (E^T - r b^T) / (b . X).
+// False when the point is not in front (b . X <= 0).
+struct BearingResidual {
+  const BearingCorrespondences& c;
+
+  bool operator()(int i, const Eigen::Vector3d& X, Eigen::Vector2d* r,
+                  Eigen::Matrix<double, 2, 3>* dr_dX) const {
+    const Eigen::Vector3d b = c.b(i);
+    const double along = b.dot(X);
+    if (!(along > 0.0)) return false;
+    const Eigen::Matrix<double, 3, 2> E = tangent_basis(b);
+    *r = E.transpose() * X / along;
+    if (dr_dX) *dr_dX = (E.transpose() - *r * b.transpose()) / along;
+    return r->allFinite();
+  }
+};
+
+// r_i at X_i = R p + t and, if asked, d r_i / dx (2x6) for the left perturbation x = (dw, dt):
+// dX/dx = [-hat(R p), I]. refine() passes p = p_i - c and t = t_c (the centroid chart). False where
+// the residual is undefined (see the Residual types).
+template <class Residual>
+bool pose_residual(const Residual& residual, int i, const Eigen::Vector3d& p,
+                   const Eigen::Matrix3d& R, const Eigen::Vector3d& t, Eigen::Vector2d* r,
+                   Eigen::Matrix<double, 2, 6>* J) {
+  const Eigen::Vector3d Rp = R * p;
+  Eigen::Matrix<double, 2, 3> dr_dX;
+  if (!residual(i, Rp + t, r, J ? &dr_dX : nullptr)) return false;
+  if (J) {
+    J->leftCols<3>() = -dr_dX * hat(Rp);
+    J->rightCols<3>() = dr_dX;
+  }
+  return true;
+}
+
+// What one pass over the points makes of a pose.
+struct Accumulated {
+  bool in_range = true;
+  double cost = 0.0;      // F
+  double sum_w_sq = 0.0;  // sum w_i |r_i|^2
+  double sum_w = 0.0;
+  double sum_W_sq = 0.0;  // sum W_i |r_i|^2
+  int num_inliers = 0;    // W_i > 0
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d g = Vector6d::Zero();
+};
+
+// One pass at the pose (R, t_c) of the centroid chart about `centroid`.
+template <class View, class Residual>
+Accumulated accumulate(const View& c, const Residual& residual, const RefineOptions& options,
+                       const Eigen::Vector3d& centroid, const Eigen::Matrix3d& R,
+                       const Eigen::Vector3d& t_c) {
+  Accumulated a;
+  for (int i = 0; i < c.n; ++i) {
+    const double w = c.w(i);
+    if (w == 0.0) continue;
+    Eigen::Vector2d r;
+    Eigen::Matrix<double, 2, 6> J;
+    if (!pose_residual(residual, i, Eigen::Vector3d(c.p(i) - centroid), R, t_c, &r, &J)) {
+      a.in_range = false;
+      return a;
+    }
+    const double s = r.squaredNorm();
+    double d_rho;
+    a.cost += w * loss_value(options.loss, options.loss_scale, s, &d_rho);
+    a.sum_w_sq += w * s;
+    a.sum_w += w;
+    const double W = w * d_rho;
+    if (!(W > 0.0)) continue;
+    ++a.num_inliers;
+    a.sum_W_sq += W * s;
+    a.H.noalias() += W * J.transpose() * J;
+    a.g.noalias() += W * J.transpose() * r;
+  }
+  return a;
+}
+
+// Whether J^T W J determines every direction of the pose: the smallest eigenvalue of
+// D^-1/2 H D^-1/2 (D = diag(H), which takes out the units of dw and dt) exceeds kMinEigenvalue.
+constexpr double kMinEigenvalue = 1e-10;
+inline bool well_conditioned(const Matrix6d& H) {
+  const Vector6d diagonal = H.diagonal();
+  if (!(diagonal.minCoeff() > 0.0)) return false;
+  const Vector6d inv_sqrt = diagonal.cwiseSqrt().cwiseInverse();
+  const Matrix6d normalized = inv_sqrt.asDiagonal() * H * inv_sqrt.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(normalized, Eigen::EigenvaluesOnly);
+  return eig.info() == Eigen::Success && eig.eigenvalues()(0) > kMinEigenvalue;
+}
+
+}  // namespace detail
+
+// Maximum-likelihood refinement of (R, t) over the points of positive weight of the view `c`,
+// with any residual model of the interface of detail::PixelResidual (pixels through a camera),
+// detail::BearingResidual (tangent planes of bearings) or estimate.hpp's first-order pixel
+// residuals: residual(i, X_cam, &r, &dr_dX) sets the 2-vector r of point i and dr/dX_cam, false
+// where point i has no residual (outside the camera's valid range).
+template <class View, class Residual>
+RefineResult refine_residuals(const View& c, const Residual& residual,
+                              const Eigen::Matrix3d& R_start, const Eigen::Vector3d& t_start,
+                              const RefineOptions& options) {
+  RefineResult result;
+  result.R = nearest_rotation(R_start);
+  result.t = t_start;
+  int num_positive = 0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (int i = 0; i < c.n; ++i) {
+    if (c.w(i) == 0.0) continue;
+    ++num_positive;
+    centroid += c.p(i);
+  }
+  if (num_positive < 3) {
+    result.status = Status::kTooFewPoints;
+    return result;
+  }
+  centroid /= num_positive;
+  // The pose in the centroid chart: (R, t_c), t_c = R c + t; t = t_c - R c.
+  Eigen::Vector3d t_c = result.R * centroid + result.t;
+  double sum_w = 0.0, sum_distance_sq = 0.0;
+  for (int i = 0; i < c.n; ++i) {
+    const double w = c.w(i);
+    if (w == 0.0) continue;
+    sum_w += w;
+    sum_distance_sq += w * (result.R * (c.p(i) - centroid) + t_c).squaredNorm();
+  }
+  const double scale = std::sqrt(sum_distance_sq / sum_w);
+
+  detail::Accumulated current = detail::accumulate(c, residual, options, centroid, result.R, t_c);
+  if (!current.in_range) {
+    result.status = Status::kBehindCamera;
+    result.cost = result.reprojection_rms = std::numeric_limits<double>::infinity();
+    return result;
+  }
+  if (!std::isfinite(current.cost)) {  // the residuals overflow (pixels near the double range)
+    result.status = Status::kDegenerate;
+    result.cost = result.reprojection_rms = std::numeric_limits<double>::infinity();
+    return result;
+  }
+  const auto record_fit = [&result, &current]() {
+    result.cost = current.cost;
+    result.reprojection_rms = std::sqrt(current.sum_w_sq / current.sum_w);
+    result.num_inliers = current.num_inliers;
+    result.dof = 2 * current.num_inliers - 6;
+  };
+  double lambda = 1e-4;
+  double growth = 2.0;
+  bool converged = current.cost == 0.0;
+  while (!converged && result.iterations < options.max_iterations) {
+    ++result.iterations;
+    Matrix6d A = current.H;
+    const double floor = 1e-12 * current.H.diagonal().maxCoeff();
+    for (int k = 0; k < 6; ++k) A(k, k) += lambda * std::fmax(current.H(k, k), floor);
+    const Eigen::LLT<Matrix6d> llt(A);
+    if (llt.info() != Eigen::Success || !(floor > 0.0)) {
+      record_fit();
+      result.status = Status::kDegenerate;
+      return result;
+    }
+    const Vector6d x = -llt.solve(current.g);
+    const Eigen::Matrix3d R_trial = rotation_from_vector(x.head<3>()) * result.R;
+    const Eigen::Vector3d t_trial = t_c + x.tail<3>();
+    const bool small_step =
+        x.head<3>().norm() <= options.step_tol && x.tail<3>().norm() <= options.step_tol * scale;
+    const detail::Accumulated trial =
+        detail::accumulate(c, residual, options, centroid, R_trial, t_trial);
+    if (trial.in_range && trial.cost < current.cost) {
+      converged = small_step || trial.cost == 0.0 ||
+                  current.cost - trial.cost <= options.cost_tol * current.cost;
+      // Nielsen's update from the gain ratio: the decrease of F over the decrease of its
+      // Gauss-Newton model F + 2 g^T x + x^T H x.
+      const double predicted = -(2.0 * current.g.dot(x) + x.dot(current.H * x));
+      const double gain = predicted > 0.0 ? (current.cost - trial.cost) / predicted : 0.0;
+      const double shrink = 1.0 - std::pow(2.0 * gain - 1.0, 3);
+      lambda = std::fmax(lambda * std::fmax(1.0 / 3.0, shrink), 1e-12);
+      growth = 2.0;
+      result.R = R_trial;
+      t_c = t_trial;
+      result.t = t_c - result.R * centroid;
+      current = trial;
+    } else {
+      converged = small_step;
+      lambda *= growth;
+      growth *= 2.0;
+    }
+  }
+  // The polish: the stop on a small decrease of F leaves the pose where a damped step took it,
+  // up to ~1e-9 rad from the minimum; one undamped Gauss-Newton step from there takes it to
+  // g = 0 (so that refining the result again does not move it). Along a weakly determined
+  // direction that step changes F by less than its rounding, so it is kept unless it raises F
+  // by more than cost_tol F, the change the stop itself treats as none.
+  if (converged && current.cost > 0.0 && result.iterations < options.max_iterations) {
+    ++result.iterations;
+    const Eigen::LLT<Matrix6d> llt(current.H);
+    const Vector6d x =
+        llt.info() == Eigen::Success ? Vector6d(-llt.solve(current.g)) : Vector6d::Zero();
+    if (llt.info() == Eigen::Success && x.allFinite()) {
+      const Eigen::Matrix3d R_trial = rotation_from_vector(x.head<3>()) * result.R;
+      const Eigen::Vector3d t_trial = t_c + x.tail<3>();
+      const detail::Accumulated trial =
+          detail::accumulate(c, residual, options, centroid, R_trial, t_trial);
+      if (trial.in_range && trial.cost <= current.cost * (1.0 + options.cost_tol)) {
+        result.R = R_trial;
+        t_c = t_trial;
+        result.t = t_c - result.R * centroid;
+        current = trial;
+      }
+    }
+  }
+
+  record_fit();
+  result.sigma_estimated = !(options.sigma > 0.0);
+  result.sigma = result.sigma_estimated
+                     ? (result.dof > 0 ? std::sqrt(current.sum_W_sq / result.dof)
+                                       : std::numeric_limits<double>::quiet_NaN())
+                     : options.sigma;
+  const Eigen::LLT<Matrix6d> information(current.H);
+  if (current.num_inliers < 3 || information.info() != Eigen::Success ||
+      !detail::well_conditioned(current.H)) {
+    result.status = Status::kDegenerate;
+    return result;
+  }
+  Matrix6d chart_covariance =
+      (result.sigma * result.sigma) * information.solve(Matrix6d::Identity());
+  chart_covariance = 0.5 * (chart_covariance + chart_covariance.transpose()).eval();
+  // To the documented frame: x = T y, T = [I 0; hat(R c) I] (see the top of this file).
+  Matrix6d T = Matrix6d::Identity();
+  T.bottomLeftCorner<3, 3>() = hat(result.R * centroid);
+  result.covariance = T * chart_covariance * T.transpose();
+  result.covariance = 0.5 * (result.covariance + result.covariance.transpose()).eval();
+  Eigen::Matrix<double, 3, 6> G;
+  G.leftCols<3>() = -result.R.transpose() * hat(t_c);
+  G.rightCols<3>() = -result.R.transpose();
+  result.camera_center_covariance = G * chart_covariance * G.transpose();
+  result.status = converged ? Status::kOk : Status::kNotConverged;
+  return result;
+}
+
+// Pixels: c.image_points are pixels of `camera` (c.normalization is not used).
+inline RefineResult refine(const Correspondences& c, const Camera& camera, const Eigen::Matrix3d& R,
+                           const Eigen::Vector3d& t, const RefineOptions& options = {}) {
+  return refine_residuals(c, detail::PixelResidual{c, camera}, R, t, options);
+}
+
+// Bearings: tangent-plane residuals (tangent units; loss_scale and sigma in the same units).
+inline RefineResult refine(const BearingCorrespondences& c, const Eigen::Matrix3d& R,
+                           const Eigen::Vector3d& t, const RefineOptions& options = {}) {
+  return refine_residuals(c, detail::BearingResidual{c}, R, t, options);
 }
 
 }  // namespace napose

@@ -15,19 +15,18 @@
 // Refinement of a candidate stops early once it is clearly worse than the best found. With n = 4
 // or 5 points, Omega's null space is not unique (rank(Omega) <= 2n - 3), so more eigenvectors are
 // tried; the Theorem 4 start is unique for n >= 4.
-// Planar objects take the planar variants (planar.hpp) and, with the iterating methods, report the
-// other local minimum of their two-fold ambiguity in PoseResult::alternatives. LHM is not run on
-// planar objects (kPlanarUnsupported).
-// On a nearly flat object, once kAffineIter, kPerspectiveIter or kLhm has converged, the flip and
-// the mirror of its pose are refined too (check_nearly_flat); when one of them in front is far
-// below it, the status is kLocalMinimum, the method's pose is kept and the better one is the
-// alternative (docs/math.md#sec-7-7).
+// Planar objects take the planar variants (solvers/planar.hpp) and, with the iterating methods,
+// report the other local minimum of their two-fold ambiguity in PoseResult::alternatives. LHM is
+// not run on planar objects (kPlanarUnsupported). On a nearly flat object, once kAffineIter,
+// kPerspectiveIter or kLhm has converged, the flip and the mirror of its pose are refined too
+// (check_nearly_flat); when one of them in front is far below it, the status is kLocalMinimum, the
+// method's pose is kept and the better one is the alternative (docs/math.md#sec-7-7).
 //
 // Bearings (any central camera): the same methods minimize J = sum w_i ||(I - b_i b_i^T) X_i||^2
-// (cost.hpp), in the working frame of the bearing moments (moments.hpp), and the pose is rotated
-// back into the camera frame of the view at the end. A point is in front when b_i . X_i > 0. The
-// affine methods use Theorem 4 on the gnomonic image of the bearings (affine.hpp). LHM is not
-// available for bearings.
+// (cost.hpp), in the working frame of the bearing moments (solvers/moments.hpp), and the pose is
+// rotated back into the camera frame of the view at the end. A point is in front when b_i . X_i >
+// 0. The affine methods use Theorem 4 on the gnomonic image of the bearings
+// (solvers/theorem4_affine.hpp). LHM is not available for bearings.
 #pragma once
 
 #include <algorithm>
@@ -39,17 +38,17 @@
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
-#include "napose/affine.hpp"
-#include "napose/certificate.hpp"
 #include "napose/correspondences.hpp"
 #include "napose/cost.hpp"
-#include "napose/lhm.hpp"
-#include "napose/moments.hpp"
-#include "napose/perspective.hpp"
-#include "napose/planar.hpp"
 #include "napose/pose.hpp"
-#include "napose/refine.hpp"
 #include "napose/so3.hpp"
+#include "napose/solvers/certificate.hpp"
+#include "napose/solvers/lhm.hpp"
+#include "napose/solvers/moments.hpp"
+#include "napose/solvers/planar.hpp"
+#include "napose/solvers/theorem4_affine.hpp"
+#include "napose/solvers/theorem5_perspective.hpp"
+#include "napose/solvers/theorem6_iteration.hpp"
 
 namespace napose {
 
@@ -85,8 +84,7 @@ constexpr int min_points(Method method, ObjectShape shape) {
   }
 }
 
-namespace detail {
-
+// A result with no pose: the method and why.
 inline PoseResult failed_result(Method method, Status status) {
   PoseResult r;
   r.method = method;
@@ -108,8 +106,8 @@ Status check_geometry(const QMoments<K>& m, Method method, ObjectShape* shape) {
 // Fills the parts of the result that every method shares, from R and t. View: Correspondences or
 // BearingCorrespondences (so are the View parameters below).
 template <class View>
-PoseResult finish(const View& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, Method method,
-                  Status status, int iterations) {
+PoseResult make_pose_result(const View& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                            Method method, Status status, int iterations) {
   PoseResult r;
   r.R = R;
   r.t = t;
@@ -125,9 +123,11 @@ PoseResult finish(const View& c, const Eigen::Matrix3d& R, const Eigen::Vector3d
   return r;
 }
 
+namespace detail {
+
 // A local minimum of J reached by Theorem 6 from one start.
 struct Candidate {
-  // NaN until a candidate is kept: finish() then reports kDegenerate.
+  // NaN until a candidate is kept: make_pose_result() then reports kDegenerate.
   Eigen::Matrix3d R = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
   double cost = std::numeric_limits<double>::infinity();
   bool in_front = false;
@@ -143,7 +143,7 @@ struct Candidate {
 };
 
 template <class View>
-Candidate make_candidate(const View& c, const PerspectiveSystem& sys, const RefineResult& r) {
+Candidate make_candidate(const View& c, const PerspectiveSystem& sys, const Theorem6Result& r) {
   Candidate k;
   k.R = r.R;
   k.cost = r.cost;
@@ -169,10 +169,10 @@ struct Search {
   int total_iterations = 0;
 };
 
-// Refines one start with Theorem 6 (with `descent`, refine.hpp) and keeps it if it is the best. A
-// start within kSameBasinRad of a minimum already reached is skipped (it would reach it again).
-// With `may_abandon`, a start clearly worse than a candidate with every point in front is
-// abandoned (refine.hpp).
+// Refines one start with Theorem 6 (with `descent`, solvers/theorem6_iteration.hpp) and keeps it if
+// it is the best. A start within kSameBasinRad of a minimum already reached is skipped (it would
+// reach it again). With `may_abandon`, a start clearly worse than a candidate with every point in
+// front is abandoned (solvers/theorem6_iteration.hpp).
 constexpr double kSameBasinRad = 0.1;
 template <class View>
 void refine_start(const View& c, const PerspectiveSystem& sys, const Eigen::Matrix3d& start,
@@ -182,7 +182,7 @@ void refine_start(const View& c, const PerspectiveSystem& sys, const Eigen::Matr
   Candidate& best = search->best;
   const double abandon_cost =
       may_abandon && best.in_front ? best.cost : std::numeric_limits<double>::infinity();
-  const RefineResult refined =
+  const Theorem6Result refined =
       refine_theorem6(sys, start, tol, max_iterations, abandon_cost, descent);
   search->total_iterations += refined.iterations;
   search->minima[search->num_minima++] = refined.R;
@@ -214,8 +214,9 @@ void best_refined(const View& c, const PerspectiveSystem& sys,
 template <class View>
 PoseResult finish_candidate(const View& c, const PerspectiveSystem& sys, const Candidate& best,
                             Method method, int total_iterations) {
-  PoseResult r = finish(c, best.R, sys.translation(best.R), method,
-                        best.converged ? Status::kOk : Status::kNotConverged, best.iterations);
+  PoseResult r =
+      make_pose_result(c, best.R, sys.translation(best.R), method,
+                       best.converged ? Status::kOk : Status::kNotConverged, best.iterations);
   r.total_iterations = total_iterations;
   return r;
 }
@@ -288,7 +289,7 @@ void check_nearly_flat(const View& c, const MomentsT& m, double tol, int max_ite
 }
 
 // The best candidate is a converged stationary point with every point in front, proven to be the
-// global minimum of J (certificate.hpp): no other start can do better.
+// global minimum of J (solvers/certificate.hpp): no other start can do better.
 inline bool certified(const Candidate& best, const PerspectiveSystem& sys) {
   return best.in_front && best.converged && certified_global_minimum(sys.omega, best.R);
 }
@@ -303,9 +304,9 @@ constexpr double kStartEigenTol = 1e-8;
 // end: the search stops at the first certified minimum (the usual case on near scenes). Otherwise
 // the full search, as without those two: the eigenvectors of Omega's smallest eigenvalues with both
 // signs (more of them when n = 4, 5 leave Omega a larger null space) and the Theorem 4 start, the
-// one of least cost first, abandoning those that cannot win (refine.hpp); a candidate of the first
-// two replaces its result only when better beyond the rounding of J (the abandoning is a
-// heuristic: seeded with those candidates, it gave up starts that would have won).
+// one of least cost first, abandoning those that cannot win (solvers/theorem6_iteration.hpp); a
+// candidate of the first two replaces its result only when better beyond the rounding of J (the
+// abandoning is a heuristic: seeded with those candidates, it gave up starts that would have won).
 // MomentsT: Moments or BearingMoments (so are the MomentsT parameters below).
 template <class View, class MomentsT>
 PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem& sys, double tol,
@@ -378,10 +379,11 @@ PoseResult solve_auto(const View& c, const MomentsT& m, const PerspectiveSystem&
   return done(search);
 }
 
-// A planar object (planar.hpp). The closed forms alone return their pose. The iterating methods
-// refine their starts (both planar Theorem 4 poses for kAffineIter, the planar Theorem 5 pose for
-// kPerspectiveIter, both signs of planar Theorem 5 and both planar Theorem 4 poses for kAuto),
-// then refine the mirror of the best pose, and report the other local minimum as the alternative.
+// A planar object (solvers/planar.hpp). The closed forms alone return their pose. The iterating
+// methods refine their starts (both planar Theorem 4 poses for kAffineIter, the planar Theorem 5
+// pose for kPerspectiveIter, both signs of planar Theorem 5 and both planar Theorem 4 poses for
+// kAuto), then refine the mirror of the best pose, and report the other local minimum as the
+// alternative.
 template <class View, class MomentsT>
 PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSystem& sys,
                         Method method, double tol, int max_iterations) {
@@ -412,14 +414,15 @@ PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSyste
     starts[num_starts++] = R_persp[0];
     if (method == Method::kAuto) starts[num_starts++] = R_persp[1];
   }
-  if (method == Method::kAffine) return finish(c, R_affine[0], t_affine[0], method, Status::kOk, 0);
+  if (method == Method::kAffine)
+    return make_pose_result(c, R_affine[0], t_affine[0], method, Status::kOk, 0);
   if (method == Method::kPerspective)
-    return finish(c, starts[0], sys.translation(starts[0]), method, Status::kOk, 0);
+    return make_pose_result(c, starts[0], sys.translation(starts[0]), method, Status::kOk, 0);
 
-  // kAuto refines with `descent` (refine.hpp); the paper's iterations run as printed. kAuto first
-  // refines the planar Theorem 5 start with the centroid in front, and keeps it alone when its
-  // minimum is certified (certificate.hpp: no M with orthonormal columns does better); otherwise
-  // the full search, as in solve_auto.
+  // kAuto refines with `descent` (solvers/theorem6_iteration.hpp); the paper's iterations run as
+  // printed. kAuto first refines the planar Theorem 5 start with the centroid in front, and keeps
+  // it alone when its minimum is certified (solvers/certificate.hpp: no M with orthonormal columns
+  // does better); otherwise the full search, as in solve_auto.
   const bool descent = method == Method::kAuto;
   Search first;
   if (method == Method::kAuto) {
@@ -440,7 +443,7 @@ PoseResult solve_planar(const View& c, const MomentsT& m, const PerspectiveSyste
   const Candidate& best = first.best;
   PoseResult r = finish_candidate(c, sys, best, method, first.total_iterations);
   if (!r.R.allFinite()) return r;
-  const RefineResult mirror =
+  const Theorem6Result mirror =
       refine_theorem6(sys, mirrored_rotation(best.R, sys.centred_translation(best.R), planar.basis),
                       tol, max_iterations, std::numeric_limits<double>::infinity(), descent);
   r.total_iterations += mirror.iterations;
@@ -484,11 +487,11 @@ PoseResult solve_theorems(const View& c, const MomentsT& m, ObjectShape shape,
     t = sys.translation(R);
   }
   if (method == Method::kAffine || method == Method::kPerspective)
-    return finish(c, R, t, method, Status::kOk, 0);
-  const RefineResult refined = refine_theorem6(sys, R, tol, options.max_iterations);
+    return make_pose_result(c, R, t, method, Status::kOk, 0);
+  const Theorem6Result refined = refine_theorem6(sys, R, tol, options.max_iterations);
   PoseResult r =
-      finish(c, refined.R, sys.translation(refined.R), method,
-             refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
+      make_pose_result(c, refined.R, sys.translation(refined.R), method,
+                       refined.converged ? Status::kOk : Status::kNotConverged, refined.iterations);
   check_nearly_flat(c, m, tol, options.max_iterations, &r);
   return r;
 }
@@ -501,17 +504,15 @@ inline PoseResult solve(const Correspondences& c, const SolveOptions& options = 
   const Method method = options.method;
   const Moments m = accumulate_moments(c);
   ObjectShape shape = ObjectShape::kDegenerate;
-  const Status geometry = detail::check_geometry(m, method, &shape);
-  if (geometry != Status::kOk) return detail::failed_result(method, geometry);
+  const Status geometry = check_geometry(m, method, &shape);
+  if (geometry != Status::kOk) return failed_result(method, geometry);
 
   if (method == Method::kLhm) {
-    if (shape == ObjectShape::kPlanar)
-      return detail::failed_result(method, Status::kPlanarUnsupported);
+    if (shape == ObjectShape::kPlanar) return failed_result(method, Status::kPlanarUnsupported);
     const PoseResult r =
         lhm(c, options.tol > 0.0 ? options.tol : kDefaultLhmTol, options.max_iterations);
-    if (!r.success() && r.status != Status::kNotConverged)
-      return detail::failed_result(method, r.status);
-    PoseResult result = detail::finish(c, r.R, r.t, method, r.status, r.iterations);
+    if (!r.success() && r.status != Status::kNotConverged) return failed_result(method, r.status);
+    PoseResult result = make_pose_result(c, r.R, r.t, method, r.status, r.iterations);
     detail::check_nearly_flat(c, m, kDefaultTheorem6Tol, options.max_iterations, &result);
     return result;
   }
@@ -525,11 +526,11 @@ inline PoseResult solve(const Correspondences& c, const SolveOptions& options = 
 // kDegenerate without a pose). Never throws.
 inline PoseResult solve(const BearingCorrespondences& c, const SolveOptions& options = {}) {
   const Method method = options.method;
-  if (method == Method::kLhm) return detail::failed_result(method, Status::kDegenerate);
+  if (method == Method::kLhm) return failed_result(method, Status::kDegenerate);
   const BearingMoments m = accumulate_moments(c);
   ObjectShape shape = ObjectShape::kDegenerate;
-  const Status geometry = detail::check_geometry(m, method, &shape);
-  if (geometry != Status::kOk) return detail::failed_result(method, geometry);
+  const Status geometry = check_geometry(m, method, &shape);
+  if (geometry != Status::kOk) return failed_result(method, geometry);
 
   PoseResult r = detail::solve_theorems(working_view(c, m), m, shape, options);
   // kTooFewPoints and kDegenerate come without a pose (or a non-finite one).

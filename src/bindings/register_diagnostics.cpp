@@ -6,7 +6,7 @@
 #include <Eigen/Core>
 
 #include "bindings.hpp"
-#include "napose/perspective.hpp"
+#include "napose/solvers/theorem5_perspective.hpp"
 
 namespace napose::bindings {
 

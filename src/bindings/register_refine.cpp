@@ -1,5 +1,5 @@
 // register_refine.cpp: napose._core.refine() and napose._core.refine_bearings() (the
-// maximum-likelihood refinement of napose/ml_refine.hpp) and the RefineResult they return.
+// maximum-likelihood refinement of napose/refine.hpp) and the RefineResult they return.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -20,7 +20,7 @@
 #include "arguments.hpp"
 #include "bindings.hpp"
 #include "napose/camera.hpp"
-#include "napose/ml_refine.hpp"
+#include "napose/refine.hpp"
 #include "napose/so3.hpp"
 #include "napose/status.hpp"
 #include "pose_result.hpp"
@@ -39,7 +39,7 @@ using Matrix33View = nb::ndarray<nb::numpy, const double, nb::shape<3, 3>, nb::c
 using Matrix66View = nb::ndarray<nb::numpy, const double, nb::shape<6, 6>, nb::c_contig>;
 using Vector3View = nb::ndarray<nb::numpy, const double, nb::shape<3>, nb::c_contig>;
 
-// What Python sees of an MlRefineResult; matrices row-major so that they are handed out as
+// What Python sees of an RefineResult; matrices row-major so that they are handed out as
 // read-only C-contiguous views of this object.
 struct PyRefineResult {
   Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R;
@@ -60,7 +60,7 @@ struct PyRefineResult {
   nb::object start;  // the PoseResult of solve(..., refine="ml"), else None
 
   PyRefineResult() = default;  // for __setstate__, which then sets every field
-  PyRefineResult(const MlRefineResult& r, Loss loss, bool bearings, nb::object start)
+  PyRefineResult(const RefineResult& r, Loss loss, bool bearings, nb::object start)
       : R(r.R),
         t(r.t),
         rvec(rotation_vector(r.R)),
@@ -98,12 +98,11 @@ Loss parse_loss(std::string_view name) {
 
 // The options from the Python arguments (arguments.hpp), checked; errors name the Python
 // argument (loss_scale_px / sigma_px for pixels, loss_scale_rad / sigma_rad for bearings).
-MlRefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg,
-                             nb::handle max_iterations_arg, nb::handle sigma_arg,
-                             const char* unit) {
+RefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg,
+                           nb::handle max_iterations_arg, nb::handle sigma_arg, const char* unit) {
   const std::string scale_name = "loss_scale_" + std::string(unit);
   const std::string sigma_name = "sigma_" + std::string(unit);
-  MlRefineOptions options;
+  RefineOptions options;
   options.loss = parse_loss(name_argument(loss, "loss"));
   const double loss_scale = real_number(loss_scale_arg, scale_name.c_str());
   const int max_iterations = integer(max_iterations_arg, "max_iterations");
@@ -151,12 +150,12 @@ std::optional<Status> failed_start(const nb::object& start) {
 // released (not at all when the start from solve() failed).
 template <class View, class Kernel>
 PyRefineResult run(const View& c, const Rotation& R_in, const Translation& t_in,
-                   const MlRefineOptions& options, bool bearings, nb::object start,
+                   const RefineOptions& options, bool bearings, nb::object start,
                    const Kernel& refine_view) {
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
   read_start(R_in, t_in, &R, &t);
-  MlRefineResult result;
+  RefineResult result;
   if (const auto status = failed_start(start)) {
     result.R = R;
     result.t = t;
@@ -178,13 +177,13 @@ PyRefineResult refine(const ObjectPoints& object_points, const ImagePoints& imag
                       const std::optional<Weights>& weights, nb::handle loss,
                       nb::handle loss_scale_px, nb::handle max_iterations, nb::handle sigma_px,
                       nb::object start) {
-  const MlRefineOptions options = make_options(loss, loss_scale_px, max_iterations, sigma_px, "px");
+  const RefineOptions options = make_options(loss, loss_scale_px, max_iterations, sigma_px, "px");
   const Correspondences c = make_correspondences(object_points, image_points, weights);
   const Camera cam = camera;
   return run(
       c, R, t, options, false, std::move(start),
       [&cam](const Correspondences& view, const Eigen::Matrix3d& R0, const Eigen::Vector3d& t0,
-             const MlRefineOptions& o) { return ml_refine(view, cam, R0, t0, o); });
+             const RefineOptions& o) { return refine(view, cam, R0, t0, o); });
 }
 
 PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
@@ -192,13 +191,13 @@ PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPo
                                const std::optional<Weights>& weights, nb::handle loss,
                                nb::handle loss_scale_rad, nb::handle max_iterations,
                                nb::handle sigma_rad, nb::object start) {
-  const MlRefineOptions options =
+  const RefineOptions options =
       make_options(loss, loss_scale_rad, max_iterations, sigma_rad, "rad");
   const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
   return run(
       c, R, t, options, true, std::move(start),
       [](const BearingCorrespondences& view, const Eigen::Matrix3d& R0, const Eigen::Vector3d& t0,
-         const MlRefineOptions& o) { return ml_refine(view, R0, t0, o); });
+         const RefineOptions& o) { return refine(view, R0, t0, o); });
 }
 
 // The pickled state of a PyRefineResult: every field, the status and the loss by name.

@@ -47,7 +47,7 @@ std::string format_number(double x) {
   return buffer;
 }
 
-// LHM reads image points (lhm.hpp): not available for bearings.
+// LHM reads image points (solvers/lhm.hpp): not available for bearings.
 constexpr bool available_for_bearings(Method method) { return method != Method::kLhm; }
 
 std::string methods_list(bool bearings) {

@@ -293,8 +293,9 @@ TEST_CASE(
 }
 
 // Few points, strong noise: J is large beside the curvature Theorem 6 assumes, and the iteration as
-// printed can wander or oscillate about the minimum (refine.hpp). kAuto's safeguard (Newton's step
-// on SO(3) once Theorem 6 misbehaves) converges to a stationary point, for bearings and pinhole.
+// printed can wander or oscillate about the minimum (solvers/theorem6_iteration.hpp). kAuto's
+// safeguard (Newton's step on SO(3) once Theorem 6 misbehaves) converges to a stationary point, for
+// bearings and pinhole.
 TEST_CASE("kAuto converges on few points with strong noise") {
   Rng rng(808);
   const napose::SolveOptions options;

@@ -117,14 +117,14 @@ TEST_CASE("the valid range ends where the distortion stops increasing") {
   SUBCASE("the real roots of a polynomial in an interval") {
     // -(x - 0.5)(x - 1)(x - 2)(x - 3)(x - 4), given with a zero x^6 coefficient.
     const double p[7] = {12.0, -49.0, 67.5, -40.0, 10.5, -1.0, 0.0};
-    double roots[napose::camera_detail::kMaxPolynomialDegree];
-    REQUIRE(napose::camera_detail::real_roots(p, 6, -10.0, 3.5, roots) == 4);
+    double roots[napose::detail::kMaxPolynomialDegree];
+    REQUIRE(napose::detail::real_roots(p, 6, -10.0, 3.5, roots) == 4);
     const double expected[4] = {0.5, 1.0, 2.0, 3.0};
     for (int i = 0; i < 4; ++i) CHECK(roots[i] == doctest::Approx(expected[i]).epsilon(1e-13));
-    const double first = napose::camera_detail::first_positive_root(p, 6, 1e300);
+    const double first = napose::detail::first_positive_root(p, 6, 1e300);
     CHECK(first == doctest::Approx(0.5).epsilon(1e-13));
     const double no_real_root[3] = {1.0, 0.0, 1.0};  // x^2 + 1
-    CHECK(std::isinf(napose::camera_detail::first_positive_root(no_real_root, 2, 1e300)));
+    CHECK(std::isinf(napose::detail::first_positive_root(no_real_root, 2, 1e300)));
   }
 }
 
@@ -140,8 +140,8 @@ TEST_CASE("radtan: the valid disc ends where the tangential terms fold the plane
       const double phi = 2.0 * kPi * i / 3600.0;
       Eigen::Matrix2d J;
       const Eigen::Vector2d x = std::sqrt(r2) * Eigen::Vector2d(std::cos(phi), std::sin(phi));
-      napose::camera_detail::radtan_distort(c, x, &J);
-      smallest = std::fmin(smallest, napose::camera_detail::determinant(J));
+      napose::detail::radtan_distort(c, x, &J);
+      smallest = std::fmin(smallest, napose::detail::determinant(J));
       CHECK(J(0, 1) == J(1, 0));
     }
     return smallest;
@@ -149,7 +149,7 @@ TEST_CASE("radtan: the valid disc ends where the tangential terms fold the plane
   // The closed-form minimum over the circle is the sampled one.
   for (double r2 : {0.01, 0.5, 1.0, 2.0, 0.999 * c.max_r2, 1.001 * c.max_r2, 6.0, 9.0}) {
     CAPTURE(r2);
-    const double closed_form = napose::camera_detail::min_jacobian_determinant(c, r2);
+    const double closed_form = napose::detail::min_jacobian_determinant(c, r2);
     const double sampled = min_det_sampled(r2);
     CHECK(sampled >= closed_form - 1e-12);
     CHECK(sampled - closed_form <= 1e-5 * std::fmax(1.0, std::fabs(closed_form)));
@@ -258,7 +258,7 @@ TEST_CASE("fisheye: bearings beyond 90 degrees project and unproject") {
     const double theta = degrees * kPi / 180.0;
     const Eigen::Vector3d X(std::sin(theta) * 0.6, std::sin(theta) * -0.8, std::cos(theta));
     REQUIRE(napose::in_valid_range(c, X));
-    const double theta_d = napose::camera_detail::fisheye_theta_d(c, theta);
+    const double theta_d = napose::detail::fisheye_theta_d(c, theta);
     const Eigen::Vector2d expected(642.5 + 330.0 * theta_d * 0.6, 511.2 - 331.0 * theta_d * 0.8);
     CHECK((napose::project(c, X) - expected).norm() < 1e-9);
     Eigen::Vector3d bearing;

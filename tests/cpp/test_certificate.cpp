@@ -1,5 +1,5 @@
-// certificate.hpp and kAuto's early stop: a certified minimum is the least J over every start, and
-// the certificate refuses minima that are not global.
+// solvers/certificate.hpp and kAuto's early stop: a certified minimum is the least J over every
+// start, and the certificate refuses minima that are not global.
 #include <doctest/doctest.h>
 
 #include <array>
@@ -37,7 +37,7 @@ double least_refined_cost(const napose::PerspectiveSystem& sys, const napose::Mo
   double first = 0.0;
   *any_other = false;
   for (int k = 0; k < 7; ++k) {
-    const napose::RefineResult r = napose::refine_theorem6(
+    const napose::Theorem6Result r = napose::refine_theorem6(
         sys, starts[k], 1e-10, 100, std::numeric_limits<double>::infinity(), true);
     if (k == 0) first = r.cost;
     if (r.converged && r.cost > first * (1.0 + 1e-6)) *any_other = true;
@@ -59,7 +59,7 @@ TEST_CASE("certificate: a certified minimum costs no more than any start of the 
     napose::PerspectiveSystem sys;
     REQUIRE(napose::build_perspective_system(m, &sys));
     const Eigen::Matrix3d R5 = napose::perspective_rotation(sys);
-    const napose::RefineResult r =
+    const napose::Theorem6Result r =
         napose::refine_theorem6(sys, R5, 1e-10, 100, std::numeric_limits<double>::infinity(), true);
     if (!r.converged || !napose::certified_global_minimum(sys.omega, r.R)) continue;
     ++certified;
@@ -91,7 +91,7 @@ TEST_CASE("certificate: refuses a local minimum that is not global; certifies th
     // Local minima from the starts of the full search: any one with a higher cost than another
     // must be refused.
     const Eigen::SelfAdjointEigenSolver<napose::Matrix9d> eig(sys.omega);
-    std::array<napose::RefineResult, 6> minima;
+    std::array<napose::Theorem6Result, 6> minima;
     for (int j = 0; j < 3; ++j)
       for (int sign = 0; sign < 2; ++sign) {
         const Eigen::Matrix3d A = napose::unvec_rows(eig.eigenvectors().col(j));
@@ -99,8 +99,8 @@ TEST_CASE("certificate: refuses a local minimum that is not global; certifies th
             napose::refine_theorem6(sys, napose::nearest_rotation(sign ? Eigen::Matrix3d(-A) : A),
                                     1e-10, 100, std::numeric_limits<double>::infinity(), true);
       }
-    for (const napose::RefineResult& a : minima)
-      for (const napose::RefineResult& b : minima)
+    for (const napose::Theorem6Result& a : minima)
+      for (const napose::Theorem6Result& b : minima)
         if (a.converged && b.converged && a.cost > b.cost * (1.0 + 1e-6)) {
           CHECK_FALSE(napose::certified_global_minimum(sys.omega, a.R));
           ++refused;
@@ -114,7 +114,7 @@ TEST_CASE("certificate: refuses a local minimum that is not global; certifies th
   napose::PerspectiveSystem sys;
   const napose::Moments m = napose::accumulate_moments(s.view());
   REQUIRE(napose::build_perspective_system(m, &sys));
-  const napose::RefineResult r = napose::refine_theorem6(sys, s.R, 1e-10, 100);
+  const napose::Theorem6Result r = napose::refine_theorem6(sys, s.R, 1e-10, 100);
   REQUIRE(napose::certified_global_minimum(sys.omega, r.R));
   CHECK(r.cost <= sys.cost(s.R));
   bool any_other = false;
@@ -137,15 +137,15 @@ TEST_CASE("certificate: planar minima, and the mirror minimum that costs more is
     const auto planar_m = [&](const Eigen::Matrix3d& R) {
       return Eigen::Matrix<double, 3, 2>(R * planar.basis.leftCols<2>());
     };
-    const napose::RefineResult a =
+    const napose::Theorem6Result a =
         napose::refine_theorem6(sys, napose::planar_perspective_rotations(planar, sys)[0], 1e-10,
                                 100, std::numeric_limits<double>::infinity(), true);
-    const napose::RefineResult b = napose::refine_theorem6(
+    const napose::Theorem6Result b = napose::refine_theorem6(
         sys, napose::mirrored_rotation(a.R, sys.centred_translation(a.R), planar.basis), 1e-10, 100,
         std::numeric_limits<double>::infinity(), true);
     if (!a.converged || !b.converged || napose::detail::same_rotation(a.R, b.R)) continue;
-    const napose::RefineResult& high = a.cost > b.cost ? a : b;
-    const napose::RefineResult& low = a.cost > b.cost ? b : a;
+    const napose::Theorem6Result& high = a.cost > b.cost ? a : b;
+    const napose::Theorem6Result& low = a.cost > b.cost ? b : a;
     if (high.cost > low.cost * (1.0 + 1e-6)) {
       CHECK_FALSE(napose::certified_global_minimum(planar.omega, planar_m(high.R)));
       ++refused;

@@ -67,11 +67,11 @@ double pixel_cost(const Scene& s, const std::vector<std::uint8_t>& mask, const E
   return sum;
 }
 
-// sum |E_i^T X_i / (b_i . X_i)|^2 (ml_refine.hpp's tangent-plane residuals) over the points of
+// sum |E_i^T X_i / (b_i . X_i)|^2 (refine.hpp's tangent-plane residuals) over the points of
 // positive weight.
 double tangent_cost(const napose::BearingCorrespondences& c, const Eigen::Matrix3d& R,
                     const Eigen::Vector3d& t) {
-  const napose::ml_detail::BearingResidual residual{c};
+  const napose::detail::BearingResidual residual{c};
   double sum = 0.0;
   for (int i = 0; i < c.n; ++i) {
     if (c.w(i) == 0.0) continue;
@@ -145,7 +145,7 @@ TEST_CASE("estimate: the default final refinement is the maximum-likelihood pose
       CHECK(cost <=
             pixel_cost(s.scene, mask, object_space.pose.R, object_space.pose.t) * (1.0 + 1e-12));
       CHECK(cost <= pixel_cost(s.scene, mask, none.pose.R, none.pose.t) * (1.0 + 1e-12));
-      // ... and it is a minimum there: ml_refine() from it on those inliers does not move it.
+      // ... and it is a minimum there: refine() from it on those inliers does not move it.
       napose::Correspondences inliers = s.scene.view();
       std::vector<double> weights(mask.begin(), mask.end());
       inliers.weights = weights.data();
@@ -157,7 +157,7 @@ TEST_CASE("estimate: the default final refinement is the maximum-likelihood pose
         Eigen::Map<Eigen::Vector2d>(pixels.data() + 2 * i) =
             800.0 * inliers.d(i) + Eigen::Vector2d(320.0, 240.0);
       inliers.image_points = pixels.data();
-      const napose::MlRefineResult again = napose::ml_refine(inliers, camera, ml.pose.R, ml.pose.t);
+      const napose::RefineResult again = napose::refine(inliers, camera, ml.pose.R, ml.pose.t);
       REQUIRE(again.success());
       CHECK(degrees(rotation_error(again.R, ml.pose.R)) < 1e-6);
       CHECK(relative_error(again.t, ml.pose.t) < 1e-8);
@@ -251,7 +251,7 @@ TEST_CASE("estimate: bearings with an angular threshold") {
   std::vector<double> weights(mask.begin(), mask.end());
   napose::BearingCorrespondences inliers = c;
   inliers.weights = weights.data();
-  const napose::MlRefineResult again = napose::ml_refine(inliers, r.pose.R, r.pose.t);
+  const napose::RefineResult again = napose::refine(inliers, r.pose.R, r.pose.t);
   REQUIRE(again.success());
   CHECK(degrees(rotation_error(again.R, r.pose.R)) < 1e-6);
   CHECK(relative_error(again.t, r.pose.t) < 1e-8);

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <vector>
 
-#include "napose/lhm.hpp"
+#include "napose/solvers/lhm.hpp"
 #include "objpose_reference.hpp"
 #include "scene.hpp"
 

@@ -1,4 +1,4 @@
-// Tests of the maximum-likelihood refinement (napose/ml_refine.hpp): the analytic residual Jacobian
+// Tests of the maximum-likelihood refinement (napose/refine.hpp): the analytic residual Jacobian
 // against central differences in the left-perturbation chart (the cameras of cameras.hpp: pinhole,
 // radtan with 4, 5 and 8 coefficients, fisheye; and bearings), exactness on noise-free data from a
 // perturbed start, the camera-centre covariance against its numerical Jacobian, the robust losses
@@ -14,13 +14,13 @@
 
 #include "cameras.hpp"
 #include "napose/camera.hpp"
-#include "napose/ml_refine.hpp"
+#include "napose/refine.hpp"
 #include "scene.hpp"
 
 using napose::Camera;
 using napose::Loss;
-using napose::MlRefineOptions;
-using napose::MlRefineResult;
+using napose::RefineOptions;
+using napose::RefineResult;
 using napose::Status;
 using namespace napose_test;
 
@@ -89,10 +89,10 @@ Eigen::Matrix<double, 2, 6> numeric_jacobian(const Residual& residual, int i,
     Vector6 plus = Vector6::Zero();
     plus(k) = h;
     Eigen::Vector2d r_plus = Eigen::Vector2d::Zero(), r_minus = Eigen::Vector2d::Zero();
-    REQUIRE(napose::ml_detail::pose_residual(residual, i, p, exp_so3(plus.head<3>()) * R,
-                                             t + plus.tail<3>(), &r_plus, nullptr));
-    REQUIRE(napose::ml_detail::pose_residual(residual, i, p, exp_so3(-plus.head<3>()) * R,
-                                             t - plus.tail<3>(), &r_minus, nullptr));
+    REQUIRE(napose::detail::pose_residual(residual, i, p, exp_so3(plus.head<3>()) * R,
+                                          t + plus.tail<3>(), &r_plus, nullptr));
+    REQUIRE(napose::detail::pose_residual(residual, i, p, exp_so3(-plus.head<3>()) * R,
+                                          t - plus.tail<3>(), &r_minus, nullptr));
     J.col(k) = (r_plus - r_minus) / (2.0 * h);
   }
   return J;
@@ -112,11 +112,11 @@ TEST_CASE("ml_refine: the analytic Jacobian matches central differences") {
     CAPTURE(named.name);
     const PixelScene scene = make_pixel_scene(rng, named.camera, 30);
     const napose::Correspondences c = scene.view();
-    const napose::ml_detail::PixelResidual residual{c, named.camera};
+    const napose::detail::PixelResidual residual{c, named.camera};
     for (int i = 0; i < c.n; ++i) {
       Eigen::Vector2d r;
       Eigen::Matrix<double, 2, 6> J;
-      REQUIRE(napose::ml_detail::pose_residual(residual, i, c.p(i), scene.s.R, scene.s.t, &r, &J));
+      REQUIRE(napose::detail::pose_residual(residual, i, c.p(i), scene.s.R, scene.s.t, &r, &J));
       CHECK(r.norm() < 1e-9);  // noise-free pixels
       const Eigen::Matrix<double, 2, 6> numeric =
           numeric_jacobian(residual, i, c.p(i), scene.s.R, scene.s.t);
@@ -125,14 +125,14 @@ TEST_CASE("ml_refine: the analytic Jacobian matches central differences") {
   }
   const BearingScene scene = make_bearing_scene(rng, 30);
   const napose::BearingCorrespondences c = scene.view();
-  const napose::ml_detail::BearingResidual residual{c};
+  const napose::detail::BearingResidual residual{c};
   // Away from the truth, so that r != 0 and its own term of the Jacobian counts.
   const Eigen::Matrix3d R = exp_so3(Eigen::Vector3d(0.05, -0.02, 0.03)) * scene.s.R;
   const Eigen::Vector3d t = scene.s.t + Eigen::Vector3d(0.1, 0.05, -0.1);
   for (int i = 0; i < c.n; ++i) {
     Eigen::Vector2d r;
     Eigen::Matrix<double, 2, 6> J;
-    if (!napose::ml_detail::pose_residual(residual, i, c.p(i), R, t, &r, &J)) continue;
+    if (!napose::detail::pose_residual(residual, i, c.p(i), R, t, &r, &J)) continue;
     const Eigen::Matrix<double, 2, 6> numeric = numeric_jacobian(residual, i, c.p(i), R, t);
     CHECK((J - numeric).norm() <= 1e-6 * J.norm());
   }
@@ -142,7 +142,7 @@ TEST_CASE("ml_refine: the tangent basis is orthonormal and orthogonal to b") {
   Rng rng(7);
   for (int k = 0; k < 100; ++k) {
     const Eigen::Vector3d b = gauss3(rng).normalized();
-    const Eigen::Matrix<double, 3, 2> E = napose::ml_detail::tangent_basis(b);
+    const Eigen::Matrix<double, 3, 2> E = napose::detail::tangent_basis(b);
     CHECK((E.transpose() * E - Eigen::Matrix2d::Identity()).norm() < 1e-14);
     CHECK((E.transpose() * b).norm() < 1e-14);
     CHECK(E.col(0).cross(E.col(1)).dot(b) == doctest::Approx(1.0));
@@ -161,10 +161,10 @@ TEST_CASE("ml_refine: exact on noise-free data from a perturbed start, every cam
       Eigen::Matrix3d R0;
       Eigen::Vector3d t0;
       perturbed_start(rng, scene.s, &R0, &t0);
-      MlRefineOptions options;
+      RefineOptions options;
       options.loss = loss;
       options.loss_scale = 300.0;  // the start's residuals (< 100 px) are inliers of every loss
-      const MlRefineResult r = napose::ml_refine(scene.view(), named.camera, R0, t0, options);
+      const RefineResult r = napose::refine(scene.view(), named.camera, R0, t0, options);
       CHECK(r.status == Status::kOk);
       CHECK(rotation_error(r.R, scene.s.R) < 1e-10);
       CHECK((r.t - scene.s.t).norm() < 1e-9 * scene.s.t.norm());
@@ -180,7 +180,7 @@ TEST_CASE("ml_refine: exact on noise-free data from a perturbed start, every cam
     Eigen::Matrix3d R0;
     Eigen::Vector3d t0;
     perturbed_start(rng, scene.s, &R0, &t0);
-    const MlRefineResult r = napose::ml_refine(scene.view(), R0, t0);
+    const RefineResult r = napose::refine(scene.view(), R0, t0);
     CHECK(r.status == Status::kOk);
     CHECK(rotation_error(r.R, scene.s.R) < 1e-10);
     CHECK((r.t - scene.s.t).norm() < 1e-9 * (scene.s.t.norm() + 1.0));
@@ -192,9 +192,9 @@ TEST_CASE("ml_refine: covariance, camera-centre covariance and sigma") {
   const Camera camera = test_cameras()[1].camera;
   PixelScene scene = make_pixel_scene(rng, camera, 40);
   for (double& x : scene.s.image) x += gauss(rng, 1.0);
-  MlRefineOptions options;
-  const MlRefineResult estimated =
-      napose::ml_refine(scene.view(), camera, scene.s.R, scene.s.t, options);
+  RefineOptions options;
+  const RefineResult estimated =
+      napose::refine(scene.view(), camera, scene.s.R, scene.s.t, options);
   REQUIRE(estimated.status == Status::kOk);
   CHECK(estimated.sigma_estimated);
   CHECK(estimated.dof == 74);
@@ -204,8 +204,7 @@ TEST_CASE("ml_refine: covariance, camera-centre covariance and sigma") {
   CHECK(estimated.cost == doctest::Approx(estimated.sigma * estimated.sigma * 74));
 
   options.sigma = 2.0;
-  const MlRefineResult given =
-      napose::ml_refine(scene.view(), camera, scene.s.R, scene.s.t, options);
+  const RefineResult given = napose::refine(scene.view(), camera, scene.s.R, scene.s.t, options);
   REQUIRE(given.status == Status::kOk);
   CHECK_FALSE(given.sigma_estimated);
   CHECK(given.sigma == 2.0);
@@ -214,7 +213,7 @@ TEST_CASE("ml_refine: covariance, camera-centre covariance and sigma") {
 
   // Sigma = sigma^2 (J^T J)^-1 with J from central differences.
   const napose::Correspondences c = scene.view();
-  const napose::ml_detail::PixelResidual residual{c, camera};
+  const napose::detail::PixelResidual residual{c, camera};
   napose::Matrix6d H = napose::Matrix6d::Zero();
   for (int i = 0; i < c.n; ++i) {
     const Eigen::Matrix<double, 2, 6> J = numeric_jacobian(residual, i, c.p(i), given.R, given.t);
@@ -253,12 +252,12 @@ TEST_CASE("ml_refine: huber and cauchy resist gross outliers, squared does not")
   Eigen::Vector3d t0;
   perturbed_start(rng, scene.s, &R0, &t0);
   double error[3];
-  MlRefineResult huber;
+  RefineResult huber;
   for (Loss loss : {Loss::kSquared, Loss::kHuber, Loss::kCauchy}) {
-    MlRefineOptions options;
+    RefineOptions options;
     options.loss = loss;
     options.loss_scale = 3.0;
-    const MlRefineResult r = napose::ml_refine(scene.view(), camera, R0, t0, options);
+    const RefineResult r = napose::refine(scene.view(), camera, R0, t0, options);
     const std::string name = napose::to_string(loss);
     CAPTURE(name);
     CHECK(r.status == Status::kOk);
@@ -271,12 +270,11 @@ TEST_CASE("ml_refine: huber and cauchy resist gross outliers, squared does not")
 
   // The truncated loss from the start, whose residuals (~20 px) all exceed its scale, has no
   // inlier left: degenerate. From the Huber pose it keeps exactly the 40 inliers.
-  MlRefineOptions options;
+  RefineOptions options;
   options.loss = Loss::kTruncated;
   options.loss_scale = 3.0;
-  CHECK(napose::ml_refine(scene.view(), camera, R0, t0, options).status == Status::kDegenerate);
-  const MlRefineResult truncated =
-      napose::ml_refine(scene.view(), camera, huber.R, huber.t, options);
+  CHECK(napose::refine(scene.view(), camera, R0, t0, options).status == Status::kDegenerate);
+  const RefineResult truncated = napose::refine(scene.view(), camera, huber.R, huber.t, options);
   CHECK(truncated.status == Status::kOk);
   CHECK(truncated.num_inliers == 40);
   CHECK(truncated.dof == 74);
@@ -291,13 +289,13 @@ TEST_CASE("ml_refine: statuses and option checks") {
   SUBCASE("fewer than 3 points of positive weight") {
     scene.s.weights.assign(10, 0.0);
     scene.s.weights[3] = scene.s.weights[7] = 1.0;
-    const MlRefineResult r = napose::ml_refine(scene.view(), camera, scene.s.R, scene.s.t);
+    const RefineResult r = napose::refine(scene.view(), camera, scene.s.R, scene.s.t);
     CHECK(r.status == Status::kTooFewPoints);
     CHECK_FALSE(r.success());
   }
   SUBCASE("a start with a point behind the camera") {
     const Eigen::Vector3d t = scene.s.t - Eigen::Vector3d(0, 0, 7.0);
-    const MlRefineResult r = napose::ml_refine(scene.view(), camera, scene.s.R, t);
+    const RefineResult r = napose::refine(scene.view(), camera, scene.s.R, t);
     CHECK(r.status == Status::kBehindCamera);
     CHECK(std::isnan(r.covariance(0, 0)));
   }
@@ -309,15 +307,15 @@ TEST_CASE("ml_refine: statuses and option checks") {
       scene.s.object[3 * i + 2] = p.z();
       scene.s.set_d(i, napose::project(camera, scene.s.camera_point(i)));
     }
-    const MlRefineResult r = napose::ml_refine(scene.view(), camera, scene.s.R, scene.s.t);
+    const RefineResult r = napose::refine(scene.view(), camera, scene.s.R, scene.s.t);
     CHECK(r.status == Status::kDegenerate);
   }
   SUBCASE("max_iterations reached") {
     for (double& x : scene.s.image) x += gauss(rng, 1.0);
-    MlRefineOptions options;
+    RefineOptions options;
     options.max_iterations = 1;
     const Eigen::Matrix3d R0 = exp_so3(Eigen::Vector3d(0.1, 0.0, 0.0)) * scene.s.R;
-    const MlRefineResult r = napose::ml_refine(scene.view(), camera, R0, scene.s.t, options);
+    const RefineResult r = napose::refine(scene.view(), camera, R0, scene.s.t, options);
     CHECK(r.status == Status::kNotConverged);
     CHECK(r.iterations == 1);
     CHECK(std::isfinite(r.covariance(0, 0)));
@@ -325,14 +323,14 @@ TEST_CASE("ml_refine: statuses and option checks") {
   SUBCASE("exactly determined: no degrees of freedom to estimate sigma") {
     scene.s.weights.assign(10, 0.0);
     scene.s.weights[1] = scene.s.weights[4] = scene.s.weights[8] = 1.0;
-    const MlRefineResult r = napose::ml_refine(scene.view(), camera, scene.s.R, scene.s.t);
+    const RefineResult r = napose::refine(scene.view(), camera, scene.s.R, scene.s.t);
     CHECK(r.status == Status::kOk);
     CHECK(r.dof == 0);
     CHECK(std::isnan(r.sigma));
     CHECK(std::isnan(r.covariance(0, 0)));
   }
   SUBCASE("options and rotations validate themselves") {
-    MlRefineOptions options;
+    RefineOptions options;
     CHECK_FALSE(options.validate().has_value());
     options.loss_scale = 0.0;
     REQUIRE(options.validate().has_value());
@@ -394,9 +392,9 @@ TEST_CASE("ml_refine: a far world origin changes neither the pose nor its covari
     Eigen::Matrix3d R0;
     Eigen::Vector3d t0;
     perturbed_start(rng, scene.s, &R0, &t0);
-    MlRefineOptions options;
+    RefineOptions options;
     options.sigma = 0.5;
-    const MlRefineResult near = napose::ml_refine(scene.view(), named.camera, R0, t0, options);
+    const RefineResult near = napose::refine(scene.view(), named.camera, R0, t0, options);
     REQUIRE(near.status == Status::kOk);
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     for (int i = 0; i < scene.s.n(); ++i) centroid += scene.s.p(i) / scene.s.n();
@@ -406,8 +404,8 @@ TEST_CASE("ml_refine: a far world origin changes neither the pose nor its covari
     for (const Eigen::Vector3d& o : far_origins()) {
       CAPTURE(o.norm());
       const Scene far = shifted(scene.s, o);
-      const MlRefineResult r =
-          napose::ml_refine(far.view(), named.camera, R0, Eigen::Vector3d(t0 - R0 * o), options);
+      const RefineResult r =
+          napose::refine(far.view(), named.camera, R0, Eigen::Vector3d(t0 - R0 * o), options);
       CHECK(r.status == Status::kOk);
       CHECK(r.num_inliers == 40);
       CHECK(rotation_error(r.R, near.R) < 1e-9);
@@ -436,13 +434,13 @@ TEST_CASE("ml_refine: a far world origin changes neither the pose nor its covari
   const BearingScene scene = make_bearing_scene(rng, 30);
   BearingScene noisy = scene;
   for (double& b : noisy.bearings) b += gauss(rng, 1e-3);
-  const MlRefineResult near = napose::ml_refine(noisy.view(), scene.s.R, scene.s.t);
+  const RefineResult near = napose::refine(noisy.view(), scene.s.R, scene.s.t);
   REQUIRE(near.status == Status::kOk);
   for (const Eigen::Vector3d& o : far_origins()) {
     CAPTURE(o.norm());
     BearingScene far = noisy;
     far.s = shifted(noisy.s, o);
-    const MlRefineResult r = napose::ml_refine(far.view(), far.s.R, far.s.t);
+    const RefineResult r = napose::refine(far.view(), far.s.R, far.s.t);
     CHECK(r.status == Status::kOk);
     CHECK(rotation_error(r.R, near.R) < 1e-9);
     CHECK((r.t - (near.t - near.R * o)).norm() < 1e-9 * (1.0 + o.norm()));

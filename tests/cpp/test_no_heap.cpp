@@ -11,9 +11,9 @@
 #include <Eigen/Core>
 
 #include "heap_counter.hpp"
-#include "napose/lhm.hpp"
-#include "napose/ml_refine.hpp"
+#include "napose/refine.hpp"
 #include "napose/solve.hpp"
+#include "napose/solvers/lhm.hpp"
 #include "scene.hpp"
 
 std::atomic<long> napose_test::g_new_calls{0};
@@ -59,7 +59,7 @@ TEST_CASE("lhm and solve allocate nothing") {
     CHECK(r.success());
     CHECK(calls == 0);
   }
-  // The certificate of kAuto's early stop (certificate.hpp).
+  // The certificate of kAuto's early stop (solvers/certificate.hpp).
   napose::PerspectiveSystem sys;
   REQUIRE(napose::build_perspective_system(napose::accumulate_moments(c), &sys));
   const napose::PoseResult solved = napose::solve(c);
@@ -88,12 +88,12 @@ TEST_CASE("ml_refine allocates nothing") {
   const Eigen::Matrix3d R0 = exp_so3(Eigen::Vector3d(0.02, -0.01, 0.03)) * s.R;
   for (napose::Loss loss : {napose::Loss::kSquared, napose::Loss::kHuber, napose::Loss::kCauchy,
                             napose::Loss::kTruncated}) {
-    napose::MlRefineOptions options;
+    napose::RefineOptions options;
     options.loss = loss;
     options.loss_scale = 2e-3;
     const long before = g_new_calls.load();
     Eigen::internal::set_is_malloc_allowed(false);
-    const napose::MlRefineResult r = napose::ml_refine(c, camera, R0, s.t, options);
+    const napose::RefineResult r = napose::refine(c, camera, R0, s.t, options);
     Eigen::internal::set_is_malloc_allowed(true);
     const std::string name = napose::to_string(loss);
     CAPTURE(name);

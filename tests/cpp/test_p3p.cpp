@@ -1,5 +1,5 @@
-// P3P (p3p.hpp): on noise-free data the true pose is among the solutions, for general and planar
-// point triples seen from any side; degenerate samples give a status.
+// P3P (solvers/p3p.hpp): on noise-free data the true pose is among the solutions, for general and
+// planar point triples seen from any side; degenerate samples give a status.
 #include <doctest/doctest.h>
 
 #include <array>
@@ -7,7 +7,7 @@
 
 #include <Eigen/Core>
 
-#include "napose/p3p.hpp"
+#include "napose/solvers/p3p.hpp"
 #include "scene.hpp"
 
 using namespace napose_test;

@@ -386,7 +386,7 @@ Scene planar_scene(Rng& rng, int n, double depth) {
   }
 }
 
-// As theorem5_tolerance, with the 6x6 Omega' of the planar variant (planar.hpp).
+// As theorem5_tolerance, with the 6x6 Omega' of the planar variant (solvers/planar.hpp).
 double planar_theorem5_tolerance(const Scene& s) {
   const napose::Moments m = napose::accumulate_moments(s.view());
   napose::PerspectiveSystem sys;

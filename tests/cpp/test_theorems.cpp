@@ -6,7 +6,7 @@
 
 #include <Eigen/Core>
 
-#include "napose/perspective.hpp"
+#include "napose/solvers/theorem5_perspective.hpp"
 #include "scene.hpp"
 
 using namespace napose_test;

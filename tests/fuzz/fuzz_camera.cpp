@@ -109,7 +109,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   NAPOSE_FUZZ_CHECK(camera.fx > 0.0 && camera.fy > 0.0);
   const double max_angle = napose::max_angle(camera);
-  NAPOSE_FUZZ_CHECK(max_angle > 0.0 && max_angle <= napose::camera_detail::kPi);
+  NAPOSE_FUZZ_CHECK(max_angle > 0.0 && max_angle <= napose::kPi);
 
   const int num_points = in.integer(0, 12);
   for (int i = 0; i < num_points; ++i) {
@@ -118,8 +118,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (in.byte() % 4 == 0) {
       X << in.real(1.0), in.real(1.0), in.real(1.0);
     } else {
-      const double angle = (0.5 + in.small(0.5)) * napose::camera_detail::kPi;
-      const double azimuth = in.small(napose::camera_detail::kPi);
+      const double angle = (0.5 + in.small(0.5)) * napose::kPi;
+      const double azimuth = in.small(napose::kPi);
       X << std::sin(angle) * std::cos(azimuth), std::sin(angle) * std::sin(azimuth),
           std::cos(angle);
       X *= in.positive();

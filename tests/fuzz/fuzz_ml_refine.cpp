@@ -1,7 +1,7 @@
-// fuzz_ml_refine.cpp: libFuzzer harness of napose::ml_refine() (ml_refine.hpp), on pixels of a
+// fuzz_ml_refine.cpp: libFuzzer harness of napose::refine() (refine.hpp), on pixels of a
 // camera (pinhole, radial-tangential or fisheye, built by make_camera()) and on bearings, called as
 // the Python bindings refine() / refine_bearings() call it: options checked (validate()), the start
-// checked (validate_rotation(), t finite), validate() of the view, then ml_refine(). The start is
+// checked (validate_rotation(), t finite), validate() of the view, then refine(). The start is
 // the scene's pose perturbed, or arbitrary numbers; the images get outliers, NaN and extreme values
 // in some rows (fuzz_input.hpp).
 //
@@ -20,7 +20,7 @@
 
 #include "fuzz_input.hpp"
 #include "napose/camera.hpp"
-#include "napose/ml_refine.hpp"
+#include "napose/refine.hpp"
 #include "napose/so3.hpp"
 #include "napose/validate.hpp"
 
@@ -28,8 +28,8 @@ namespace {
 
 using napose::fuzz::Input;
 
-napose::MlRefineOptions decode_options(Input& in) {
-  napose::MlRefineOptions o;
+napose::RefineOptions decode_options(Input& in) {
+  napose::RefineOptions o;
   o.loss = static_cast<napose::Loss>(in.byte() % 5);  // 4: an unknown loss, refused by validate()
   if (in.flag()) o.loss_scale = in.flag() ? in.positive() : in.real(2.0);
   if (in.flag()) o.max_iterations = in.integer(-1, 200);
@@ -53,7 +53,7 @@ void decode_start(Input& in, const napose::fuzz::Scene& scene, Eigen::Matrix3d* 
        size * scene.t.norm() * Eigen::Vector3d(in.small(1.0), in.small(1.0), in.small(1.0));
 }
 
-bool same_result(const napose::MlRefineResult& a, const napose::MlRefineResult& b) {
+bool same_result(const napose::RefineResult& a, const napose::RefineResult& b) {
   using napose::fuzz::same_bits;
   return same_bits(a.R, b.R) && same_bits(a.t, b.t) && a.status == b.status &&
          a.iterations == b.iterations && same_bits(a.cost, b.cost) &&
@@ -67,12 +67,12 @@ bool symmetric(const Eigen::Matrix<double, N, N>& A) {
   return (A - A.transpose()).cwiseAbs().maxCoeff() <= 1e-9 * A.cwiseAbs().maxCoeff();
 }
 
-// refine() runs ml_refine() on the view c; error(i, X) is the squared residual of a point, which
+// refine() runs refine() on the view c; error(i, X) is the squared residual of a point, which
 // checks that it is in range (fuzz_input.hpp); size that of check_rms().
 template <class View, class Refine, class Error>
-void check_refine(const View& c, const napose::MlRefineOptions& o, const Refine& refine,
+void check_refine(const View& c, const napose::RefineOptions& o, const Refine& refine,
                   const Error& error, double size) {
-  const napose::MlRefineResult r = refine();
+  const napose::RefineResult r = refine();
   NAPOSE_FUZZ_CHECK(napose::fuzz::valid_status(r.status));
   NAPOSE_FUZZ_CHECK(r.iterations >= 0 && r.iterations <= o.max_iterations);
   NAPOSE_FUZZ_CHECK(r.num_inliers >= 0 && r.num_inliers <= c.n);
@@ -89,9 +89,8 @@ void check_refine(const View& c, const napose::MlRefineOptions& o, const Refine&
   NAPOSE_FUZZ_CHECK(same_result(r, refine()));
 }
 
-void fuzz_pixels(Input& in, const napose::fuzz::Scene& scene,
-                 const napose::MlRefineOptions& options, const Eigen::Matrix3d& R,
-                 const Eigen::Vector3d& t) {
+void fuzz_pixels(Input& in, const napose::fuzz::Scene& scene, const napose::RefineOptions& options,
+                 const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
   const auto model = static_cast<napose::Camera::Model>(in.byte() % 3);
   std::array<double, 8> k{};
   const int count = model == napose::Camera::Model::kPinhole   ? 0
@@ -120,12 +119,12 @@ void fuzz_pixels(Input& in, const napose::fuzz::Scene& scene,
         .squaredNorm();
   };
   check_refine(
-      c, options, [&] { return napose::ml_refine(c, camera, R, t, options); }, error,
+      c, options, [&] { return napose::refine(c, camera, R, t, options); }, error,
       napose::fuzz::max_abs(c.image_points, c.n, 2));
 }
 
 void fuzz_bearings(Input& in, const napose::fuzz::Scene& scene,
-                   const napose::MlRefineOptions& options, const Eigen::Matrix3d& R,
+                   const napose::RefineOptions& options, const Eigen::Matrix3d& R,
                    const Eigen::Vector3d& t) {
   std::vector<double> bearings = scene.X_cam;
   napose::fuzz::corrupt(in, &bearings);
@@ -133,7 +132,7 @@ void fuzz_bearings(Input& in, const napose::fuzz::Scene& scene,
       napose::fuzz::view_of<napose::BearingCorrespondences>(scene, bearings);
   if (napose::validate(c)) return;
   check_refine(
-      c, options, [&] { return napose::ml_refine(c, R, t, options); },
+      c, options, [&] { return napose::refine(c, R, t, options); },
       napose::fuzz::bearing_error(c, true), 1.0);
 }
 
@@ -142,7 +141,7 @@ void fuzz_bearings(Input& in, const napose::fuzz::Scene& scene,
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   Input in(data, size);
   const bool bearings = in.flag();
-  const napose::MlRefineOptions options = decode_options(in);
+  const napose::RefineOptions options = decode_options(in);
   if (options.validate()) return 0;
   napose::fuzz::Scene scene = napose::fuzz::decode_scene(in);
   napose::fuzz::corrupt(in, &scene.object_points);

@@ -1,4 +1,5 @@
-// napose/moments.hpp: the single pass over the points that every closed form and the iteration use.
+// napose/solvers/moments.hpp: the single pass over the points that every closed form and the
+// iteration use.
 //
 // Every sum the solvers need, sum Q_i, sum Q_i N_i and sum N_i^T Q_i N_i (Theorem 5),
 // sum w_i p_i p_i^T and sum w_i d_i p_i^T (Theorem 4), is a linear combination of the moments
@@ -25,9 +26,9 @@
 // (`frame`, the rotation from the view's camera frame into it). When the field of view is narrow,
 // sum Q_i is nearly singular along that axis; in this frame its small eigenvalue is the entry
 // sum w_i (bx^2 + by^2) of small, accurately computed terms, its off-diagonal entries towards z are
-// smaller still, and beta = (sum Q_i)^-1 by blocks (perspective.hpp) keeps every digit, the way the
-// pinhole path keeps them with s. Cost: one pass for the centroid and the axis, one pass of about
-// 70 multiply-adds per point.
+// smaller still, and beta = (sum Q_i)^-1 by blocks (solvers/theorem5_perspective.hpp) keeps every
+// digit, the way the pinhole path keeps them with s. Cost: one pass for the centroid and the axis,
+// one pass of about 70 multiply-adds per point.
 //
 // Nothing is allocated.
 #pragma once

@@ -1,13 +1,15 @@
-// napose/affine.hpp: Theorem 4, the closed form for an affine (weak-perspective) camera.
+// napose/solvers/theorem4_affine.hpp: Theorem 4, the closed form for an affine (weak-perspective)
+// camera.
 //
 // Minimizes (11) J = sum w_i || P2 (R p_i + t) / t_z - d_i ||^2 (f = 1) to second order:
 //   A = D~ P~^+ = (sum w_i d~_i p~_i^T)(sum w_i p~_i p~_i^T)^-1   (2x3),  A = U [S0 0] V^T,
 //   P2 R = U V1^T = [x^T; y^T],  R = [x^T; y^T; (x cross y)^T],  s = (s1 + s2) / 2,
 //   t_z = 1 / s,  P2 t = d_avg / s - P2 R p_avg                                         (12)
 // (as in (2), t_z is the depth of the object's origin, not of its centroid), with p~_i = p_i -
-// p_avg, d~_i = d_i - d_avg (weighted centroids). Both sums come from the moments (moments.hpp):
-// sum w p~ p~^T = S2[0], sum w d~ p~^T = [m1[1]^T; m1[2]^T] (p~ centred). Exact on data from the
-// affine camera (2). Preconditions: rank(P~) = 3 (non-coplanar points) and A of rank 2.
+// p_avg, d~_i = d_i - d_avg (weighted centroids). Both sums come from the moments
+// (solvers/moments.hpp): sum w p~ p~^T = S2[0], sum w d~ p~^T = [m1[1]^T; m1[2]^T] (p~ centred).
+// Exact on data from the affine camera (2). Preconditions: rank(P~) = 3 (non-coplanar points) and A
+// of rank 2.
 //
 // Bearings: Theorem 4 on their gnomonic image d_i = (bx / bz, by / bz) in the working frame of the
 // moments (z along the principal axis of the bearings), with the weights w_i bz^2, so that every
@@ -21,7 +23,7 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
-#include "napose/moments.hpp"
+#include "napose/solvers/moments.hpp"
 
 namespace napose {
 

@@ -1,11 +1,11 @@
-// napose/perspective.hpp: Theorem 5, the perspective closed form, through the 9x9 Gram matrix
-// Omega = F^T F accumulated in one pass (the 2n x 9 matrix F is never built).
+// napose/solvers/theorem5_perspective.hpp: Theorem 5, the perspective closed form, through the 9x9
+// Gram matrix Omega = F^T F accumulated in one pass (the 2n x 9 matrix F is never built).
 //
 // Cost (4) with f = 1, minimized over t for a fixed 3x3 matrix M in place of R:
 //   min_t J(M, t) = vec(M)^T Omega vec(M),  t(M) = -beta T vec(M)            (13)
 // where vec stacks the rows (v of (15)), N_i = I3 (x) p_i^T, beta = (sum Q_i)^-1, T = sum Q_i N_i,
 //   Omega = sum N_i^T Q_i N_i - T^T beta T = sum_k E_k (x) S2[k] - T^T beta T,
-// T = sum_k E_k (x) m1[k]^T (moments.hpp; p centred, which leaves Omega unchanged because
+// T = sum_k E_k (x) m1[k]^T (solvers/moments.hpp; p centred, which leaves Omega unchanged because
 // beta sum Q_i = I). Theorem 5: v = the eigenvector of Omega's smallest eigenvalue, signed so that
 // det(reshape(v)) > 0; R = the rotation closest to reshape(v) (Lemma 1); t from (13).
 // The same holds for bearings (Q_i = w_i (I - b_i b_i^T), J = sum w_i ||(I - b_i b_i^T) X_i||^2),
@@ -21,13 +21,11 @@
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
-#include "napose/moments.hpp"
 #include "napose/so3.hpp"
+#include "napose/solvers/moments.hpp"
+#include "napose/types.hpp"
 
 namespace napose {
-
-using Matrix9d = Eigen::Matrix<double, 9, 9>;
-using Vector9d = Eigen::Matrix<double, 9, 1>;
 
 // Row-stacked vec(M) (the paper's v) and its inverse.
 inline Vector9d vec_rows(const Eigen::Matrix3d& M) {
@@ -81,11 +79,11 @@ inline bool sum_q_inverse(const Moments& m, Eigen::Matrix3d* beta) {
   return true;
 }
 
-// beta for bearings, in the working frame (moments.hpp): sum Q_i = [A, g; g^T, c] with A (2x2) of
-// eigenvalues >= W / 3, g and c small when the field of view is narrow, all computed without
-// cancellation. By blocks with the Schur complement S = c - g^T A^-1 g:
-// beta = [A^-1 + h h^T / S, -h / S; -h^T / S, 1 / S], h = A^-1 g.
-// Returns false when S vanishes (all bearings on one line through the camera centre).
+// beta for bearings, in the working frame (solvers/moments.hpp): sum Q_i = [A, g; g^T, c] with A
+// (2x2) of eigenvalues >= W / 3, g and c small when the field of view is narrow, all computed
+// without cancellation. By blocks with the Schur complement S = c - g^T A^-1 g: beta = [A^-1 + h
+// h^T / S, -h / S; -h^T / S, 1 / S], h = A^-1 g. Returns false when S vanishes (all bearings on one
+// line through the camera centre).
 inline bool sum_q_inverse(const BearingMoments& m, Eigen::Matrix3d* beta) {
   const Eigen::Matrix<double, 6, 1>& q = m.m0;
   Eigen::Matrix2d A;

@@ -1,4 +1,5 @@
-// napose/lhm.hpp: the orthogonal iteration of Lu, Hager and Mjolsness, the paper's baseline.
+// napose/solvers/lhm.hpp: the orthogonal iteration of Lu, Hager and Mjolsness, the paper's
+// baseline.
 //
 // Reference: C.-P. Lu, G. D. Hager, E. Mjolsness, "Fast and globally convergent pose estimation
 // from video images", IEEE Transactions on Pattern Analysis and Machine Intelligence 22(6),

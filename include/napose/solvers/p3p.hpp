@@ -1,4 +1,4 @@
-// napose/p3p.hpp: the minimal pose problem (P3P) on bearing vectors, after M. Persson and
+// napose/solvers/p3p.hpp: the minimal pose problem (P3P) on bearing vectors, after M. Persson and
 // K. Nordberg, "Lambda Twist: An Accurate Fast Robust Perspective Three Point (P3P) Solver",
 // ECCV 2018 (Algorithm 1), written here from the paper's equations.
 //
@@ -55,7 +55,7 @@ struct P3PSolutions {
       Status::kDegenerate;  // kOk when the sample is not degenerate (even with 0 solutions)
 };
 
-namespace p3p_detail {
+namespace detail {
 
 // The real roots of x^3 + b x^2 + c x + d, each polished by Newton's method; returns how many
 // (1 or 3; a double root counts twice).
@@ -138,7 +138,7 @@ inline Eigen::Vector3d polish(Eigen::Vector3d L, const Eigen::Vector3d& a,
   return L;
 }
 
-}  // namespace p3p_detail
+}  // namespace detail
 
 // Every pose with lambda_i y_i = R x_i + t (see the top of this file). y: unit bearings.
 inline P3PSolutions p3p(const std::array<Eigen::Vector3d, 3>& x,
@@ -178,7 +178,7 @@ inline P3PSolutions p3p(const std::array<Eigen::Vector3d, 3>& x,
   int num_gammas;
   const double scale = std::fabs(c0) + std::fabs(c1) + std::fabs(c2) + std::fabs(c3);
   if (std::fabs(c3) > 1e-14 * scale) {
-    num_gammas = p3p_detail::monic_cubic_roots(c2 / c3, c1 / c3, c0 / c3, &gammas);
+    num_gammas = detail::monic_cubic_roots(c2 / c3, c1 / c3, c0 / c3, &gammas);
   } else {
     // D2 is (nearly) degenerate: it is the pencil's degenerate member (g = infinity).
     num_gammas = 0;
@@ -259,7 +259,7 @@ inline P3PSolutions p3p(const std::array<Eigen::Vector3d, 3>& x,
       L *= std::sqrt(a(best) / best_value);
       if (L.sum() < 0.0) L = -L;
       if (!(L.minCoeff() > 0.0)) continue;
-      L = p3p_detail::polish(L, a, b);
+      L = detail::polish(L, a, b);
       if (!(L.minCoeff() > 0.0) || !L.allFinite()) continue;
       const Eigen::Vector3d c1p = L(0) * y[0], c2p = L(1) * y[1], c3p = L(2) * y[2];
       const Eigen::Vector3d dy12 = c1p - c2p, dy13 = c1p - c3p;

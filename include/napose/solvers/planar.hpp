@@ -1,4 +1,4 @@
-// napose/planar.hpp: planar objects (markers, chessboards), which the paper does not treat.
+// napose/solvers/planar.hpp: planar objects (markers, chessboards), which the paper does not treat.
 //
 // When the centred object points are coplanar, p~_i = a_i e1 + b_i e2 in an orthonormal frame
 // [e1 e2 e3] of their plane (e3 the normal, from the scatter S2[0]), and R p~_i = M (a_i, b_i)^T
@@ -29,15 +29,12 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
-#include "napose/affine.hpp"
-#include "napose/moments.hpp"
-#include "napose/perspective.hpp"
+#include "napose/solvers/moments.hpp"
+#include "napose/solvers/theorem4_affine.hpp"
+#include "napose/solvers/theorem5_perspective.hpp"
+#include "napose/types.hpp"
 
 namespace napose {
-
-using Matrix6d = Eigen::Matrix<double, 6, 6>;
-using Vector6d = Eigen::Matrix<double, 6, 1>;
-using Matrix32d = Eigen::Matrix<double, 3, 2>;
 
 // Columns e1, e2 span the plane of the centred points (largest spread first), e3 = e1 x e2.
 template <int K>
@@ -99,8 +96,8 @@ inline std::array<Eigen::Matrix3d, 2> planar_perspective_rotations(const PlanarS
   return R;
 }
 
-// Planar Theorem 4 (affine.hpp's sums): the two weak-perspective poses. Returns false when A is
-// (numerically) zero or not finite.
+// Planar Theorem 4 (solvers/theorem4_affine.hpp's sums): the two weak-perspective poses. Returns
+// false when A is (numerically) zero or not finite.
 inline bool planar_affine_poses(const AffineMoments& m, const Eigen::Matrix3d& basis,
                                 std::array<Eigen::Matrix3d, 2>* R,
                                 std::array<Eigen::Vector3d, 2>* t) {

@@ -1,4 +1,4 @@
-// napose/certificate.hpp: a proof that a stationary point of J is its global minimum, from
+// napose/solvers/certificate.hpp: a proof that a stationary point of J is its global minimum, from
 // Lagrangian duality, so that kAuto may stop after one start.
 //
 // General objects. With v = vec(R) (rows r_i stacked), J(R) = v^T Omega v (13) and the rows are
@@ -16,11 +16,11 @@
 // where the minimum is global but the relaxation to O(3) is not tight (a reflection fits nearly as
 // well, as on distant, affine-like scenes): then the caller tries more starts.
 //
-// Planar objects (planar.hpp): M = R [e1 e2] (3x2, rows m_i stacked in c), J = c^T Omega' c and the
-// columns are orthonormal, M^T M = I2: sum_i m_i^T T m_i = trace(T) for every symmetric 2x2 T. The
-// same argument with A = Omega' - I3 (x) T, T = sym(M^T Y), Y = unvec(Omega' c) (3x2), proves
-// J(M_f) minimal over every M with orthonormal columns, which includes the mirror pose and -M (the
-// point reflection through the camera centre, every point behind).
+// Planar objects (solvers/planar.hpp): M = R [e1 e2] (3x2, rows m_i stacked in c), J = c^T Omega' c
+// and the columns are orthonormal, M^T M = I2: sum_i m_i^T T m_i = trace(T) for every symmetric 2x2
+// T. The same argument with A = Omega' - I3 (x) T, T = sym(M^T Y), Y = unvec(Omega' c) (3x2),
+// proves J(M_f) minimal over every M with orthonormal columns, which includes the mirror pose and
+// -M (the point reflection through the camera centre, every point behind).
 //
 // Precondition: R_f stationary (a converged Theorem 6 result, as kAuto passes). The Cholesky test
 // shows A >= 0 only when A v_f = 0; with a residual r = A v_f it shows, for every R in O(3) with
@@ -36,7 +36,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 
-#include "napose/perspective.hpp"
+#include "napose/solvers/theorem5_perspective.hpp"
 
 namespace napose {
 
