@@ -271,16 +271,12 @@ inline Eigen::Vector3d unit_scaled(const Eigen::Vector3d& X, int* e) {
   return Eigen::Vector3d(std::ldexp(X(0), -*e), std::ldexp(X(1), -*e), std::ldexp(X(2), -*e));
 }
 
-}  // namespace detail
-
-// Builds a camera, checking its parameters: fx, fy > 0, every value finite, and as many
-// coefficients as the model takes (pinhole: none; radtan: 4, 5 or 8; fisheye: 4), leaving the model
-// a valid range that is not empty. On success the
-// camera is written (with its valid range) and nullopt returned; otherwise the error names the
-// argument ("fx", "fy", "cx", "cy", "skew" or "dist") and *camera is left alone.
-inline std::optional<InputError> make_camera(Camera::Model model, double fx, double fy, double cx,
-                                             double cy, double skew, const double* coefficients,
-                                             int num_coefficients, Camera* camera) {
+// The arguments of make_camera(), checked: finite intrinsics, fx, fy > 0, a coefficient count the
+// model takes, finite coefficients.
+inline std::optional<InputError> check_camera_arguments(Camera::Model model, double fx, double fy,
+                                                        double cx, double cy, double skew,
+                                                        const double* coefficients,
+                                                        int num_coefficients) {
   if (!std::isfinite(fx)) return InputError{"fx", "contains NaN or Inf", -1};
   if (!std::isfinite(fy)) return InputError{"fy", "contains NaN or Inf", -1};
   if (!std::isfinite(cx)) return InputError{"cx", "contains NaN or Inf", -1};
@@ -310,7 +306,79 @@ inline std::optional<InputError> make_camera(Camera::Model model, double fx, dou
   }
   for (int i = 0; i < num_coefficients; ++i)
     if (!std::isfinite(coefficients[i])) return InputError{"dist", "contains NaN or Inf", i};
+  return std::nullopt;
+}
 
+// The radtan model's radial limit: d(r g) / dr = (N D + 2 s (N' D - N D')) / D^2 with s = r^2,
+// N = 1 + k1 s + k2 s^2 + k3 s^3, D = 1 + k4 s + k5 s^2 + k6 s^3; the first positive root of its
+// numerator q or of D.
+inline double radtan_radial_max_r2(const std::array<double, 8>& k) {
+  const double N[4] = {1.0, k[0], k[1], k[4]};
+  const double D[4] = {1.0, k[5], k[6], k[7]};
+  const double dN[3] = {k[0], 2.0 * k[1], 3.0 * k[4]};
+  const double dD[3] = {k[5], 2.0 * k[6], 3.0 * k[7]};
+  double q[7] = {};
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) q[i + j] += N[i] * D[j];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) q[i + j + 1] += 2.0 * (dN[i] * D[j] - N[j] * dD[i]);
+  const double inf = std::numeric_limits<double>::infinity();
+  return std::fmin(first_positive_root(q, 6, inf), first_positive_root(D, 3, inf));
+}
+
+// The tangential terms can fold the plane earlier than c.max_r2: the first radius where the
+// smallest Jacobian determinant over its circle reaches 0, found on a grid of angles from the axis
+// (steps of 0.02 degrees) and refined by bisection; c.max_r2 when it does not fold before.
+inline double radtan_tangential_max_r2(const Camera& c) {
+  constexpr int kSteps = 4096;
+  const double step = 0.5 * kPi / kSteps;
+  double previous = 0.0;
+  for (int i = 1; i < kSteps; ++i) {
+    const double angle = i * step;
+    const double r2 = std::tan(angle) * std::tan(angle);
+    if (!(r2 < c.max_r2)) break;
+    if (min_jacobian_determinant(c, r2) > 0.0) {
+      previous = angle;
+      continue;
+    }
+    double lo = previous, hi = angle;
+    for (int j = 0; j < 200; ++j) {
+      const double mid = 0.5 * (lo + hi);
+      if (!(mid > lo && mid < hi)) break;
+      if (min_jacobian_determinant(c, std::tan(mid) * std::tan(mid)) > 0.0) {
+        lo = mid;
+      } else {
+        hi = mid;
+      }
+    }
+    return std::tan(lo) * std::tan(lo);
+  }
+  return c.max_r2;
+}
+
+// The fisheye model's limit: d theta_d / d theta = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3 + 9 k4 s^4
+// with s = theta^2 reaches 0 (or theta = pi).
+inline void set_fisheye_range(Camera* c) {
+  const std::array<double, 8>& k = c->k;
+  const double slope[5] = {1.0, 3.0 * k[0], 5.0 * k[1], 7.0 * k[2], 9.0 * k[3]};
+  const double s = first_positive_root(slope, 4, kPi * kPi);
+  c->max_theta = std::fmin(kPi, std::sqrt(s));
+  c->max_theta_d = fisheye_theta_d(*c, c->max_theta);
+}
+
+}  // namespace detail
+
+// Builds a camera, checking its parameters: fx, fy > 0, every value finite, and as many
+// coefficients as the model takes (pinhole: none; radtan: 4, 5 or 8; fisheye: 4), leaving the model
+// a valid range that is not empty. On success the
+// camera is written (with its valid range) and nullopt returned; otherwise the error names the
+// argument ("fx", "fy", "cx", "cy", "skew" or "dist") and *camera is left alone.
+inline std::optional<InputError> make_camera(Camera::Model model, double fx, double fy, double cx,
+                                             double cy, double skew, const double* coefficients,
+                                             int num_coefficients, Camera* camera) {
+  if (auto error = detail::check_camera_arguments(model, fx, fy, cx, cy, skew, coefficients,
+                                                  num_coefficients))
+    return error;
   Camera c;
   c.fx = fx;
   c.fy = fy;
@@ -320,58 +388,11 @@ inline std::optional<InputError> make_camera(Camera::Model model, double fx, dou
   c.model = model;
   c.num_coefficients = num_coefficients;
   for (int i = 0; i < num_coefficients; ++i) c.k[i] = coefficients[i];
-
-  const std::array<double, 8>& k = c.k;
   if (model == Camera::Model::kRadialTangential) {
-    // d(r g) / dr = (N D + 2 s (N' D - N D')) / D^2 with s = r^2, N = 1 + k1 s + k2 s^2 + k3 s^3,
-    // D = 1 + k4 s + k5 s^2 + k6 s^3: the first positive root of its numerator q or of D.
-    const double N[4] = {1.0, k[0], k[1], k[4]};
-    const double D[4] = {1.0, k[5], k[6], k[7]};
-    const double dN[3] = {k[0], 2.0 * k[1], 3.0 * k[4]};
-    const double dD[3] = {k[5], 2.0 * k[6], 3.0 * k[7]};
-    double q[7] = {};
-    for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) q[i + j] += N[i] * D[j];
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 4; ++j) q[i + j + 1] += 2.0 * (dN[i] * D[j] - N[j] * dD[i]);
-    const double inf = std::numeric_limits<double>::infinity();
-    c.max_r2 =
-        std::fmin(detail::first_positive_root(q, 6, inf), detail::first_positive_root(D, 3, inf));
-    // The tangential terms can fold the plane earlier: the first radius where the smallest
-    // Jacobian determinant over its circle reaches 0, found on a grid of angles from the axis
-    // (steps of 0.02 degrees) and refined by bisection.
-    if (k[2] != 0.0 || k[3] != 0.0) {
-      constexpr int kSteps = 4096;
-      const double step = 0.5 * kPi / kSteps;
-      double previous = 0.0;
-      for (int i = 1; i < kSteps; ++i) {
-        const double angle = i * step;
-        const double r2 = std::tan(angle) * std::tan(angle);
-        if (!(r2 < c.max_r2)) break;
-        if (detail::min_jacobian_determinant(c, r2) > 0.0) {
-          previous = angle;
-          continue;
-        }
-        double lo = previous, hi = angle;
-        for (int j = 0; j < 200; ++j) {
-          const double mid = 0.5 * (lo + hi);
-          if (!(mid > lo && mid < hi)) break;
-          if (detail::min_jacobian_determinant(c, std::tan(mid) * std::tan(mid)) > 0.0) {
-            lo = mid;
-          } else {
-            hi = mid;
-          }
-        }
-        c.max_r2 = std::tan(lo) * std::tan(lo);
-        break;
-      }
-    }
+    c.max_r2 = detail::radtan_radial_max_r2(c.k);
+    if (c.k[2] != 0.0 || c.k[3] != 0.0) c.max_r2 = detail::radtan_tangential_max_r2(c);
   } else if (model == Camera::Model::kFisheye) {
-    // d theta_d / d theta = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3 + 9 k4 s^4 with s = theta^2.
-    const double slope[5] = {1.0, 3.0 * k[0], 5.0 * k[1], 7.0 * k[2], 9.0 * k[3]};
-    const double s = detail::first_positive_root(slope, 4, kPi * kPi);
-    c.max_theta = std::fmin(kPi, std::sqrt(s));
-    c.max_theta_d = detail::fisheye_theta_d(c, c.max_theta);
+    detail::set_fisheye_range(&c);
   }
   // Coefficients so extreme (|p1|, |p2| of 1e300) that the model folds at the axis itself.
   if (!(c.max_r2 > 0.0 && c.max_theta > 0.0))
@@ -461,114 +482,125 @@ inline Eigen::Vector2d project(const Camera& c, const Eigen::Vector3d& X_cam) {
 namespace detail {
 
 // unproject() (below) but for its last check.
+// Newton steps stop below the rounding of the unknown.
+constexpr double kUnprojectRoundoff = 4.0 * std::numeric_limits<double>::epsilon();
+
+// invert() for the radtan model: the radial inverse as the start (halved into the valid disc), then
+// damped Newton steps on distort(x) = m, m the normalized distorted point of `pixel`.
+inline UnprojectStatus invert_radtan(const Camera& c, const Eigen::Vector2d& pixel,
+                                     const Eigen::Vector2d& m, Eigen::Vector3d* bearing,
+                                     const UnprojectOptions& options) {
+  const Eigen::Matrix2d K2 = c.K2();
+  const double rho = std::hypot(m(0), m(1));  // finite where m.norm() would overflow
+  Eigen::Vector2d x = m;
+  if (rho > 0.0) x *= radial_inverse(c, rho) / rho;
+  // Into the valid disc: halving a finite x reaches the origin's neighbourhood in at most
+  // about 2100 steps.
+  for (int i = 0; i < 2200 && !radtan_in_range(c, x); ++i) x *= 0.5;
+  if (!radtan_in_range(c, x)) return UnprojectStatus::kOutOfRange;
+  // |project(x) - pixel|, from the distorted point: K2 (distorted - m) would cancel where m's
+  // skew term dwarfs the pixel (a tiny fy).
+  const Eigen::Vector2d center(c.cx, c.cy);
+  const auto pixel_error = [&](const Eigen::Vector2d& distorted) {
+    return (K2 * distorted + center - pixel).norm();
+  };
+  Eigen::Matrix2d J;
+  const Eigen::Vector2d distorted = radtan_distort(c, x, &J);
+  Eigen::Vector2d error = distorted - m;
+  double residual = pixel_error(distorted);
+  for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
+    // The Newton step -J^-1 error with J scaled by its largest entry: det(J) itself overflows
+    // where the distortion is that steep (coefficients of 1e200), which made the step 0.
+    const double scale = J.cwiseAbs().maxCoeff();
+    const Eigen::Matrix2d Js = J / scale;
+    const double det = determinant(Js);
+    if (!(det > 0.0)) return UnprojectStatus::kOutOfRange;
+    const Eigen::Vector2d step = -Eigen::Vector2d(Js(1, 1) * error(0) - Js(0, 1) * error(1),
+                                                  -Js(1, 0) * error(0) + Js(0, 0) * error(1)) /
+                                 det / scale;
+    // Converged: the residual meets the tolerance, or (far outside any image, where the
+    // pixel's own rounding exceeds it) the Newton step is below the rounding of x.
+    if (residual <= options.tol_px || step.norm() <= kUnprojectRoundoff * x.norm()) {
+      *bearing = Eigen::Vector3d(x(0), x(1), 1.0).stableNormalized();
+      return UnprojectStatus::kOk;
+    }
+    if (iteration == options.max_iterations) break;
+    bool accepted = false;
+    bool left_range = false;
+    double lambda = 1.0;
+    for (int halving = 0; halving < 60 && !accepted; ++halving, lambda *= 0.5) {
+      const Eigen::Vector2d trial = x + lambda * step;
+      if (!radtan_in_range(c, trial)) {
+        left_range = true;
+        continue;
+      }
+      Eigen::Matrix2d J_trial;
+      const Eigen::Vector2d distorted_trial = radtan_distort(c, trial, &J_trial);
+      const double residual_trial = pixel_error(distorted_trial);
+      if (residual_trial < residual) {
+        x = trial;
+        J = J_trial;
+        error = distorted_trial - m;
+        residual = residual_trial;
+        accepted = true;
+      }
+    }
+    if (!accepted)
+      return left_range ? UnprojectStatus::kOutOfRange : UnprojectStatus::kNotConverged;
+  }
+  return UnprojectStatus::kNotConverged;
+}
+
+// invert() for the fisheye model: theta_d(theta) = |m| by safeguarded Newton on [0, max_theta].
+inline UnprojectStatus invert_fisheye(const Camera& c, const Eigen::Vector2d& m,
+                                      Eigen::Vector3d* bearing, const UnprojectOptions& options) {
+  const Eigen::Matrix2d K2 = c.K2();
+  const double theta_d = m.norm();
+  if (theta_d == 0.0) {
+    *bearing = Eigen::Vector3d(0.0, 0.0, 1.0);
+    return UnprojectStatus::kOk;
+  }
+  if (!(theta_d < c.max_theta_d)) return UnprojectStatus::kOutOfRange;
+  const Eigen::Vector2d direction = m / theta_d;
+  const double px_per_radian = (K2 * direction).norm();
+  // theta_d(theta) increases on [0, max_theta] from 0 to max_theta_d > theta_d.
+  double lo = 0.0, hi = c.max_theta;
+  double theta = std::fmin(theta_d, 0.5 * (lo + hi));
+  for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
+    const double f = fisheye_theta_d(c, theta) - theta_d;
+    const double step = f / fisheye_slope(c, theta);
+    if (std::fabs(f) * px_per_radian <= options.tol_px ||
+        std::fabs(step) <= kUnprojectRoundoff * theta) {
+      *bearing << std::sin(theta) * direction, std::cos(theta);
+      return UnprojectStatus::kOk;
+    }
+    if (iteration == options.max_iterations) break;
+    if (f < 0.0) {
+      lo = theta;
+    } else {
+      hi = theta;
+    }
+    double next = theta - step;
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (next == theta) break;
+    theta = next;
+  }
+  return UnprojectStatus::kNotConverged;
+}
+
 inline UnprojectStatus invert(const Camera& c, const Eigen::Vector2d& pixel,
                               Eigen::Vector3d* bearing, const UnprojectOptions& options) {
-  constexpr double kRoundoff = 4.0 * std::numeric_limits<double>::epsilon();
   bearing->setConstant(std::numeric_limits<double>::quiet_NaN());
   if (!pixel.allFinite()) return UnprojectStatus::kOutOfRange;
   const double yd = (pixel(1) - c.cy) / c.fy;
   const Eigen::Vector2d m((pixel(0) - c.cx - c.skew * yd) / c.fx, yd);
   if (!m.allFinite()) return UnprojectStatus::kOutOfRange;  // overflowed: beyond any valid range
-  const Eigen::Matrix2d K2 = c.K2();
-
   switch (c.model) {
-    case Camera::Model::kPinhole: {
+    case Camera::Model::kPinhole:
       *bearing = Eigen::Vector3d(m(0), m(1), 1.0).stableNormalized();
       return UnprojectStatus::kOk;
-    }
-    case Camera::Model::kRadialTangential: {
-      const double rho = std::hypot(m(0), m(1));  // finite where m.norm() would overflow
-      Eigen::Vector2d x = m;
-      if (rho > 0.0) x *= detail::radial_inverse(c, rho) / rho;
-      // Into the valid disc: halving a finite x reaches the origin's neighbourhood in at most
-      // about 2100 steps.
-      for (int i = 0; i < 2200 && !detail::radtan_in_range(c, x); ++i) x *= 0.5;
-      if (!detail::radtan_in_range(c, x)) return UnprojectStatus::kOutOfRange;
-      // |project(x) - pixel|, from the distorted point: K2 (distorted - m) would cancel where m's
-      // skew term dwarfs the pixel (a tiny fy).
-      const Eigen::Vector2d center(c.cx, c.cy);
-      const auto pixel_error = [&](const Eigen::Vector2d& distorted) {
-        return (K2 * distorted + center - pixel).norm();
-      };
-      Eigen::Matrix2d J;
-      const Eigen::Vector2d distorted = detail::radtan_distort(c, x, &J);
-      Eigen::Vector2d error = distorted - m;
-      double residual = pixel_error(distorted);
-      for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
-        // The Newton step -J^-1 error with J scaled by its largest entry: det(J) itself overflows
-        // where the distortion is that steep (coefficients of 1e200), which made the step 0.
-        const double scale = J.cwiseAbs().maxCoeff();
-        const Eigen::Matrix2d Js = J / scale;
-        const double det = detail::determinant(Js);
-        if (!(det > 0.0)) return UnprojectStatus::kOutOfRange;
-        const Eigen::Vector2d step = -Eigen::Vector2d(Js(1, 1) * error(0) - Js(0, 1) * error(1),
-                                                      -Js(1, 0) * error(0) + Js(0, 0) * error(1)) /
-                                     det / scale;
-        // Converged: the residual meets the tolerance, or (far outside any image, where the
-        // pixel's own rounding exceeds it) the Newton step is below the rounding of x.
-        if (residual <= options.tol_px || step.norm() <= kRoundoff * x.norm()) {
-          *bearing = Eigen::Vector3d(x(0), x(1), 1.0).stableNormalized();
-          return UnprojectStatus::kOk;
-        }
-        if (iteration == options.max_iterations) break;
-        bool accepted = false;
-        bool left_range = false;
-        double lambda = 1.0;
-        for (int halving = 0; halving < 60 && !accepted; ++halving, lambda *= 0.5) {
-          const Eigen::Vector2d trial = x + lambda * step;
-          if (!detail::radtan_in_range(c, trial)) {
-            left_range = true;
-            continue;
-          }
-          Eigen::Matrix2d J_trial;
-          const Eigen::Vector2d distorted_trial = detail::radtan_distort(c, trial, &J_trial);
-          const double residual_trial = pixel_error(distorted_trial);
-          if (residual_trial < residual) {
-            x = trial;
-            J = J_trial;
-            error = distorted_trial - m;
-            residual = residual_trial;
-            accepted = true;
-          }
-        }
-        if (!accepted)
-          return left_range ? UnprojectStatus::kOutOfRange : UnprojectStatus::kNotConverged;
-      }
-      return UnprojectStatus::kNotConverged;
-    }
-    case Camera::Model::kFisheye: {
-      const double theta_d = m.norm();
-      if (theta_d == 0.0) {
-        *bearing = Eigen::Vector3d(0.0, 0.0, 1.0);
-        return UnprojectStatus::kOk;
-      }
-      if (!(theta_d < c.max_theta_d)) return UnprojectStatus::kOutOfRange;
-      const Eigen::Vector2d direction = m / theta_d;
-      const double px_per_radian = (K2 * direction).norm();
-      // theta_d(theta) increases on [0, max_theta] from 0 to max_theta_d > theta_d.
-      double lo = 0.0, hi = c.max_theta;
-      double theta = std::fmin(theta_d, 0.5 * (lo + hi));
-      for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
-        const double f = detail::fisheye_theta_d(c, theta) - theta_d;
-        const double step = f / detail::fisheye_slope(c, theta);
-        if (std::fabs(f) * px_per_radian <= options.tol_px ||
-            std::fabs(step) <= kRoundoff * theta) {
-          *bearing << std::sin(theta) * direction, std::cos(theta);
-          return UnprojectStatus::kOk;
-        }
-        if (iteration == options.max_iterations) break;
-        if (f < 0.0) {
-          lo = theta;
-        } else {
-          hi = theta;
-        }
-        double next = theta - step;
-        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-        if (next == theta) break;
-        theta = next;
-      }
-      return UnprojectStatus::kNotConverged;
-    }
+    case Camera::Model::kRadialTangential: return invert_radtan(c, pixel, m, bearing, options);
+    case Camera::Model::kFisheye: return invert_fisheye(c, m, bearing, options);
   }
   return UnprojectStatus::kOutOfRange;
 }

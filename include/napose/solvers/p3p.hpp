@@ -138,6 +138,138 @@ inline Eigen::Vector3d polish(Eigen::Vector3d L, const Eigen::Vector3d& a,
   return L;
 }
 
+// adj(A), the transposed cofactor matrix (A adj(A) = det(A) I).
+inline Eigen::Matrix3d adjugate(const Eigen::Matrix3d& A) {
+  Eigen::Matrix3d adj;
+  adj.row(0) = A.col(1).cross(A.col(2)).transpose();
+  adj.row(1) = A.col(2).cross(A.col(0)).transpose();
+  adj.row(2) = A.col(0).cross(A.col(1)).transpose();
+  return adj;
+}
+
+// A degenerate conic D (one eigenvalue ~0, the others of opposite signs s1 > 0 > s2 or the
+// reverse) is the pair of planes (e1 +- sqrt(-s2 / s1) e2)^T Lambda = 0.
+struct PlanePair {
+  Eigen::Vector3d e1, e2;
+  double s1 = 0.0, s2 = 0.0;
+};
+
+inline bool plane_pair(const Eigen::Matrix3d& D, PlanePair* pair) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(D);
+  // The eigenvalue nearest zero is the degenerate one; the other two must differ in sign.
+  const Eigen::Vector3d ev = eig.eigenvalues();
+  int zero = 0;
+  for (int k = 1; k < 3; ++k)
+    if (std::fabs(ev(k)) < std::fabs(ev(zero))) zero = k;
+  const int i1 = zero == 0 ? 1 : 0, i2 = zero == 2 ? 1 : 2;
+  if (!(ev(i1) * ev(i2) < 0.0)) return false;
+  pair->s1 = ev(i1);
+  pair->s2 = ev(i2);
+  pair->e1 = eig.eigenvectors().col(i1);
+  pair->e2 = eig.eigenvectors().col(i2);
+  return true;
+}
+
+// A degenerate member D1 + g D2 of the pencil, g a real root of the cubic
+// det(D1 + g D2) = det D1 + g tr(adj(D1) D2) + g^2 tr(D1 adj(D2)) + g^3 det D2 (D2 itself, g =
+// infinity, when no root gives a plane pair), as its plane pair.
+inline bool degenerate_member(const Eigen::Matrix3d& D1, const Eigen::Matrix3d& D2,
+                              PlanePair* pair) {
+  const double c0 = D1.determinant();
+  const double c1 = (adjugate(D1) * D2).trace();
+  const double c2 = (D1 * adjugate(D2)).trace();
+  const double c3 = D2.determinant();
+  std::array<double, 3> gammas{};
+  int num_gammas = 0;  // D2 (nearly) degenerate: it is the pencil's degenerate member
+  const double scale = std::fabs(c0) + std::fabs(c1) + std::fabs(c2) + std::fabs(c3);
+  if (std::fabs(c3) > 1e-14 * scale)
+    num_gammas = monic_cubic_roots(c2 / c3, c1 / c3, c0 / c3, &gammas);
+  for (int k = 0; k < num_gammas; ++k)
+    if (plane_pair(D1 + gammas[k] * D2, pair)) return true;
+  return plane_pair(D2, pair);
+}
+
+// An orthonormal frame of a triangle (the first edge, the normal, their cross product); R maps
+// the world triangle's frame onto the camera triangle's, so R is a rotation even on thin
+// triangles.
+inline Eigen::Matrix3d triangle_frame(const Eigen::Vector3d& d12, const Eigen::Vector3d& d13) {
+  Eigen::Matrix3d F;
+  F.col(0) = d12.normalized();
+  F.col(2) = d12.cross(d13).normalized();
+  F.col(1) = F.col(2).cross(F.col(0));
+  return F;
+}
+
+// The data of one P3P problem that the steps below share.
+struct P3PProblem {
+  const std::array<Eigen::Vector3d, 3>& x;  // world points
+  const std::array<Eigen::Vector3d, 3>& y;  // unit bearings
+  Eigen::Vector3d a;                 // squared world distances |x1-x2|^2, |x1-x3|^2, |x2-x3|^2
+  Eigen::Vector3d b;                 // bearing cosines y1.y2, y1.y3, y2.y3
+  std::array<Eigen::Matrix3d, 3> M;  // Lambda^T M_ij Lambda = |L_i y_i - L_j y_j|^2
+  Eigen::Matrix3d Fx_t;              // the world triangle's frame, transposed
+};
+
+// On one line Lambda = L of a plane of the pair: the depths L scaled onto the equation of
+// (4) with the largest Lambda^T M Lambda (M_ij is positive definite on its two coordinates, so the
+// largest is well away from 0), polished, and the pose they give added to *out when every depth
+// is positive and the pose is new.
+inline void add_pose_on_line(const P3PProblem& p, Eigen::Vector3d L, P3PSolutions* out) {
+  int best = 0;
+  double best_value = -1.0;
+  for (int k = 0; k < 3; ++k) {
+    const double value = L.dot(p.M[k] * L);
+    if (value > best_value) {
+      best_value = value;
+      best = k;
+    }
+  }
+  if (!(best_value > 0.0)) return;
+  L *= std::sqrt(p.a(best) / best_value);
+  if (L.sum() < 0.0) L = -L;
+  if (!(L.minCoeff() > 0.0)) return;
+  L = polish(L, p.a, p.b);
+  if (!(L.minCoeff() > 0.0) || !L.allFinite()) return;
+  const Eigen::Vector3d c1p = L(0) * p.y[0], c2p = L(1) * p.y[1], c3p = L(2) * p.y[2];
+  const Eigen::Vector3d dy12 = c1p - c2p, dy13 = c1p - c3p;
+  const Eigen::Matrix3d R = triangle_frame(dy12, dy13) * p.Fx_t;
+  if (!R.allFinite()) return;
+  // Two lines of the two planes can coincide (a double root): keep distinct poses only.
+  for (int k = 0; k < out->num_solutions; ++k)
+    if ((out->R[k] - R).norm() < 1e-9) return;
+  if (out->num_solutions == kMaxP3PSolutions) return;
+  out->R[out->num_solutions] = R;
+  out->t[out->num_solutions] = c1p - R * p.x[0];
+  ++out->num_solutions;
+}
+
+// On one plane n^T Lambda = 0 of the pair: its intersection with the conic
+// Lambda^T D2 Lambda = 0 (two lines, one if double, none if complex), each line to
+// add_pose_on_line().
+inline void add_poses_on_plane(const P3PProblem& p, const Eigen::Matrix3d& D2,
+                               const Eigen::Vector3d& n, P3PSolutions* out) {
+  // Orthonormal basis (u, v) of the plane n^T Lambda = 0.
+  const Eigen::Vector3d nn = n.normalized();
+  Eigen::Vector3d u = std::fabs(nn(0)) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  u = (u - nn * nn.dot(u)).normalized();
+  const Eigen::Vector3d v = nn.cross(u);
+  // Lambda = alpha u + beta v on the plane: Lambda^T D2 Lambda = A alpha^2 + 2 B alpha beta + C
+  // beta^2.
+  const double A = u.dot(D2 * u), B = u.dot(D2 * v), C = v.dot(D2 * v);
+  const double disc = B * B - A * C;
+  if (disc < 0.0) return;
+  const double q = -(B + std::copysign(std::sqrt(disc), B));
+  // The two lines (alpha, beta) = (q, A) and (C, q); skip a zero vector.
+  const std::array<Eigen::Vector2d, 2> lines = {Eigen::Vector2d(q, A), Eigen::Vector2d(C, q)};
+  for (int l = 0; l < 2; ++l) {
+    if (l == 1 && disc == 0.0) break;  // a double line
+    const Eigen::Vector2d& ab = lines[l];
+    if (!(ab.squaredNorm() > 0.0)) continue;
+    add_pose_on_line(p, ab(0) * u + ab(1) * v, out);
+  }
+}
+
 }  // namespace detail
 
 // Every pose with lambda_i y_i = R x_i + t (see the top of this file). y: unit bearings.
@@ -155,126 +287,18 @@ inline P3PSolutions p3p(const std::array<Eigen::Vector3d, 3>& x,
   if (!(b.cwiseAbs().maxCoeff() < 1.0 - 1e-14)) return out;
   out.status = Status::kOk;
 
-  Eigen::Matrix3d M12, M13, M23;
-  M12 << 1.0, -b(0), 0.0, -b(0), 1.0, 0.0, 0.0, 0.0, 0.0;
-  M13 << 1.0, 0.0, -b(1), 0.0, 0.0, 0.0, -b(1), 0.0, 1.0;
-  M23 << 0.0, 0.0, 0.0, 0.0, 1.0, -b(2), 0.0, -b(2), 1.0;
-  const Eigen::Matrix3d D1 = a(2) * M12 - a(0) * M23;
-  const Eigen::Matrix3d D2 = a(2) * M13 - a(1) * M23;
+  detail::P3PProblem p{x, y, a, b, {}, detail::triangle_frame(dx12, dx13).transpose()};
+  p.M[0] << 1.0, -b(0), 0.0, -b(0), 1.0, 0.0, 0.0, 0.0, 0.0;
+  p.M[1] << 1.0, 0.0, -b(1), 0.0, 0.0, 0.0, -b(1), 0.0, 1.0;
+  p.M[2] << 0.0, 0.0, 0.0, 0.0, 1.0, -b(2), 0.0, -b(2), 1.0;
+  const Eigen::Matrix3d D1 = a(2) * p.M[0] - a(0) * p.M[2];
+  const Eigen::Matrix3d D2 = a(2) * p.M[1] - a(1) * p.M[2];
 
-  // The cubic det(D1 + g D2) = det D1 + g tr(adj(D1) D2) + g^2 tr(D1 adj(D2)) + g^3 det D2.
-  const auto adjugate = [](const Eigen::Matrix3d& A) {
-    Eigen::Matrix3d adj;
-    adj.row(0) = A.col(1).cross(A.col(2)).transpose();
-    adj.row(1) = A.col(2).cross(A.col(0)).transpose();
-    adj.row(2) = A.col(0).cross(A.col(1)).transpose();
-    return adj;
-  };
-  const double c0 = D1.determinant();
-  const double c1 = (adjugate(D1) * D2).trace();
-  const double c2 = (D1 * adjugate(D2)).trace();
-  const double c3 = D2.determinant();
-  std::array<double, 3> gammas{};
-  int num_gammas;
-  const double scale = std::fabs(c0) + std::fabs(c1) + std::fabs(c2) + std::fabs(c3);
-  if (std::fabs(c3) > 1e-14 * scale) {
-    num_gammas = detail::monic_cubic_roots(c2 / c3, c1 / c3, c0 / c3, &gammas);
-  } else {
-    // D2 is (nearly) degenerate: it is the pencil's degenerate member (g = infinity).
-    num_gammas = 0;
-  }
-
-  Eigen::Vector3d e1, e2;
-  double s1 = 0.0, s2 = 0.0;
-  bool found = false;
-  const auto plane_pair = [&](const Eigen::Matrix3d& D) {
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-    eig.computeDirect(D);
-    // The eigenvalue nearest zero is the degenerate one; the other two must differ in sign.
-    const Eigen::Vector3d ev = eig.eigenvalues();
-    int zero = 0;
-    for (int k = 1; k < 3; ++k)
-      if (std::fabs(ev(k)) < std::fabs(ev(zero))) zero = k;
-    const int i1 = zero == 0 ? 1 : 0, i2 = zero == 2 ? 1 : 2;
-    if (!(ev(i1) * ev(i2) < 0.0)) return false;
-    s1 = ev(i1);
-    s2 = ev(i2);
-    e1 = eig.eigenvectors().col(i1);
-    e2 = eig.eigenvectors().col(i2);
-    return true;
-  };
-  for (int k = 0; k < num_gammas && !found; ++k) {
-    found = plane_pair(D1 + gammas[k] * D2);
-  }
-  if (!found) found = plane_pair(D2);
-  if (!found) return out;
-
-  // An orthonormal frame of the world triangle (the first edge, the normal, their cross product);
-  // R maps it onto the same frame of the camera triangle, so R is a rotation even on thin
-  // triangles.
-  const auto triangle_frame = [](const Eigen::Vector3d& d12, const Eigen::Vector3d& d13) {
-    Eigen::Matrix3d F;
-    F.col(0) = d12.normalized();
-    F.col(2) = d12.cross(d13).normalized();
-    F.col(1) = F.col(2).cross(F.col(0));
-    return F;
-  };
-  const Eigen::Matrix3d Fx_t = triangle_frame(dx12, dx13).transpose();
-  const Eigen::Matrix3d* Ms[3] = {&M12, &M13, &M23};
-
-  const double ratio = std::sqrt(-s2 / s1);
-  for (int sign = -1; sign <= 1; sign += 2) {
-    const Eigen::Vector3d n = e1 + sign * ratio * e2;
-    // Orthonormal basis (u, v) of the plane n^T Lambda = 0.
-    const Eigen::Vector3d nn = n.normalized();
-    Eigen::Vector3d u =
-        std::fabs(nn(0)) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-    u = (u - nn * nn.dot(u)).normalized();
-    const Eigen::Vector3d v = nn.cross(u);
-    // Lambda = alpha u + beta v on the plane: Lambda^T D2 Lambda = A alpha^2 + 2 B alpha beta + C
-    // beta^2.
-    const double A = u.dot(D2 * u), B = u.dot(D2 * v), C = v.dot(D2 * v);
-    const double disc = B * B - A * C;
-    if (disc < 0.0) continue;
-    const double q = -(B + std::copysign(std::sqrt(disc), B));
-    // The two lines (alpha, beta) = (q, A) and (C, q); skip a zero vector.
-    const std::array<Eigen::Vector2d, 2> lines = {Eigen::Vector2d(q, A), Eigen::Vector2d(C, q)};
-    for (int l = 0; l < 2; ++l) {
-      if (l == 1 && disc == 0.0) break;  // a double line
-      const Eigen::Vector2d& ab = lines[l];
-      if (!(ab.squaredNorm() > 0.0)) continue;
-      Eigen::Vector3d L = ab(0) * u + ab(1) * v;
-      // Scale from the equation of (4) with the largest Lambda^T M Lambda (M_ij is positive
-      // definite on its two coordinates, so the largest is well away from 0).
-      int best = 0;
-      double best_value = -1.0;
-      for (int k = 0; k < 3; ++k) {
-        const double value = L.dot(*Ms[k] * L);
-        if (value > best_value) {
-          best_value = value;
-          best = k;
-        }
-      }
-      if (!(best_value > 0.0)) continue;
-      L *= std::sqrt(a(best) / best_value);
-      if (L.sum() < 0.0) L = -L;
-      if (!(L.minCoeff() > 0.0)) continue;
-      L = detail::polish(L, a, b);
-      if (!(L.minCoeff() > 0.0) || !L.allFinite()) continue;
-      const Eigen::Vector3d c1p = L(0) * y[0], c2p = L(1) * y[1], c3p = L(2) * y[2];
-      const Eigen::Vector3d dy12 = c1p - c2p, dy13 = c1p - c3p;
-      const Eigen::Matrix3d R = triangle_frame(dy12, dy13) * Fx_t;
-      if (!R.allFinite()) continue;
-      // Two lines of the two planes can coincide (a double root): keep distinct poses only.
-      bool duplicate = false;
-      for (int k = 0; k < out.num_solutions && !duplicate; ++k)
-        duplicate = (out.R[k] - R).norm() < 1e-9;
-      if (duplicate || out.num_solutions == kMaxP3PSolutions) continue;
-      out.R[out.num_solutions] = R;
-      out.t[out.num_solutions] = c1p - R * x[0];
-      ++out.num_solutions;
-    }
-  }
+  detail::PlanePair pair;
+  if (!detail::degenerate_member(D1, D2, &pair)) return out;
+  const double ratio = std::sqrt(-pair.s2 / pair.s1);
+  for (int sign = -1; sign <= 1; sign += 2)
+    detail::add_poses_on_plane(p, D2, pair.e1 + sign * ratio * pair.e2, &out);
   return out;
 }
 
