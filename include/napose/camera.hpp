@@ -106,6 +106,14 @@ constexpr const char* to_string(UnprojectStatus status) {
 struct UnprojectOptions {
   double tol_px = 1e-10;    // converged when |project(bearing) - pixel| <= tol_px (see unproject())
   int max_iterations = 50;  // Newton steps (radtan: 2D steps after the radial start)
+
+  // The errors name "tol_px" or "max_iterations".
+  std::optional<InputError> check() const {
+    if (!(std::isfinite(tol_px) && tol_px > 0.0))
+      return InputError{"tol_px", "must be a finite number > 0", -1};
+    if (max_iterations < 1) return InputError{"max_iterations", "must be >= 1", -1};
+    return std::nullopt;
+  }
 };
 
 namespace detail {

@@ -56,7 +56,7 @@
 // false success up to lambda ~ 0.03 (n = 200 here); denser outliers need more (8 at n = 1000,
 // 10 at n = 2000 here), which users set.
 //
-// Preconditions: validate(c) and validate(options) hold; inlier_mask has room for c.n entries.
+// Preconditions: validate(c) and options.check() hold; inlier_mask has room for c.n entries.
 // Memory: a RobustWorkspace holds every per-point buffer; it is sized once per call (no allocation
 // at all when it is already large enough); nothing is allocated in the trial loop nor in the final
 // refinement (refine() and solve() work in fixed-size sums). No exceptions.
@@ -105,6 +105,27 @@ struct RobustOptions {
   int min_inliers = 6;          // fewer inliers: no success (see the top of this file)
   std::uint64_t seed = 0;       // of the sampler: the same seed gives the same answer
   FinalRefinement final_refinement = FinalRefinement::kMl;  // on the inliers of the best pose
+  RefineOptions refine;  // of the final kMl refinement (residuals in pixels; tangent units for
+                         // bearings without Jacobians)
+
+  // The threshold in use is named by `angular` (max_error_rad) or not (max_error_px); the other is
+  // not checked. Errors name the option (those of `refine` as RefineOptions::check() does).
+  std::optional<InputError> check(bool angular = false) const {
+    const double threshold = angular ? max_error_rad : max_error_px;
+    if (!(std::isfinite(threshold) && threshold > 0.0))
+      return InputError{angular ? "max_error_rad" : "max_error_px", "must be a finite number > 0",
+                        -1};
+    if (!(confidence > 0.0 && confidence < 1.0))
+      return InputError{"confidence", "must lie in the open interval (0, 1)", -1};
+    if (min_trials < 1) return InputError{"min_trials", "must be >= 1", -1};
+    if (max_trials < min_trials) return InputError{"max_trials", "must be >= min_trials", -1};
+    if (min_inliers < 3) return InputError{"min_inliers", "must be >= 3", -1};
+    if (final_refinement != FinalRefinement::kNone &&
+        final_refinement != FinalRefinement::kObjectSpace &&
+        final_refinement != FinalRefinement::kMl)
+      return InputError{"final_refinement", "must be none, object_space or ml", -1};
+    return refine.check();
+  }
 };
 
 // Local optimization: Theorem 6 on the inliers, at most this many times per new best hypothesis.
@@ -112,25 +133,6 @@ constexpr int kMaxLocalSteps = 4;
 // Final refinement: again from the pose reached while the inlier set changes, at most this many
 // times in all.
 constexpr int kMaxRefineSteps = 4;
-
-// The threshold in use is named by `angular` (max_error_rad) or not (max_error_px); the other is
-// not checked. Errors name the option.
-inline std::optional<InputError> validate(const RobustOptions& o, bool angular) {
-  const double threshold = angular ? o.max_error_rad : o.max_error_px;
-  if (!(std::isfinite(threshold) && threshold > 0.0))
-    return InputError{angular ? "max_error_rad" : "max_error_px", "must be a finite number > 0",
-                      -1};
-  if (!(o.confidence > 0.0 && o.confidence < 1.0))
-    return InputError{"confidence", "must lie in the open interval (0, 1)", -1};
-  if (o.min_trials < 1) return InputError{"min_trials", "must be >= 1", -1};
-  if (o.max_trials < o.min_trials) return InputError{"max_trials", "must be >= min_trials", -1};
-  if (o.min_inliers < 3) return InputError{"min_inliers", "must be >= 3", -1};
-  if (o.final_refinement != FinalRefinement::kNone &&
-      o.final_refinement != FinalRefinement::kObjectSpace &&
-      o.final_refinement != FinalRefinement::kMl)
-    return InputError{"final_refinement", "must be none, object_space or ml", -1};
-  return std::nullopt;
-}
 
 struct RobustResult {
   // The pose cam_from_world; status kOk only on success (see the top of this file). cost and
@@ -181,8 +183,9 @@ struct PinholeProblem {
     return (view.normalization.K2 * (X.head<2>() / X.z()) - q).squaredNorm();
   }
   // The pixel residuals K2 P2 X_i / z_i - q_i over the points of positive weight in the view.
-  RefineResult refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
-    return napose::refine(view, camera, R, t);
+  RefineResult refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                      const RefineOptions& options) const {
+    return napose::refine(view, camera, R, t, options);
   }
 };
 
@@ -227,10 +230,11 @@ struct BearingProblem {
   }
   // The first-order pixel residuals (with Jacobians), else the tangent-plane residuals
   // (refine.hpp), over the points of positive weight in the view.
-  RefineResult refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
+  RefineResult refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                      const RefineOptions& options) const {
     if (jacobians)
-      return refine_residuals(view, JacobianPixelResidual{view, jacobians}, R, t, RefineOptions{});
-    return napose::refine(view, R, t);
+      return refine_residuals(view, JacobianPixelResidual{view, jacobians}, R, t, options);
+    return napose::refine(view, R, t, options);
   }
 };
 
@@ -366,15 +370,16 @@ void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, do
 }
 
 // The kMl final refinement: the maximum-likelihood pose on the inliers of the best pose
-// (problem.refine() from it), then the inliers of that pose; again from the pose reached while
-// the inlier set changes, at most kMaxRefineSteps times (after the last one the pose is the optimum
-// on the inlier set before). A refinement that ends in another status than kOk ends it with that
-// status (kNotConverged: its pose is kept; kDegenerate: the inliers do not determine the pose).
+// (problem.refine() from it, with options.refine), then the inliers of that pose; again from the
+// pose reached while the inlier set changes, at most kMaxRefineSteps times (after the last one the
+// pose is the optimum on the inlier set before). A refinement that ends in another status than kOk
+// ends it with that status (kNotConverged: its pose is kept; kDegenerate: the inliers do not
+// determine the pose).
 template <class Problem>
-void ml_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights,
-                   Best* best) {
+void ml_on_inliers(const Problem& problem, const RefineOptions& options, double T2,
+                   std::uint8_t* mask, double* weights, Best* best) {
   for (int step = 0; step < kMaxRefineSteps; ++step) {
-    const RefineResult r = problem.refine(best->R, best->t);
+    const RefineResult r = problem.refine(best->R, best->t, options);
     best->iterations += r.iterations;
     best->total_iterations = best->iterations;
     best->status = r.status;
@@ -457,7 +462,7 @@ RobustResult run(const Problem& problem, const RobustOptions& options, double th
   if (options.final_refinement == FinalRefinement::kObjectSpace)
     refine_on_inliers(problem, T2, inlier_mask, weights, &best);
   else if (options.final_refinement == FinalRefinement::kMl)
-    ml_on_inliers(problem, T2, inlier_mask, weights, &best);
+    ml_on_inliers(problem, options.refine, T2, inlier_mask, weights, &best);
 
   // The pose with its cost and reprojection error over the inliers (the weights in the view).
   result.pose =

@@ -33,7 +33,7 @@ struct CameraRobustWorkspace {
 // Robust pose from the pixels c.image_points of `camera` (c.normalization is not used): the
 // pixels the camera cannot unproject are outliers (weight 0, num_unprojectable counts them);
 // reprojection_rms is measured through the camera model, in pixels, over the inliers.
-// Preconditions: validate(c) and validate(options) hold; inlier_mask has room for c.n entries.
+// Preconditions: validate(c) and options.check() hold; inlier_mask has room for c.n entries.
 inline RobustResult estimate(const Correspondences& c, const Camera& camera,
                              const RobustOptions& options, CameraRobustWorkspace* ws,
                              std::uint8_t* inlier_mask) {

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <array>
+#include <cmath>
+#include <optional>
 
 #include <Eigen/Core>
 
@@ -36,13 +38,25 @@ constexpr double kDefaultTheorem6Tol = 1e-10;
 constexpr double kDefaultLhmTol = 1e-5;  // objpose.m's TOL
 constexpr double kLhmEpsilon = 1e-8;     // objpose.m's EPSILON: stop when the error is below it
 
-// Preconditions (solve() does not check them; the Python bindings refuse other values): tol a
-// finite number > 0 (radians for Theorem 6: the tangent of the last step; relative for LHM), or
-// <= 0 for the method's default; max_iterations >= 1.
+// Precondition of solve(): check() holds (solve() does not check it).
 struct SolveOptions {
   Method method = Method::kAuto;
-  double tol = -1.0;  // <= 0: the method's default (kDefaultTheorem6Tol or kDefaultLhmTol)
+  // Radians for Theorem 6 (the tangent of the last step), relative for LHM; <= 0: the method's
+  // default (kDefaultTheorem6Tol or kDefaultLhmTol).
+  double tol = -1.0;
   int max_iterations = 100;
+
+  // The errors name "method", "tol" or "max_iterations".
+  std::optional<InputError> check() const {
+    if (!(method == Method::kAuto || method == Method::kAffine || method == Method::kPerspective ||
+          method == Method::kAffineIter || method == Method::kPerspectiveIter ||
+          method == Method::kLhm))
+      return InputError{"method", "unknown method", -1};
+    if (std::isnan(tol) || std::isinf(tol))
+      return InputError{"tol", "must be a finite number (> 0, or <= 0 for the default)", -1};
+    if (max_iterations < 1) return InputError{"max_iterations", "must be >= 1", -1};
+    return std::nullopt;
+  }
 };
 
 // Another local minimum of J (4), refined by Theorem 6: the mirror pose of a planar target.

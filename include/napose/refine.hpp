@@ -105,7 +105,7 @@ struct RefineOptions {
   double sigma = 0.0;        // > 0: the residuals' standard deviation; 0: estimate it
 
   // The errors name "loss_scale", "max_iterations", "step_tol", "cost_tol" or "sigma".
-  std::optional<InputError> validate() const {
+  std::optional<InputError> check() const {
     if (!(std::isfinite(loss_scale) && loss_scale > 0.0))
       return InputError{"loss_scale", "must be a finite number > 0", -1};
     if (max_iterations < 1) return InputError{"max_iterations", "must be >= 1", -1};

@@ -1,4 +1,5 @@
-// napose/status.hpp: the outcome of a solve, as a value (the kernels never throw).
+// napose/status.hpp: the outcome of a solve, and the error of an input or an option, as values
+// (the kernels never throw).
 #pragma once
 
 #include <cstdint>
@@ -37,5 +38,13 @@ constexpr const char* to_string(Status status) {
   }
   return "unknown";
 }
+
+// A bad input or option, named: validate() of the inputs and check() of the options return it,
+// the bindings turn it into a ValueError.
+struct InputError {
+  const char* argument;  // "object_points", "image_points", "bearings", "weights", "K", an option
+  const char* problem;   // a short sentence, e.g. "contains NaN or Inf"
+  int index;             // the offending row, or -1
+};
 
 }  // namespace napose

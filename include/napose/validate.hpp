@@ -8,14 +8,9 @@
 #include <Eigen/Core>
 
 #include "napose/correspondences.hpp"
+#include "napose/status.hpp"
 
 namespace napose {
-
-struct InputError {
-  const char* argument;  // "object_points", "image_points", "bearings", "weights" or "K"
-  const char* problem;   // a short sentence, e.g. "contains NaN or Inf"
-  int index;             // the offending row, or -1
-};
 
 namespace detail {
 

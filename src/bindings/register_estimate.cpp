@@ -59,7 +59,7 @@ RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle
   o.min_inliers = integer(min_inliers, "min_inliers");
   o.seed = unsigned_integer(seed, "seed");
   o.final_refinement = parse_final_refinement(final_refinement);
-  if (const auto error = validate(o, angular)) raise_input_error(*error);
+  if (const auto error = o.check(angular)) raise_input_error(*error);
   return o;
 }
 

@@ -116,7 +116,7 @@ RefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg,
                                 .c_str());
     options.sigma = *sigma;
   }
-  if (const auto error = options.validate()) {
+  if (const auto error = options.check()) {
     const std::string argument = error->argument;
     const std::string name =
         argument == "loss_scale" || argument == "sigma" ? argument + "_" + unit : argument;

@@ -381,35 +381,54 @@ TEST_CASE("estimate: points of zero weight are never inliers") {
 
 TEST_CASE("estimate: options are checked") {
   napose::RobustOptions o;
-  CHECK_FALSE(napose::validate(o, false));
-  CHECK_FALSE(napose::validate(o, true));
+  CHECK_FALSE(o.check(false));
+  CHECK_FALSE(o.check(true));
   o.confidence = 1.0;
-  CHECK(std::string(napose::validate(o, false)->argument) == "confidence");
+  CHECK(std::string(o.check(false)->argument) == "confidence");
   o = {};
   o.max_error_px = -1.0;
-  CHECK(std::string(napose::validate(o, false)->argument) == "max_error_px");
-  CHECK_FALSE(napose::validate(o, true));  // the angular threshold is the one in use
+  CHECK(std::string(o.check(false)->argument) == "max_error_px");
+  CHECK_FALSE(o.check(true));  // the angular threshold is the one in use
   o = {};
   o.max_error_rad = 0.0;
-  CHECK(std::string(napose::validate(o, true)->argument) == "max_error_rad");
+  CHECK(std::string(o.check(true)->argument) == "max_error_rad");
   o = {};
   o.max_trials = 5;
-  CHECK(std::string(napose::validate(o, false)->argument) == "max_trials");
+  CHECK(std::string(o.check(false)->argument) == "max_trials");
   o = {};
   o.min_trials = 0;
-  CHECK(std::string(napose::validate(o, false)->argument) == "min_trials");
+  CHECK(std::string(o.check(false)->argument) == "min_trials");
   o = {};
   o.min_inliers = 2;
-  CHECK(std::string(napose::validate(o, false)->argument) == "min_inliers");
+  CHECK(std::string(o.check(false)->argument) == "min_inliers");
   o = {};
   o.final_refinement = static_cast<napose::FinalRefinement>(3);
-  CHECK(std::string(napose::validate(o, false)->argument) == "final_refinement");
+  CHECK(std::string(o.check(false)->argument) == "final_refinement");
   for (napose::FinalRefinement f :
        {napose::FinalRefinement::kNone, napose::FinalRefinement::kObjectSpace,
         napose::FinalRefinement::kMl}) {
     o.final_refinement = f;
-    CHECK_FALSE(napose::validate(o, false));
+    CHECK_FALSE(o.check(false));
   }
+  o = {};
+  o.refine.loss_scale = 0.0;  // the nested options of the final refinement are checked too
+  CHECK(std::string(o.check(false)->argument) == "loss_scale");
+  CHECK(std::string(o.check(true)->argument) == "loss_scale");
+}
+
+TEST_CASE("estimate: the final refinement runs with RobustOptions::refine") {
+  Rng rng(41);
+  const PixelScene s = pixel_scene(rng, 200, 0.3, false);
+  napose::RobustWorkspace ws;
+  std::vector<std::uint8_t> mask(200);
+  napose::RobustOptions options;
+  const napose::RobustResult full = napose::estimate(s.scene.view(), options, &ws, mask.data());
+  REQUIRE(full.pose.status == napose::Status::kOk);
+  // One Levenberg-Marquardt step cannot reach the optimum from the object-space pose of 1 px
+  // noise: the refinement stops unconverged, and says so.
+  options.refine.max_iterations = 1;
+  const napose::RobustResult one_step = napose::estimate(s.scene.view(), options, &ws, mask.data());
+  CHECK(one_step.pose.status == napose::Status::kNotConverged);
 }
 
 TEST_CASE("estimate allocates nothing once its workspace is sized") {

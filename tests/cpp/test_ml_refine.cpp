@@ -331,16 +331,16 @@ TEST_CASE("ml_refine: statuses and option checks") {
   }
   SUBCASE("options and rotations validate themselves") {
     RefineOptions options;
-    CHECK_FALSE(options.validate().has_value());
+    CHECK_FALSE(options.check().has_value());
     options.loss_scale = 0.0;
-    REQUIRE(options.validate().has_value());
-    CHECK(std::string(options.validate()->argument) == "loss_scale");
+    REQUIRE(options.check().has_value());
+    CHECK(std::string(options.check()->argument) == "loss_scale");
     options = {};
     options.sigma = -1.0;
-    CHECK(std::string(options.validate()->argument) == "sigma");
+    CHECK(std::string(options.check()->argument) == "sigma");
     options = {};
     options.max_iterations = 0;
-    CHECK(std::string(options.validate()->argument) == "max_iterations");
+    CHECK(std::string(options.check()->argument) == "max_iterations");
     CHECK_FALSE(napose::validate_rotation(scene.s.R).has_value());
     CHECK(napose::validate_rotation(-scene.s.R).has_value());
     CHECK(napose::validate_rotation(1.001 * scene.s.R).has_value());

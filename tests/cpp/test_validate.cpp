@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "napose/camera.hpp"
+#include "napose/pose.hpp"
 #include "napose/validate.hpp"
 #include "scene.hpp"
 
@@ -93,4 +95,28 @@ TEST_CASE("validate_intrinsics catches a singular or malformed K") {
   bad = K;
   bad(0, 2) = std::numeric_limits<double>::quiet_NaN();
   CHECK(rejected(bad));
+}
+
+TEST_CASE("options check themselves and name the option") {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  napose::SolveOptions solve;
+  CHECK_FALSE(solve.check());
+  solve.tol = 0.0;  // <= 0: the method's default
+  CHECK_FALSE(solve.check());
+  solve.tol = nan;
+  CHECK(std::string(solve.check()->argument) == "tol");
+  solve = {};
+  solve.max_iterations = 0;
+  CHECK(std::string(solve.check()->argument) == "max_iterations");
+  solve = {};
+  solve.method = static_cast<napose::Method>(17);
+  CHECK(std::string(solve.check()->argument) == "method");
+
+  napose::UnprojectOptions unproject;
+  CHECK_FALSE(unproject.check());
+  unproject.tol_px = -1.0;
+  CHECK(std::string(unproject.check()->argument) == "tol_px");
+  unproject = {};
+  unproject.max_iterations = 0;
+  CHECK(std::string(unproject.check()->argument) == "max_iterations");
 }

@@ -1,6 +1,6 @@
 // fuzz_estimate.cpp: libFuzzer harness of napose::estimate() (estimate.hpp, LO-MSAC), on pixels
 // of a pinhole K and on bearings (angular threshold), with every final refinement, called as the
-// Python bindings call it: options checked (validate(options)), at least 3 points, validate(), then
+// Python bindings call it: options checked (options.check()), at least 3 points, validate(), then
 // estimate(). The scene's images get outliers, NaN and extreme values in some rows
 // (fuzz_input.hpp).
 //
@@ -119,7 +119,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Input in(data, size);
   const bool bearings = in.flag();
   const napose::RobustOptions options = decode_options(in, bearings);
-  if (napose::validate(options, bearings)) return 0;
+  if (options.check(bearings)) return 0;
   napose::fuzz::Scene scene = napose::fuzz::decode_scene(in, 40);
   napose::fuzz::corrupt(in, &scene.object_points);
   if (bearings) {

@@ -142,7 +142,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Input in(data, size);
   const bool bearings = in.flag();
   const napose::RefineOptions options = decode_options(in);
-  if (options.validate()) return 0;
+  if (options.check()) return 0;
   napose::fuzz::Scene scene = napose::fuzz::decode_scene(in);
   napose::fuzz::corrupt(in, &scene.object_points);
   Eigen::Matrix3d R;
