@@ -274,8 +274,7 @@ inline Eigen::Vector2d fisheye_distort(const Camera& c, const Eigen::Vector3d& X
 // the same direction, so that the models' squares and ratios neither overflow nor underflow for
 // any finite non-zero X (a unit bearing is left as it is). Precondition: X finite and not zero.
 inline Eigen::Vector3d unit_scaled(const Eigen::Vector3d& X, int* e) {
-  std::frexp(X.cwiseAbs().maxCoeff(), e);
-  --*e;
+  *e = std::ilogb(X.cwiseAbs().maxCoeff());
   return Eigen::Vector3d(std::ldexp(X(0), -*e), std::ldexp(X(1), -*e), std::ldexp(X(2), -*e));
 }
 

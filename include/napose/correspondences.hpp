@@ -103,8 +103,7 @@ WeightScale weight_scale(const View& c) {
   for (int i = 0; i < c.n; ++i) largest = std::fmax(largest, c.weights[i]);
   if (!(largest > 0.0) || !std::isfinite(largest) || (largest >= 0x1p-256 && largest <= 0x1p256))
     return scale;
-  std::frexp(largest, &scale.exponent);
-  --scale.exponent;
+  scale.exponent = std::ilogb(largest);
   return scale;
 }
 
