@@ -3,7 +3,7 @@
 # (made if missing), napose built and installed into it with the given extras, and, for the test
 # extra, Debian's doctest-dev for the C++ tests.
 #
-# Usage: bash scripts/bootstrap.sh [EXTRAS]      e.g. "test" or "peers,plot" (default: none)
+# Usage: bash scripts/bootstrap.sh [EXTRAS]      e.g. "test" or "cli,peers,plot" (default: none)
 # Environment: PYTHON, the interpreter that makes the venv (default python3).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."

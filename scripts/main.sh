@@ -3,5 +3,5 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
-bash scripts/bootstrap.sh peers,plot
+bash scripts/bootstrap.sh cli,peers,plot
 exec .venv/bin/napose reproduce "$@"

@@ -1,5 +1,5 @@
 """``python -m napose``: the napose command line."""
 
-from napose.cli import main
+from napose.tools.cli import main
 
 raise SystemExit(main())

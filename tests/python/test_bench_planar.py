@@ -11,8 +11,8 @@ import pytest
 import scenes
 
 import napose
-from napose.bench import planar
-from napose.cli import main
+from napose.tools.bench import planar
+from napose.tools.cli import main
 
 
 def _sight_tilt_deg(R, sight):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from napose.cli import main
+from napose.tools.cli import main
 
 
 def test_bench_speed_report(tmp_path):

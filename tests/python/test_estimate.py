@@ -15,8 +15,8 @@ import pytest
 from scenes import random_rotation, rotation_angle
 
 import napose
-from napose.datasets import colmap
-from napose.realdata import colmap_putative_matches
+from napose.tools.datasets import colmap
+from napose.tools.realdata import colmap_putative_matches
 
 SCENE = Path(__file__).resolve().parents[2] / "data" / "maupertuis_colmap"
 K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
@@ -401,7 +401,7 @@ def test_colmap_poses_from_putative_matches(colmap_matches, extra_outliers):
 def test_bench_robust_command_writes_json_and_markdown(tmp_path):
     """`napose bench robust` on one tiny cell: the JSON and the report are written (no timing is
     checked)."""
-    from napose import cli
+    from napose.tools import cli
 
     json_path, markdown_path = tmp_path / "robust.json", tmp_path / "robust.md"
     code = cli.main(

@@ -7,7 +7,7 @@ J of eq. 4 (pixel errors weighted by depth squared), a different cost, so it lan
 reference, not on it. The bounds below come from two scales measured on the data itself:
 
 - sigma: the standard deviation of the ML pose (from the reprojection Jacobian, per view; see
-  napose.realdata). A consistent estimator that is not the ML one differs from it by a fraction
+  napose.tools.realdata). A consistent estimator that is not the ML one differs from it by a fraction
   of sigma to about one sigma; 2 sigma is the bound for "statistically compatible".
 - OpenCV's SQPnP on the same observations: it minimizes the object-space error, a cost of the
   same kind as napose's J (measured: the two minima agree to 1e-6 deg on every chessboard view
@@ -28,8 +28,8 @@ import cv2
 import numpy as np
 import pytest
 
-from napose import realdata
-from napose.datasets import DATASETS, chessboard, colmap, data_dir, kapture
+from napose.tools import realdata
+from napose.tools.datasets import DATASETS, chessboard, colmap, data_dir, kapture
 
 DATA = Path(__file__).resolve().parents[2] / "data"
 BOARD = DATA / "opencv_chessboard"
@@ -70,7 +70,7 @@ def _files(folder: Path) -> dict[str, int]:
 
 
 def test_installed_package_ships_the_data():
-    # napose.datasets.data_dir() must find the data in an installed (non-editable) napose, and
+    # napose.tools.datasets.data_dir() must find the data in an installed (non-editable) napose, and
     # it must be the repository's data/, file for file.
     root = data_dir()
     for name in DATASETS:

@@ -263,7 +263,7 @@ def test_argument_errors(rng):
 
 
 def test_bench_ml_command_writes_its_files(tmp_path):
-    from napose.cli import main
+    from napose.tools.cli import main
 
     assert main(["bench", "ml", "--trials", "2", "--nees-trials", "3", "--out", str(tmp_path)]) == 0
     summary = json.loads((tmp_path / "ml.json").read_text())

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from rich.table import Table
 from rich.text import Text
 
-from napose.reproduce.methods import PAPER_METHODS, PRINTED
+from napose.tools.reproduce.methods import PAPER_METHODS, PRINTED
 
 # The paper's rows, in its order: (JSON key, label).
 ROWS = (

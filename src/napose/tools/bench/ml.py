@@ -28,10 +28,10 @@ from pathlib import Path
 import numpy as np
 
 import napose
-from napose.bench.planar import Grid
-from napose.console import wide_console
-from napose.reproduce.methods import versions
-from napose.reproduce.protocol import exp_so3, rotation_error_deg
+from napose.tools.bench.planar import Grid
+from napose.tools.console import wide_console
+from napose.tools.reproduce.methods import versions
+from napose.tools.reproduce.protocol import exp_so3, rotation_error_deg
 
 FOCAL = 800.0
 WIDTH, HEIGHT = 640, 480

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 import napose
-from napose.demo import rotation_error_deg
+from napose.tools.demo import rotation_error_deg
 
 __all__ = ["METHODS", "configure", "make_scene", "run", "run_method"]
 
@@ -212,12 +212,12 @@ REAL_EXTRA_OUTLIERS = (0.0, 1.0, 3.0)
 
 
 def real_data(methods, seed: int) -> list[dict]:
-    """The COLMAP scene's putative SIFT matches (napose.realdata.colmap_putative_matches), with
+    """The COLMAP scene's putative SIFT matches (napose.tools.realdata.colmap_putative_matches), with
     0, 1 and 3 times as many random matches added (pixels uniform over the image, object points
     drawn from the matched ones): per method and mix, the largest rotation and relative
     translation difference to the bundle-adjusted poses over the images, and the median time."""
-    from napose.datasets import colmap, data_dir
-    from napose.realdata import colmap_putative_matches
+    from napose.tools.datasets import colmap, data_dir
+    from napose.tools.realdata import colmap_putative_matches
 
     matches = colmap_putative_matches()
     model = colmap.read_model(data_dir("maupertuis_colmap") / "sparse")
@@ -483,7 +483,7 @@ def _markdown(
             "",
             "For each of the 4 images of data/maupertuis_colmap, putative 2D-3D matches: each SIFT "
             "keypoint's nearest descriptor among those of the 3D points seen in the other images, "
-            "kept by Lowe's ratio test (0.8; napose.realdata.colmap_putative_matches); then 1x and "
+            "kept by Lowe's ratio test (0.8; napose.tools.realdata.colmap_putative_matches); then 1x and "
             "3x as many random matches added. Unconfirmed: the matches that COLMAP's tracks do not "
             "confirm (random ones included). Each method's pose is compared with the "
             "bundle-adjusted one (the largest difference over the images; the same 4 px threshold "

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from napose.reproduce.methods import PAPER_METHODS, PRINTED
-from napose.reproduce.runner import TableRun
-from napose.reproduce.tables import PAPER
+from napose.tools.reproduce.methods import PAPER_METHODS, PRINTED
+from napose.tools.reproduce.runner import TableRun
+from napose.tools.reproduce.tables import PAPER
 
 _ITER_COLUMN = {"I": "affine+iter", "II": "perspective+iter"}
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import sys
 
-_REPRODUCE_MODULE = "napose.reproduce.cli"
+_REPRODUCE_MODULE = "napose.tools.reproduce.cli"
 
 
 def _version() -> str:
@@ -17,11 +18,11 @@ def _version() -> str:
 
 
 def _load_reproduce():
-    """napose.reproduce.cli, or None after printing why it cannot be imported."""
+    """napose.tools.reproduce.cli, or None after printing why it cannot be imported."""
     try:
         return importlib.import_module(_REPRODUCE_MODULE)
     except ModuleNotFoundError as error:
-        if error.name in ("napose.reproduce", _REPRODUCE_MODULE):
+        if error.name in ("napose.tools.reproduce", _REPRODUCE_MODULE):
             print(
                 "napose reproduce: this installation of napose has no experiment module "
                 f"({_REPRODUCE_MODULE} is missing).",
@@ -30,10 +31,22 @@ def _load_reproduce():
         else:
             print(
                 f"napose reproduce: cannot import {_REPRODUCE_MODULE}: {error}. "
-                "Install the experiment's extras: pip install 'napose[peers,plot]'.",
+                "Install the experiment's extras: pip install 'napose[cli,peers,plot]'.",
                 file=sys.stderr,
             )
         return None
+
+
+def _have_rich() -> bool:
+    """Whether rich, the command line's extra, is installed (else say how to install it)."""
+    if importlib.util.find_spec("rich") is not None:
+        return True
+    print(
+        "napose: the command line needs rich, the cli extra of napose: pip install 'napose[cli]' "
+        "(from a source checkout: bash scripts/bootstrap.sh cli).",
+        file=sys.stderr,
+    )
+    return False
 
 
 def _command(argv: list[str]) -> str | None:
@@ -43,6 +56,8 @@ def _command(argv: list[str]) -> str | None:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if not _have_rich():
+        return 2
 
     parser = argparse.ArgumentParser(
         prog="napose", description="napose: camera pose from 2D-3D correspondences (PnP)."
@@ -50,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--version", action="version", version=f"napose {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    from napose import demo
+    from napose.tools import demo
 
     demo_parser = commands.add_parser(
         "demo",
@@ -60,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     demo.configure(demo_parser)
     demo_parser.set_defaults(run=demo.run)
 
-    from napose import realdata
+    from napose.tools import realdata
 
     realdata_parser = commands.add_parser(
         "realdata",
@@ -70,14 +85,14 @@ def main(argv: list[str] | None = None) -> int:
     realdata.configure(realdata_parser)
     realdata_parser.set_defaults(run=realdata.run)
 
-    from napose import bench
+    from napose.tools import bench
 
     bench_parser = commands.add_parser(
         "bench", help="benchmarks against OpenCV and PoseLib", description=bench.__doc__
     )
     benches = bench_parser.add_subparsers(dest="bench", required=True, metavar="BENCH")
 
-    from napose.bench import planar
+    from napose.tools.bench import planar
 
     planar_parser = benches.add_parser(
         "planar",
@@ -88,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     planar.configure(planar_parser)
     planar_parser.set_defaults(run=planar.run)
 
-    from napose.bench import speed
+    from napose.tools.bench import speed
 
     speed_parser = benches.add_parser(
         "speed", help="time and accuracy against OpenCV and PoseLib", description=speed.__doc__
@@ -96,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     speed.configure(speed_parser)
     speed_parser.set_defaults(run=speed.run)
 
-    from napose.bench import overhead
+    from napose.tools.bench import overhead
 
     overhead_parser = benches.add_parser(
         "overhead",
@@ -106,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     overhead.configure(overhead_parser)
     overhead_parser.set_defaults(run=overhead.run)
 
-    from napose.bench import robust
+    from napose.tools.bench import robust
 
     robust_parser = benches.add_parser(
         "robust",
@@ -117,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     robust.configure(robust_parser)
     robust_parser.set_defaults(run=robust.run)
 
-    from napose.bench import ml
+    from napose.tools.bench import ml
 
     ml_parser = benches.add_parser(
         "ml",

@@ -21,10 +21,10 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 from rich.text import Text
 
-from napose.console import wide_console
-from napose.reproduce import claims as claims_module
-from napose.reproduce.calibration import DEFAULT_CALIBRATION_TRIALS, Calibration, calibrate
-from napose.reproduce.methods import (
+from napose.tools.console import wide_console
+from napose.tools.reproduce import claims as claims_module
+from napose.tools.reproduce.calibration import DEFAULT_CALIBRATION_TRIALS, Calibration, calibrate
+from napose.tools.reproduce.methods import (
     LHM_MAX_ITERATIONS,
     NAPOSE_METHODS,
     PAPER_METHODS,
@@ -34,9 +34,9 @@ from napose.reproduce.methods import (
     peer_availability,
     versions,
 )
-from napose.reproduce.protocol import TABLES, Protocol
-from napose.reproduce.runner import SWEEP_FACTORS, make_pool, run_sweep, run_table
-from napose.reproduce.tables import HEADERS, PAPER, ROWS, number, others_table, paper_table
+from napose.tools.reproduce.protocol import TABLES, Protocol
+from napose.tools.reproduce.runner import SWEEP_FACTORS, make_pool, run_sweep, run_table
+from napose.tools.reproduce.tables import HEADERS, PAPER, ROWS, number, others_table, paper_table
 
 # About a minute on 2 cores for both tables with the peers (measured: docs/reproduction.md).
 DEFAULT_TRIALS = 10_000
@@ -495,7 +495,7 @@ def _write_json(path: Path, document: dict) -> None:
 
 
 def _write_out(directory: Path, runs, sweep_rows, sigma: dict[str, float]) -> None:
-    from napose.reproduce import figures
+    from napose.tools.reproduce import figures
 
     directory.mkdir(parents=True, exist_ok=True)
     figures.write_trials_csv(directory / "trials.csv", runs)

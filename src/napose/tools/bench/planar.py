@@ -42,11 +42,11 @@ from rich import box
 from rich.table import Table
 
 import napose
-from napose.console import wide_console
-from napose.datasets.chessboard import import_cv2
-from napose.demo import rotation_error_deg
-from napose.realdata import rotation_from_rvec
-from napose.reproduce.methods import versions
+from napose.tools.console import wide_console
+from napose.tools.datasets.chessboard import import_cv2
+from napose.tools.demo import rotation_error_deg
+from napose.tools.realdata import rotation_from_rvec
+from napose.tools.reproduce.methods import versions
 
 TARGETS = ("marker", "board")
 TILTS_DEG = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0)

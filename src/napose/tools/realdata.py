@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 
 import napose
-from napose.datasets import chessboard, colmap, data_dir, kapture
-from napose.demo import rotation_error_deg
+from napose.tools.datasets import chessboard, colmap, data_dir, kapture
+from napose.tools.demo import rotation_error_deg
 
 __all__ = [
     "SOLVERS",
@@ -519,7 +519,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from napose.console import wide_console
+    from napose.tools.console import wide_console
 
     root = data_dir() if args.data is None else args.data
     boards = compare_chessboard(root / "opencv_chessboard")

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from napose.reproduce.calibration import Calibration
-from napose.reproduce.methods import build_methods
-from napose.reproduce.protocol import Protocol, rotation_error_deg, scene
+from napose.tools.reproduce.calibration import Calibration
+from napose.tools.reproduce.methods import build_methods
+from napose.tools.reproduce.protocol import Protocol, rotation_error_deg, scene
 
 Progress = Callable[[int], None]
 

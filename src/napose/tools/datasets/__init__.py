@@ -4,9 +4,9 @@ Two data sets, each a folder with its SOURCE.txt (provenance) and license:
 
 - ``opencv_chessboard``: OpenCV's 13 ``left*.jpg`` views of a 9x6 chessboard with their published
   calibration (K, radial-tangential distortion, per-view extrinsics); see
-  :mod:`napose.datasets.chessboard`.
+  :mod:`napose.tools.datasets.chessboard`.
 - ``maupertuis_colmap``: a small bundle-adjusted COLMAP text model (kapture's maupertuis sample)
-  with SIFT features; see :mod:`napose.datasets.colmap` and :mod:`napose.datasets.kapture`.
+  with SIFT features; see :mod:`napose.tools.datasets.colmap` and :mod:`napose.tools.datasets.kapture`.
 
 :func:`data_dir` finds them: in an installed napose they are the package folder ``napose/data``;
 in a source checkout (``src/napose`` on ``sys.path``) they are the repository's ``data/`` folder.
@@ -21,7 +21,8 @@ __all__ = ["DATASETS", "data_dir"]
 
 DATASETS = ("opencv_chessboard", "maupertuis_colmap")
 
-_PACKAGE_DIR = Path(__file__).resolve().parent.parent
+# The napose package folder (this file is napose/tools/datasets/__init__.py).
+_PACKAGE_DIR = Path(__file__).resolve().parents[2]
 
 
 def _candidates() -> tuple[Path, Path]:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from napose.datasets import data_dir
+from napose.tools.datasets import data_dir
 
 __all__ = [
     "PATTERN_SIZE",

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 import napose
-from napose.reproduce.methods import LHM_MAX_ITERATIONS, NO_POSE_STATUSES
-from napose.reproduce.protocol import STREAM_CALIBRATION, Protocol, rotation_error_deg, scene
+from napose.tools.reproduce.methods import LHM_MAX_ITERATIONS, NO_POSE_STATUSES
+from napose.tools.reproduce.protocol import STREAM_CALIBRATION, Protocol, rotation_error_deg, scene
 
 LHM_CONVERGED_TOL = 1e-13
 THEOREM6_CONVERGED_TOL = 1e-14

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from napose.reproduce.runner import TableRun
-from napose.reproduce.tables import HEADERS, PAPER, ROWS
+from napose.tools.reproduce.runner import TableRun
+from napose.tools.reproduce.tables import HEADERS, PAPER, ROWS
 
 _STYLE = {
     "affine": ("tab:blue", ":"),
