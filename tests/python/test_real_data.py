@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 
 from napose.tools import realdata
+from napose.tools.common import exp_so3
 from napose.tools.datasets import DATASETS, chessboard, colmap, data_dir, kapture
 
 DATA = Path(__file__).resolve().parents[2] / "data"
@@ -228,7 +229,7 @@ def test_projection_matches_opencv():
     board = calibration.object_points()
     for rvec, tvec in zip(calibration.rvecs, calibration.tvecs, strict=True):
         theirs, _ = cv2.projectPoints(board, rvec, tvec, calibration.K, calibration.dist)
-        R = realdata.rotation_from_rvec(rvec)
+        R = exp_so3(rvec)
         np.testing.assert_allclose(cv2.Rodrigues(rvec)[0], R, atol=1e-14)
         ours = realdata.project(board, R, tvec, calibration.K, calibration.dist)
         np.testing.assert_allclose(ours, theirs.reshape(-1, 2), atol=1e-9)

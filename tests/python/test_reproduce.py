@@ -20,10 +20,11 @@ import pytest
 
 import napose
 from napose.tools.cli import main
+from napose.tools.common import exp_so3, rotation_error_deg
 from napose.tools.reproduce import cli as reproduce_cli
 from napose.tools.reproduce.calibration import TOL_GRID, calibrate
 from napose.tools.reproduce.methods import PAPER_METHODS, PEER_METHODS, build_methods
-from napose.tools.reproduce.protocol import Protocol, exp_so3, rotation_error_deg, scene
+from napose.tools.reproduce.protocol import Protocol, scene
 from napose.tools.reproduce.runner import make_pool, run_table
 
 TRIALS = 300

@@ -16,8 +16,9 @@ from rich.console import Console
 from rich.table import Table
 
 import napose
+from napose.tools.common import make_K, random_scene, rotation_error_deg
 
-_K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
+K = make_K()
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -27,42 +28,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--noise", type=float, default=0.5, help="pixel noise, standard deviation (default 0.5)"
     )
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-
-
-def random_rotation(rng: np.random.Generator) -> np.ndarray:
-    """A uniformly distributed rotation matrix (from a random unit quaternion)."""
-    q = rng.standard_normal(4)
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def random_scene(rng: np.random.Generator, n: int, noise_px: float, planar: bool = False):
-    """(object_points, pixels, R, t) of one scene; X_cam = R p + t. planar: the points in the
-    object's plane z = 0 (the square [-1, 1]^2)."""
-    R = random_rotation(rng)
-    t = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), 6.0])
-    p = rng.uniform(-1.0, 1.0, size=(n, 3))
-    if planar:
-        p[:, 2] = 0.0
-    x_cam = p @ R.T + t
-    homogeneous = x_cam @ _K.T
-    pixels = homogeneous[:, :2] / homogeneous[:, 2:]
-    pixels += rng.normal(0.0, noise_px, size=pixels.shape)
-    return p, pixels, R, t
-
-
-def rotation_error_deg(R: np.ndarray, R_true: np.ndarray) -> float:
-    """The angle of R R_true^T in degrees (atan2 form: accurate near 0 and near 180)."""
-    E = R @ R_true.T
-    sin = 0.5 * np.linalg.norm([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-    cos = 0.5 * (np.trace(E) - 1.0)
-    return float(np.degrees(np.arctan2(sin, cos)))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -92,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         rot, trans, iters, rms, seconds = [], [], [], [], []
         for p, pixels, R_true, t_true in scenes:
             start = time.perf_counter()
-            result = napose.solve(p, pixels, _K, method=method)
+            result = napose.solve(p, pixels, K, method=method)
             seconds.append(time.perf_counter() - start)
             if not result.success:
                 continue

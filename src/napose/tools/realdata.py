@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 
 import napose
+from napose.tools.common import exp_so3, rms, rotation_error_deg
 from napose.tools.datasets import chessboard, colmap, data_dir, kapture
-from napose.tools.demo import rotation_error_deg
 
 __all__ = [
     "SOLVERS",
@@ -45,7 +45,6 @@ __all__ = [
     "pose_uncertainty",
     "project",
     "report_table",
-    "rotation_from_rvec",
     "run",
     "write_figure",
 ]
@@ -56,16 +55,6 @@ _OPENCV_FLAGS = {"opencv-iterative": "SOLVEPNP_ITERATIVE", "opencv-sqpnp": "SOLV
 # The COLMAP image drawn by the figure: the one image of the scene shipped with napose.
 FIGURE_COLMAP_IMAGE = "01.jpg"
 FIGURE_CHESSBOARD_VIEW = "left01.jpg"
-
-
-def rotation_from_rvec(rvec) -> np.ndarray:
-    """The rotation matrix of an axis-angle vector (OpenCV's Rodrigues convention)."""
-    w = np.asarray(rvec, dtype=np.float64).reshape(3)
-    angle = float(np.linalg.norm(w))
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if angle < 1e-8:
-        return np.eye(3) + W + 0.5 * (W @ W)
-    return np.eye(3) + (np.sin(angle) / angle) * W + ((1.0 - np.cos(angle)) / angle**2) * (W @ W)
 
 
 def opencv_camera(K, dist=None) -> napose.Camera:
@@ -84,9 +73,9 @@ def project(object_points, R, t, K, dist=None) -> np.ndarray:
     return pixels
 
 
-def _rms(residuals: np.ndarray) -> float:
+def _rms_length(residuals: np.ndarray) -> float:
     """The RMS length of residual vectors (n, 2)."""
-    return float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
+    return rms(np.linalg.norm(residuals, axis=1))
 
 
 def pose_uncertainty(object_points, image_points, R, t, K, dist=None) -> tuple[float, float]:
@@ -107,8 +96,8 @@ def pose_uncertainty(object_points, image_points, R, t, K, dist=None) -> tuple[f
     for k in range(6):
         delta = np.zeros(6)
         delta[k] = steps[k]
-        plus = project(object_points, rotation_from_rvec(delta[:3]) @ R, t + delta[3:], K, dist)
-        minus = project(object_points, rotation_from_rvec(-delta[:3]) @ R, t - delta[3:], K, dist)
+        plus = project(object_points, exp_so3(delta[:3]) @ R, t + delta[3:], K, dist)
+        minus = project(object_points, exp_so3(-delta[:3]) @ R, t - delta[3:], K, dist)
         J[:, k] = ((plus - minus) / (2.0 * steps[k])).ravel()
     covariance = sigma2 * np.linalg.inv(J.T @ J)
     return (
@@ -178,7 +167,7 @@ def _estimate(solver, status, R, t, view_points, R_ref, t_ref, result=None) -> E
         t=t,
         rotation_deg=rotation_error_deg(R, R_ref),
         translation=float(np.linalg.norm(t - t_ref)),
-        reprojection_rms_px=_rms(project(object_points, R, t, K, dist) - image_points),
+        reprojection_rms_px=_rms_length(project(object_points, R, t, K, dist) - image_points),
         napose_result=result,
     )
 
@@ -229,7 +218,7 @@ def compare_view(
         )
         if found:
             estimates[solver] = _estimate(
-                solver, "ok", rotation_from_rvec(rvec), tvec, view_points, R_ref, t_ref
+                solver, "ok", exp_so3(rvec), tvec, view_points, R_ref, t_ref
             )
         else:
             estimates[solver] = _estimate(solver, "failed", None, None, view_points, R_ref, t_ref)
@@ -246,7 +235,7 @@ def compare_view(
         dist=dist,
         reference_R=R_ref,
         reference_t=t_ref,
-        reference_rms_px=_rms(project(object_points, R_ref, t_ref, K, dist) - image_points),
+        reference_rms_px=_rms_length(project(object_points, R_ref, t_ref, K, dist) - image_points),
         published_rms_px=published_rms_px,
         sigma_rotation_deg=sigma_rotation_deg,
         sigma_translation=sigma_translation,
@@ -280,7 +269,7 @@ def compare_chessboard(folder=None, *, solvers: Sequence[str] = SOLVERS) -> list
                 corners,
                 calibration.K,
                 calibration.dist,
-                rotation_from_rvec(calibration.rvecs[i]),
+                exp_so3(calibration.rvecs[i]),
                 calibration.tvecs[i],
                 solvers=solvers,
                 published_rms_px=float(calibration.per_view_rms[i]),

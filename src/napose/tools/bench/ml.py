@@ -29,13 +29,13 @@ import numpy as np
 
 import napose
 from napose.tools.bench.planar import Grid
+from napose.tools.common import exp_so3, log_so3, make_K, observe, rms, rotation_error_deg
 from napose.tools.console import wide_console
 from napose.tools.reproduce.methods import versions
-from napose.tools.reproduce.protocol import exp_so3, rotation_error_deg
 
 FOCAL = 800.0
 WIDTH, HEIGHT = 640, 480
-K = np.array([[FOCAL, 0.0, WIDTH / 2], [0.0, FOCAL, HEIGHT / 2], [0.0, 0.0, 1.0]])
+K = make_K(FOCAL, WIDTH, HEIGHT)
 NOISE_PX = 1.0
 # Camera-frame geometry: (depth of the centre, lateral half-width, depth half-thickness). The
 # lateral extents fill most of the 640 x 480 image (near: +-27 degrees, far: +-8.5 degrees).
@@ -46,20 +46,8 @@ CHI2_6_95 = 12.591587243743977  # the 0.95 quantile of chi2(6)
 METHODS = ("napose ml", "napose auto", "cv2 iterative", "cv2 refineLM", "poselib refine")
 
 
-def rotation_vector(R: np.ndarray) -> np.ndarray:
-    """w with exp(hat(w)) = R, |w| < pi (from the quaternion, accurate for small angles)."""
-    angle = math.atan2(
-        0.5
-        * math.sqrt((R[2, 1] - R[1, 2]) ** 2 + (R[0, 2] - R[2, 0]) ** 2 + (R[1, 0] - R[0, 1]) ** 2),
-        0.5 * (np.trace(R) - 1.0),
-    )
-    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    norm = np.linalg.norm(axis)
-    return axis * (angle / norm) if norm > 0.0 else np.zeros(3)
-
-
 def make_scene(rng: np.random.Generator, distance: str, n: int, shape: str):
-    """Object points (world frame), noisy pixels and the true pose cam_from_world. 3d: points
+    """A Scene: object points (world frame), noisy pixels, the true pose cam_from_world. 3d: points
     uniform in a camera-frame box; planar: on a square board (world z = 0) tilted by up to 40
     degrees. Every point is in front of the camera."""
     depth, lateral, thickness = DISTANCES[distance]
@@ -75,10 +63,7 @@ def make_scene(rng: np.random.Generator, distance: str, n: int, shape: str):
         tilt *= math.radians(rng.uniform(0.0, 40.0)) / np.linalg.norm(tilt)
         R = exp_so3(np.array([tilt[0], tilt[1], rng.uniform(-math.pi, math.pi)]))
         t = centre
-        X = p @ R.T + t
-    pixels = (X[:, :2] / X[:, 2:3]) * FOCAL + K[:2, 2]
-    pixels = pixels + rng.normal(0.0, NOISE_PX, size=pixels.shape)
-    return np.ascontiguousarray(p), np.ascontiguousarray(pixels), R, t
+    return observe(rng, p, R, t, K, NOISE_PX)
 
 
 def _cv2_iterative(cv2, p, pixels, start):
@@ -150,10 +135,6 @@ def pixel_cost(R, t, p, pixels) -> float:
     return float(np.sum(((X[:, :2] / X[:, 2:3]) * FOCAL + K[:2, 2] - pixels) ** 2))
 
 
-def _rms(values) -> float:
-    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
-
-
 def accuracy(config, trials: int, rng: np.random.Generator, peers: dict) -> dict:
     """RMS errors of every method over `trials` scenes of one configuration: over the trials where
     every method succeeded (the same data for all), and over each method's own successes; failures
@@ -193,10 +174,10 @@ def accuracy(config, trials: int, rng: np.random.Generator, peers: dict) -> dict
     ml_cost = cost[:, names.index("napose ml")]
     return {
         name: {
-            "rms_rotation_deg": _rms(rotation[common, column]),
-            "rms_translation_rel": _rms(translation[common, column]),
-            "rms_rotation_deg_own": _rms(rotation[ok[:, column], column]),
-            "rms_translation_rel_own": _rms(translation[ok[:, column], column]),
+            "rms_rotation_deg": rms(rotation[common, column], math.nan),
+            "rms_translation_rel": rms(translation[common, column], math.nan),
+            "rms_rotation_deg_own": rms(rotation[ok[:, column], column], math.nan),
+            "rms_translation_rel_own": rms(translation[ok[:, column], column], math.nan),
             "failures": int(trials - np.sum(ok[:, column])),
             # Trials where the method's reprojection cost exceeds napose ml's, or is below it,
             # by more than 1e-9 of it.
@@ -224,7 +205,7 @@ def nees(config, trials: int, rng: np.random.Generator) -> dict:
         if not (known.success and free.success):
             failures += 1
             continue
-        x = np.concatenate([rotation_vector(known.R @ R_true.T), known.t - t_true])
+        x = np.concatenate([log_so3(known.R @ R_true.T), known.t - t_true])
         given.append(float(x @ np.linalg.solve(known.covariance, x)))
         estimated.append(float(x @ np.linalg.solve(free.covariance, x)))
         ambiguous.append(solved.ambiguous)

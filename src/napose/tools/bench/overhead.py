@@ -1,6 +1,6 @@
 """napose bench overhead: what a call through Python costs on top of the C++ solve.
 
-The same problems (napose.tools.demo's scenes: n points in [-1, 1]^3 6 units in front of a 640x480
+The same problems (napose.tools.common.random_scene: n points in [-1, 1]^3 6 units in front of a 640x480
 camera with f = 800 px, 1 px noise) are solved by ``napose.solve(p, pixels, K, method=...)`` one
 call at a time and by ``napose.solve_batch(P, D, K, method=..., threads=1)`` (on the problems
 repeated to 4000), which runs the same C++ validation and solve per problem on the calling thread
@@ -27,9 +27,10 @@ import numpy as np
 
 import napose
 from napose.tools.bench import command_line
-from napose.tools.demo import _K, random_scene
+from napose.tools.common import make_K, random_scene
 
 _NOISE_PX = 1.0
+_K = make_K()
 _BATCH_POSES = 4000
 _ONE_TRIAL = {"min_trials": 1, "max_trials": 1, "refine": False}
 _ESTIMATE = "napose.estimate, max_trials=1"

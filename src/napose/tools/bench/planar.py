@@ -42,10 +42,9 @@ from rich import box
 from rich.table import Table
 
 import napose
+from napose.tools.common import exp_so3, make_K, observe, rms, rotation_error_deg
 from napose.tools.console import wide_console
 from napose.tools.datasets.chessboard import import_cv2
-from napose.tools.demo import rotation_error_deg
-from napose.tools.realdata import rotation_from_rvec
 from napose.tools.reproduce.methods import versions
 
 TARGETS = ("marker", "board")
@@ -57,7 +56,7 @@ LABELS = {"napose": "napose", "ippe": "IPPE", "ippe_square": "IPPE_SQ", "sqpnp":
 # Solvers that return both poses of a planar target.
 TWO_POSES = ("napose", "ippe", "ippe_square")
 IMAGE_SIZE = (640, 480)
-K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
+K = make_K(800.0, *IMAGE_SIZE)
 DEFAULT_TRIALS = 500
 # Below this flip angle (deg) the true pose and its mirror are one: no pose is right or wrong.
 MIN_FLIP_DEG = 1.0
@@ -82,7 +81,7 @@ def _align_z(u: np.ndarray) -> np.ndarray:
     sin = float(np.linalg.norm(axis))
     if sin < 1e-15:
         return np.eye(3)
-    return rotation_from_rvec(axis / sin * np.arctan2(sin, float(u @ z)))
+    return exp_so3(axis / sin * np.arctan2(sin, float(u @ z)))
 
 
 def mirror_rotation(R: np.ndarray, sight: np.ndarray) -> np.ndarray:
@@ -122,12 +121,9 @@ def make_scene(config: Config, rng: np.random.Generator):
     sight /= np.linalg.norm(sight)
     phi, yaw = rng.uniform(-np.pi, np.pi, 2)
     tilt_axis = np.radians(config.tilt_deg) * np.array([np.cos(phi), np.sin(phi), 0.0])
-    R = _align_z(sight) @ rotation_from_rvec(tilt_axis) @ rotation_from_rvec([0.0, 0.0, yaw])
+    R = _align_z(sight) @ exp_so3(tilt_axis) @ exp_so3([0.0, 0.0, yaw])
     t = DISTANCES[config.distance] * sight
-    X = p @ R.T + t
-    pixels = (X @ K.T)[:, :2] / X[:, 2:]
-    pixels += rng.normal(0.0, config.noise_px, pixels.shape)
-    return p, pixels, R, t, sight
+    return (*observe(rng, p, R, t, K, config.noise_px), sight)
 
 
 @dataclass
@@ -156,15 +152,15 @@ def solve(solver: str, p: np.ndarray, pixels: np.ndarray) -> Answer:
         start = time.perf_counter()
         found, rvec, _ = cv2.solvePnP(p, pixels, K, None, flags=cv2.SOLVEPNP_SQPNP)
         seconds = time.perf_counter() - start
-        return Answer(rotation_from_rvec(rvec) if found else None, None, False, seconds)
+        return Answer(exp_so3(rvec) if found else None, None, False, seconds)
     flag = cv2.SOLVEPNP_IPPE if solver == "ippe" else cv2.SOLVEPNP_IPPE_SQUARE
     start = time.perf_counter()
     count, rvecs, _, _ = cv2.solvePnPGeneric(p, pixels, K, None, flags=flag)
     seconds = time.perf_counter() - start
     if count < 1:
         return Answer(None, None, False, seconds)
-    alternative = rotation_from_rvec(rvecs[1]) if count > 1 else None
-    return Answer(rotation_from_rvec(rvecs[0]), alternative, False, seconds)
+    alternative = exp_so3(rvecs[1]) if count > 1 else None
+    return Answer(exp_so3(rvecs[0]), alternative, False, seconds)
 
 
 @dataclass
@@ -217,10 +213,6 @@ def _pct(flags: np.ndarray) -> float | None:
     return 100.0 * float(np.mean(flags)) if flags.size else None
 
 
-def _rms(values: np.ndarray) -> float | None:
-    return float(np.sqrt(np.mean(np.square(values)))) if values.size else None
-
-
 def _median(values: np.ndarray) -> float | None:
     return float(np.median(values)) if values.size else None
 
@@ -235,10 +227,10 @@ def summarize(solver: str, tally: Tally) -> dict:
     stats = {
         "trials": int(errors.size),
         "failures": int(np.isnan(errors).sum()),
-        "rms_deg": _rms(errors[~np.isnan(errors)]),
+        "rms_deg": rms(errors[~np.isnan(errors)]),
         "median_deg": _median(errors[~np.isnan(errors)]),
         "right_pct": _pct(right[defined]),
-        "rms_right_deg": _rms(errors[right]),
+        "rms_right_deg": rms(errors[right]),
         "median_us": 1e6 * float(np.median(tally.seconds)),
     }
     if solver in TWO_POSES:

@@ -34,12 +34,12 @@ from pathlib import Path
 import numpy as np
 
 import napose
-from napose.tools.demo import rotation_error_deg
+from napose.tools.common import exp_so3, make_K, random_scene, rotation_error_deg
 
 __all__ = ["METHODS", "configure", "make_scene", "run", "run_method"]
 
-K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
 IMAGE_SIZE = (640, 480)
+K = make_K(800.0, *IMAGE_SIZE)
 THRESHOLD_PX = 4.0
 CONFIDENCE = 0.9999
 MAX_ITERATIONS = 10000
@@ -60,25 +60,17 @@ METHODS = (
 )
 
 
+def _rotation(rng: np.random.Generator) -> np.ndarray:
+    """exp(hat(w)), w ~ N(0, 0.3^2 I): rotations of up to about 30 degrees."""
+    return exp_so3(rng.normal(0.0, 0.3, size=3))
+
+
 def make_scene(rng: np.random.Generator, n: int, outlier_ratio: float, planar: bool):
     """(object_points, pixels, R, t): see the module's description."""
-    angle = rng.normal(0.0, 0.3, size=3)
-    R = _rotation(angle)
-    t = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 6.0])
-    p = rng.uniform(-1.0, 1.0, size=(n, 3))
-    if planar:
-        p[:, 2] = 0.0
-    X = p @ R.T + t
-    pixels = (X @ K.T)[:, :2] / X[:, 2:] + rng.normal(0.0, 1.0, size=(n, 2))
+    p, pixels, R, t = random_scene(rng, n, 1.0, planar, rotation=_rotation, half_width_xy=0.3, K=K)
     outliers = rng.permutation(n)[: int(round(outlier_ratio * n))]
     pixels[outliers] = rng.uniform((0.0, 0.0), IMAGE_SIZE, size=(len(outliers), 2))
-    return np.ascontiguousarray(p), np.ascontiguousarray(pixels), R, t
-
-
-def _rotation(w: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(w))
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    return np.eye(3) + np.sin(angle) / angle * W + (1.0 - np.cos(angle)) / angle**2 * (W @ W)
+    return p, pixels, R, t
 
 
 def run_method(

@@ -3,7 +3,7 @@
 For each number of points n and each object shape (non-planar, planar), the same problems are
 solved by every method: the object 6 units in front of a 640x480 camera with f = 800 px, points
 uniform in [-1, 1]^3 (planar: in the object's plane z = 0), a uniformly random rotation and 1 px
-of Gaussian pixel noise (napose.tools.demo's scenes). Each method is called as a user would call it,
+of Gaussian pixel noise (napose.tools.common.random_scene). Each method is called as a user would call it,
 through Python; the rounds of the methods are interleaved, so that the load of a shared machine
 falls on all alike, and the median CPU time per call of the rounds (of this thread: time spent
 descheduled on a shared machine is not counted) is reported with the median rotation error. Ratios napose / peer are taken between medians of the same run. PoseLib's
@@ -26,7 +26,7 @@ import numpy as np
 
 import napose
 from napose.tools.bench import command_line
-from napose.tools.demo import _K, random_scene, rotation_error_deg
+from napose.tools.common import make_K, random_scene, rotation_error_deg
 
 SIZES = (6, 10, 20, 50, 100, 1000, 10000)
 NAPOSE_METHODS = ("auto", "perspective+iter", "affine+iter", "lhm")
@@ -38,6 +38,7 @@ OPENCV_FLAGS = {
 }
 _ALL_SOLVERS = NAPOSE_METHODS + tuple(OPENCV_FLAGS) + ("poselib-refine",)
 _NOISE_PX = 1.0
+_K = make_K()
 _BATCH_N = 10
 
 

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 import napose
+from napose.tools.common import rms, rotation_error_deg
 from napose.tools.reproduce.methods import LHM_MAX_ITERATIONS, NO_POSE_STATUSES
-from napose.tools.reproduce.protocol import STREAM_CALIBRATION, Protocol, rotation_error_deg, scene
+from napose.tools.reproduce.protocol import STREAM_CALIBRATION, Protocol, scene
 
 LHM_CONVERGED_TOL = 1e-13
 THEOREM6_CONVERGED_TOL = 1e-14
@@ -141,7 +142,7 @@ def calibrate(
             tol=tol,
             mean_iterations=float(np.mean(iterations[k])),
             median_deg=float(np.median(rot[k])),
-            rms_deg=float(np.sqrt(np.mean(np.square(rot[k])))),
+            rms_deg=rms(rot[k]),
             median_translation_m=float(np.median(trans[k])),
         )
         for k, tol in enumerate(grid)
@@ -159,7 +160,7 @@ def calibrate(
         kept=len(lhm_rot),
         lhm_mean_iterations=float(np.mean(lhm_iterations)),
         lhm_median_deg=lhm_median,
-        lhm_rms_deg=float(np.sqrt(np.mean(np.square(lhm_rot)))),
+        lhm_rms_deg=rms(lhm_rot),
         lhm_median_translation_m=float(np.median(lhm_trans)),
         tol=chosen,
         grid=rows,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from napose.tools.common import rms
 from napose.tools.reproduce.methods import PAPER_METHODS, PRINTED
 from napose.tools.reproduce.runner import TableRun
 from napose.tools.reproduce.tables import PAPER
@@ -26,10 +27,11 @@ def paired_rms_theta(run: TableRun, a: str, b: str) -> tuple[float | None, float
     if not np.any(both):
         return None, None, 0
 
-    def rms(name: str) -> float:
-        return float(np.sqrt(np.mean(np.square(run.methods[name].rotation_deg[both]))))
-
-    return rms(a), rms(b), int(np.sum(both))
+    return (
+        rms(run.methods[a].rotation_deg[both]),
+        rms(run.methods[b].rotation_deg[both]),
+        int(np.sum(both)),
+    )
 
 
 def _claim(claim_id: str, table: str, text: str, holds: bool | None, detail: str) -> dict:

@@ -17,12 +17,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from napose.tools.common import Scene, exp_so3, make_K, observe
+
 TABLES = ("I", "II")
 _TABLE_INDEX = {"I": 1, "II": 2}
 
 # Streams of the per-trial generator: the tables' trials and the calibration set are disjoint.
 STREAM_TRIALS = 0
 STREAM_CALIBRATION = 1
+
+# f = 1: the image points are normalized coordinates.
+_NORMALIZED = make_K(1.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -85,46 +90,12 @@ class Protocol:
         }
 
 
-@dataclass(frozen=True)
-class Scene:
-    """One trial: the correspondences and the true pose (X_cam = R p + t)."""
-
-    object_points: np.ndarray  # (n, 3)
-    image_points: np.ndarray  # (n, 2), normalized coordinates
-    R: np.ndarray  # (3, 3)
-    t: np.ndarray  # (3,)
-
-
 def table_index(table: str) -> int:
     """1 for Table I, 2 for Table II."""
     try:
         return _TABLE_INDEX[table]
     except KeyError:
         raise ValueError(f"table: expected 'I' or 'II', got {table!r}") from None
-
-
-def hat(v: np.ndarray) -> np.ndarray:
-    """The cross-product matrix: hat(v) @ u == cross(v, u)."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def exp_so3(w: np.ndarray) -> np.ndarray:
-    """exp(hat(w)): the rotation by |w| radians about w (Rodrigues' formula)."""
-    angle = float(np.linalg.norm(w))
-    if angle == 0.0:
-        return np.eye(3)
-    K = hat(w / angle)
-    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
-
-
-def rotation_error_deg(R: np.ndarray, R_true: np.ndarray) -> float:
-    """The angle of R R_true^T in degrees.
-
-    Computed as 2 asin(|R - R_true|_F / sqrt(8)), which, unlike acos of the trace, keeps its
-    precision for small angles.
-    """
-    chord = np.linalg.norm(R - R_true) / np.sqrt(8.0)
-    return float(np.degrees(2.0 * np.arcsin(min(chord, 1.0))))
 
 
 def trial_rng(
@@ -139,8 +110,9 @@ def scene(
 ) -> Scene:
     """Draw one trial of a table.
 
-    Draw order: object points, t_x and t_y, t_z, rotation axis, unit image noise (scaled by the
-    table's sigma, so a noise sweep keeps the geometry and the noise directions of every trial).
+    Draw order: object points, t_x and t_y, t_z, rotation axis, image noise (the table's sigma
+    times standard normal draws, so a noise sweep keeps the geometry and the noise directions of
+    every trial).
     """
     rng = trial_rng(seed, table, trial, stream)
     p = rng.normal(0.0, protocol.point_sd, size=(protocol.n, 3))
@@ -150,8 +122,5 @@ def scene(
     else:
         tz = abs(rng.normal(0.0, protocol.tz_sd))
     R = exp_so3(rng.normal(0.0, protocol.rotation_axis_sd, size=3))
-    noise = rng.standard_normal(size=(protocol.n, 2))
     t = np.array([txy[0], txy[1], tz])
-    x_cam = p @ R.T + t
-    image = x_cam[:, :2] / x_cam[:, 2:3] + protocol.sigma(table) * noise
-    return Scene(np.ascontiguousarray(p), np.ascontiguousarray(image), R, t)
+    return observe(rng, p, R, t, _NORMALIZED, protocol.sigma(table))

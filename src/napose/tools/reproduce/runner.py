@@ -13,9 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from napose.tools.common import rms, rotation_error_deg
 from napose.tools.reproduce.calibration import Calibration
 from napose.tools.reproduce.methods import build_methods
-from napose.tools.reproduce.protocol import Protocol, rotation_error_deg, scene
+from napose.tools.reproduce.protocol import Protocol, scene
 
 Progress = Callable[[int], None]
 
@@ -45,9 +46,6 @@ class MethodTrials:
         erroneous = self.erroneous(limit_deg)
         good = ~erroneous
         answered = ~self.refused
-
-        def rms(values: np.ndarray) -> float | None:
-            return float(np.sqrt(np.mean(np.square(values)))) if values.size else None
 
         def mean_of(values: np.ndarray) -> float | None:
             known = values[answered & np.isfinite(values)]
