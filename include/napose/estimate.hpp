@@ -46,14 +46,10 @@
 // must exceed 3 plus what chance adds: a hypothesis from 3 outliers gathers about
 // lambda = (m - 3) pi T^2 / A chance inliers (A the image area the outliers spread over), the best
 // of the max_trials hypotheses of a search that finds no true pose the largest c with
-// max_trials P(Poisson(lambda) >= c) near 1, and the local optimization one or two more. Measured
-// (`napose bench robust`, docs/robust.md; outliers uniform over 640 x 480 px, T = 4 px, 100 scenes
-// per row), the share of pure-outlier scenes claimed a success with min_inliers 4 / 5 / 6:
-// n = 50: 1.00 / 0.04 / 0; n = 200: 1.00 / 0.78 / 0; n = 1000: 1.00 / 1.00 / 0.44; n = 2000:
-// 1.00 / 1.00 / 0.97; the most inliers chance gathered in those scenes: 5 (n = 50 and 200), 7
-// (n = 1000), 9 (n = 2000). No fixed value is right for every density: 6 is the smallest with no
-// false success up to lambda ~ 0.03 (n = 200 here); denser outliers need more (8 at n = 1000,
-// 10 at n = 2000 here), which users set.
+// max_trials P(Poisson(lambda) >= c) near 1, and the local optimization one or two more. No fixed
+// value is right for every density: 6 is the smallest with no false success on the sparse pure
+// outliers that `napose bench robust` measures, denser outliers need more, which users set (the
+// measurements: docs/robust.md, "False successes and min_inliers").
 //
 // Preconditions: validate(c) and validate(options) hold; inlier_mask has room for c.n entries.
 // Memory: a RobustWorkspace holds every per-point buffer; it is sized once per call (no allocation

@@ -62,9 +62,8 @@ constexpr int kMaxAlternatives = 1;
 // is below kAmbiguityStatistic: (J_alt - J_best) / sigma^2 < 6, the likelihood-ratio statistic of
 // the two poses under Gaussian noise (6 is about chi2(1)'s 98.6 % quantile). Equivalently J_alt <
 // (1 + 6 / (2 n - 6)) J_best: a cost ratio of 4 on a 4-point marker, 1.09 on a 35-point board. A
-// fixed cost ratio does not scale with n: with ratio 4, far 35-point boards were flagged in 98-100
-// % of views even at 75 degrees of tilt, where 99.8 % of the picks were right
-// (`napose bench planar`, docs/planar.md).
+// fixed cost ratio does not scale with n (what a fixed ratio of 4 flagged: docs/planar.md, "The
+// API").
 constexpr double kAmbiguityStatistic = 6.0;
 inline double ambiguous_cost_ratio(int num_points) {
   return 1.0 + kAmbiguityStatistic / (2.0 * num_points - 6.0);

@@ -38,7 +38,7 @@ from napose.tools.reproduce.protocol import TABLES, Protocol
 from napose.tools.reproduce.runner import SWEEP_FACTORS, make_pool, run_sweep, run_table
 from napose.tools.reproduce.tables import HEADERS, PAPER, ROWS, number, others_table, paper_table
 
-# About a minute on 2 cores for both tables with the peers (measured: docs/reproduction.md).
+# The default run's time: docs/reproduction.md (Time).
 DEFAULT_TRIALS = 10_000
 DEFAULT_SWEEP_TRIALS = 2_000
 
