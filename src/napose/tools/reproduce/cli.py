@@ -14,6 +14,7 @@ import importlib.util
 import json
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from rich.console import Console
@@ -35,7 +36,7 @@ from napose.tools.reproduce.methods import (
     versions,
 )
 from napose.tools.reproduce.protocol import TABLES, Protocol
-from napose.tools.reproduce.runner import SWEEP_FACTORS, make_pool, run_sweep, run_table
+from napose.tools.reproduce.runner import SWEEP_FACTORS, TableRun, make_pool, run_sweep, run_table
 from napose.tools.reproduce.tables import HEADERS, PAPER, ROWS, number, others_table, paper_table
 
 # The default run's time: docs/reproduction.md (Time).
@@ -279,105 +280,160 @@ def _status(console: Console, text: str, quiet: bool):
     return contextlib.nullcontext() if quiet else console.status(text)
 
 
-def run(args: argparse.Namespace) -> int:
+@dataclass(frozen=True)
+class _Plan:
+    """What a run does: the protocol, the tables, the columns, the peers found and the notes."""
+
+    protocol: Protocol
+    tables: list[str]
+    names: list[str]
+    availability: dict[str, str | None]
+    notes: list[str]
+
+
+def _plan(args: argparse.Namespace) -> _Plan:
     protocol = _check(args)
-    console = wide_console(170)
     tables = list(TABLES) if args.table == "both" else [args.table]
     availability = {} if args.no_peers else peer_availability()
     peers = [name for name, missing in availability.items() if missing is None]
-    names = [*PAPER_METHODS, *NAPOSE_METHODS, *peers]
     notes = []
     if args.no_peers:
         notes.append("Peers not run (--no-peers).")
     for name, missing in availability.items():
         if missing is not None:
             notes.append(f"{name} not run: {missing}.")
+    return _Plan(protocol, tables, [*PAPER_METHODS, *NAPOSE_METHODS, *peers], availability, notes)
 
+
+def _calibrate_tables(args, plan: _Plan, pool, console: Console) -> dict[str, Calibration]:
+    """The Theorem 6 tolerance of each table, unless --tol-iter fixes it (and --calibrate is off)."""
+    if args.tol_iter is not None and not args.calibrate:
+        return {}
+    jobs = [(plan.protocol, t, args.seed, args.calibration_trials) for t in plan.tables]
+    with _status(console, "calibrating the Theorem 6 tolerance ...", args.quiet):
+        return dict(zip(plan.tables, _calibrate_all(jobs, pool)))
+
+
+def _report_calibration(args, plan: _Plan, calibrations, console: Console) -> None:
+    """--calibrate: the whole calibration grid of each table, and its JSON."""
+    for table in plan.tables:
+        console.print(_calibration_grid_table(calibrations[table]))
+    if args.json is not None:
+        protocol = _protocol_json(
+            args,
+            plan.protocol,
+            plan.tables,
+            {},
+            calibrations,
+            plan.names,
+            plan.availability,
+            with_grid=True,
+        )
+        _write_json(args.json, {"protocol": protocol})
+
+
+def _sweep_tolerances(args, plan: _Plan, pool, console: Console) -> dict[tuple[str, float], float]:
+    """--sweep: the tolerance of each (table, noise level), calibrated or --tol-iter."""
+    if not args.sweep:
+        return {}
+    protocol = plan.protocol
+    levels = [
+        (t, protocol.with_sigma(t, protocol.sigma(t) * f))
+        for t in plan.tables
+        for f in SWEEP_FACTORS
+    ]
+    if args.tol_iter is not None:
+        return {(t, level.sigma(t)): args.tol_iter for t, level in levels}
+    with _status(console, "calibrating the sweep's noise levels ...", args.quiet):
+        found = _calibrate_all(
+            [(level, t, args.seed, args.calibration_trials) for t, level in levels], pool
+        )
+    return {(t, level.sigma(t)): c.tol for (t, level), c in zip(levels, found)}
+
+
+def _run_trials(
+    args, plan: _Plan, tols, sweep_tols, calibrations, pool
+) -> tuple[dict[str, TableRun], list[dict]]:
+    """Every table's trials, then the noise sweep's (--sweep), under one progress bar."""
+    total = args.trials * len(plan.tables)
+    if args.sweep:
+        total += args.sweep_trials * len(plan.tables) * len(SWEEP_FACTORS)
+    runs = {}
+    sweep_rows: list[dict] = []
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        disable=args.quiet,
+        transient=True,
+    ) as progress:
+        task = progress.add_task("trials", total=total)
+
+        def advance(count: int) -> None:
+            progress.advance(task, count)
+
+        for table in plan.tables:
+            progress.update(task, description=f"Table {table}")
+            runs[table] = run_table(
+                plan.protocol, args.seed, table, args.trials, plan.names, tols[table], pool, advance
+            )
+            runs[table].calibration = calibrations.get(table)
+        if args.sweep:
+            progress.update(task, description="noise sweep")
+            sweep_rows = run_sweep(
+                plan.protocol,
+                args.seed,
+                plan.tables,
+                args.sweep_trials,
+                plan.names,
+                lambda level, t: sweep_tols[(t, level.sigma(t))],
+                SWEEP_FACTORS,
+                pool,
+                advance,
+            )
+    return runs, sweep_rows
+
+
+def _results_json(args, plan: _Plan, tols, calibrations, runs, sweep_rows, claims) -> dict:
+    document = {
+        "protocol": _protocol_json(
+            args, plan.protocol, plan.tables, tols, calibrations, plan.names, plan.availability
+        ),
+        "tables": {t: run.summaries() for t, run in runs.items()},
+        "paper": {
+            "I": PAPER["I"],
+            "II": PAPER["II"],
+            "printed": {t: list(v) for t, v in PRINTED.items()},
+        },
+        "claims": claims,
+        "diagnostics": {
+            t: {"trials_with_true_points_behind_camera": run.points_behind_camera}
+            for t, run in runs.items()
+        },
+    }
+    if args.sweep:
+        document["sweep"] = sweep_rows
+    return document
+
+
+def run(args: argparse.Namespace) -> int:
+    plan = _plan(args)
+    console = wide_console(170)
     started = time.perf_counter()
     pool = make_pool(args.workers) if args.workers > 1 else None
     try:
-        calibrations: dict[str, Calibration] = {}
-        if args.tol_iter is None or args.calibrate:
-            jobs = [(protocol, t, args.seed, args.calibration_trials) for t in tables]
-            with _status(console, "calibrating the Theorem 6 tolerance ...", args.quiet):
-                calibrations = dict(zip(tables, _calibrate_all(jobs, pool)))
+        calibrations = _calibrate_tables(args, plan, pool, console)
         if args.calibrate:
-            for table in tables:
-                console.print(_calibration_grid_table(calibrations[table]))
-            if args.json is not None:
-                _write_json(
-                    args.json,
-                    {
-                        "protocol": _protocol_json(
-                            args,
-                            protocol,
-                            tables,
-                            {},
-                            calibrations,
-                            names,
-                            availability,
-                            with_grid=True,
-                        ),
-                    },
-                )
+            _report_calibration(args, plan, calibrations, console)
             return 0
         tols = {
-            t: args.tol_iter if args.tol_iter is not None else calibrations[t].tol for t in tables
+            t: args.tol_iter if args.tol_iter is not None else calibrations[t].tol
+            for t in plan.tables
         }
-        sweep_tols: dict[tuple[str, float], float] = {}
-        if args.sweep:
-            levels = [
-                (t, protocol.with_sigma(t, protocol.sigma(t) * f))
-                for t in tables
-                for f in SWEEP_FACTORS
-            ]
-            if args.tol_iter is None:
-                with _status(console, "calibrating the sweep's noise levels ...", args.quiet):
-                    found = _calibrate_all(
-                        [(level, t, args.seed, args.calibration_trials) for t, level in levels],
-                        pool,
-                    )
-                sweep_tols = {(t, level.sigma(t)): c.tol for (t, level), c in zip(levels, found)}
-            else:
-                sweep_tols = {(t, level.sigma(t)): args.tol_iter for t, level in levels}
-        total = args.trials * len(tables)
-        if args.sweep:
-            total += args.sweep_trials * len(tables) * len(SWEEP_FACTORS)
-        runs = {}
-        sweep_rows: list[dict] = []
-        with Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            console=Console(stderr=True),
-            disable=args.quiet,
-            transient=True,
-        ) as progress:
-            task = progress.add_task("trials", total=total)
-
-            def advance(count: int) -> None:
-                progress.advance(task, count)
-
-            for table in tables:
-                progress.update(task, description=f"Table {table}")
-                runs[table] = run_table(
-                    protocol, args.seed, table, args.trials, names, tols[table], pool, advance
-                )
-                runs[table].calibration = calibrations.get(table)
-            if args.sweep:
-                progress.update(task, description="noise sweep")
-                sweep_rows = run_sweep(
-                    protocol,
-                    args.seed,
-                    tables,
-                    args.sweep_trials,
-                    names,
-                    lambda level, t: sweep_tols[(t, level.sigma(t))],
-                    SWEEP_FACTORS,
-                    pool,
-                    advance,
-                )
+        sweep_tols = _sweep_tolerances(args, plan, pool, console)
+        runs, sweep_rows = _run_trials(args, plan, tols, sweep_tols, calibrations, pool)
     finally:
         if pool is not None:
             pool.close()
@@ -385,35 +441,21 @@ def run(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - started
 
     claims = claims_module.evaluate(runs)
-    _print_results(console, args, protocol, runs, calibrations, names, claims, notes)
+    _print_results(console, args, plan.protocol, runs, calibrations, plan.names, claims, plan.notes)
     if args.sweep:
-        for table in tables:
-            console.print(_sweep_table(sweep_rows, table, names))
+        for table in plan.tables:
+            console.print(_sweep_table(sweep_rows, table, plan.names))
     console.print(f"Command: {command_line(args)}  ({elapsed:.1f} s, {args.workers} worker(s))")
-
     if args.json is not None:
-        document = {
-            "protocol": _protocol_json(
-                args, protocol, tables, tols, calibrations, names, availability
-            ),
-            "tables": {t: run.summaries() for t, run in runs.items()},
-            "paper": {
-                "I": PAPER["I"],
-                "II": PAPER["II"],
-                "printed": {t: list(v) for t, v in PRINTED.items()},
-            },
-            "claims": claims,
-            "diagnostics": {
-                t: {"trials_with_true_points_behind_camera": run.points_behind_camera}
-                for t, run in runs.items()
-            },
-        }
-        if args.sweep:
-            document["sweep"] = sweep_rows
-        _write_json(args.json, document)
+        _write_json(
+            args.json, _results_json(args, plan, tols, calibrations, runs, sweep_rows, claims)
+        )
     if args.out is not None:
         _write_out(
-            args.out, list(runs.values()), sweep_rows, {t: protocol.sigma(t) for t in tables}
+            args.out,
+            list(runs.values()),
+            sweep_rows,
+            {t: plan.protocol.sigma(t) for t in plan.tables},
         )
         console.print(f"Figures and CSV files written to {args.out}")
     return 0
