@@ -54,6 +54,19 @@ def _command(argv: list[str]) -> str | None:
     return next((arg for arg in argv if not arg.startswith("-")), None)
 
 
+def _add_command(commands, name: str, module, help_text: str, raw: bool = False) -> None:
+    """The subcommand ``name`` run by ``module``: its docstring the description (kept as written
+    when ``raw``), its ``configure(parser)`` the options, its ``run(args)`` the command."""
+    parser = commands.add_parser(
+        name,
+        help=help_text,
+        description=module.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter if raw else argparse.HelpFormatter,
+    )
+    module.configure(parser)
+    parser.set_defaults(run=module.run)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if not _have_rich():
@@ -65,83 +78,53 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--version", action="version", version=f"napose {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    from napose.tools import demo
+    from napose.tools import demo, realdata
 
-    demo_parser = commands.add_parser(
-        "demo",
-        help="solve a few random scenes with every method and print the errors",
-        description=demo.__doc__,
+    _add_command(
+        commands, "demo", demo, "solve a few random scenes with every method and print the errors"
     )
-    demo.configure(demo_parser)
-    demo_parser.set_defaults(run=demo.run)
-
-    from napose.tools import realdata
-
-    realdata_parser = commands.add_parser(
+    _add_command(
+        commands,
         "realdata",
-        help="napose on OpenCV's chessboard views and a COLMAP scene, against their reference poses",
-        description=realdata.__doc__,
+        realdata,
+        "napose on OpenCV's chessboard views and a COLMAP scene, against their reference poses",
     )
-    realdata.configure(realdata_parser)
-    realdata_parser.set_defaults(run=realdata.run)
 
     from napose.tools import bench
+    from napose.tools.bench import ml, overhead, planar, robust, speed
 
     bench_parser = commands.add_parser(
         "bench", help="benchmarks against OpenCV and PoseLib", description=bench.__doc__
     )
     benches = bench_parser.add_subparsers(dest="bench", required=True, metavar="BENCH")
-
-    from napose.tools.bench import planar
-
-    planar_parser = benches.add_parser(
+    _add_command(
+        benches,
         "planar",
-        help="planar targets: napose vs cv2 IPPE, IPPE_SQUARE and SQPnP",
-        description=planar.__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        planar,
+        "planar targets: napose vs cv2 IPPE, IPPE_SQUARE and SQPnP",
+        raw=True,
     )
-    planar.configure(planar_parser)
-    planar_parser.set_defaults(run=planar.run)
-
-    from napose.tools.bench import speed
-
-    speed_parser = benches.add_parser(
-        "speed", help="time and accuracy against OpenCV and PoseLib", description=speed.__doc__
-    )
-    speed.configure(speed_parser)
-    speed_parser.set_defaults(run=speed.run)
-
-    from napose.tools.bench import overhead
-
-    overhead_parser = benches.add_parser(
+    _add_command(benches, "speed", speed, "time and accuracy against OpenCV and PoseLib")
+    _add_command(
+        benches,
         "overhead",
-        help="the cost of a call through Python on top of the C++ solve; solve_batch",
-        description=overhead.__doc__,
+        overhead,
+        "the cost of a call through Python on top of the C++ solve; solve_batch",
     )
-    overhead.configure(overhead_parser)
-    overhead_parser.set_defaults(run=overhead.run)
-
-    from napose.tools.bench import robust
-
-    robust_parser = benches.add_parser(
+    _add_command(
+        benches,
         "robust",
-        help="outliers: napose.estimate vs cv2.solvePnPRansac and PoseLib",
-        description=robust.__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        robust,
+        "outliers: napose.estimate vs cv2.solvePnPRansac and PoseLib",
+        raw=True,
     )
-    robust.configure(robust_parser)
-    robust_parser.set_defaults(run=robust.run)
-
-    from napose.tools.bench import ml
-
-    ml_parser = benches.add_parser(
+    _add_command(
+        benches,
         "ml",
-        help="maximum-likelihood refinement vs cv2 ITERATIVE, refineLM and PoseLib; NEES study",
-        description=ml.__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        ml,
+        "maximum-likelihood refinement vs cv2 ITERATIVE, refineLM and PoseLib; NEES study",
+        raw=True,
     )
-    ml.configure(ml_parser)
-    ml_parser.set_defaults(run=ml.run)
 
     reproduce_parser = commands.add_parser(
         "reproduce", help="run the paper's experiment", add_help=False

@@ -61,7 +61,7 @@ METHODS = (
 
 
 def _rotation(rng: np.random.Generator) -> np.ndarray:
-    """exp(hat(w)), w ~ N(0, 0.3^2 I): rotations of up to about 30 degrees."""
+    """exp(hat(w)), w ~ N(0, 0.3^2 I): rotations of about 30 degrees (the RMS angle)."""
     return exp_so3(rng.normal(0.0, 0.3, size=3))
 
 
