@@ -34,12 +34,12 @@ from pathlib import Path
 import numpy as np
 
 import napose
-from napose.demo import rotation_error_deg
+from napose.tools.common import exp_so3, make_K, random_scene, rotation_error_deg
 
 __all__ = ["METHODS", "configure", "make_scene", "run", "run_method"]
 
-K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
 IMAGE_SIZE = (640, 480)
+K = make_K(800.0, *IMAGE_SIZE)
 THRESHOLD_PX = 4.0
 CONFIDENCE = 0.9999
 MAX_ITERATIONS = 10000
@@ -60,25 +60,17 @@ METHODS = (
 )
 
 
+def _rotation(rng: np.random.Generator) -> np.ndarray:
+    """exp(hat(w)), w ~ N(0, 0.3^2 I): rotations of about 30 degrees (the RMS angle)."""
+    return exp_so3(rng.normal(0.0, 0.3, size=3))
+
+
 def make_scene(rng: np.random.Generator, n: int, outlier_ratio: float, planar: bool):
     """(object_points, pixels, R, t): see the module's description."""
-    angle = rng.normal(0.0, 0.3, size=3)
-    R = _rotation(angle)
-    t = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 6.0])
-    p = rng.uniform(-1.0, 1.0, size=(n, 3))
-    if planar:
-        p[:, 2] = 0.0
-    X = p @ R.T + t
-    pixels = (X @ K.T)[:, :2] / X[:, 2:] + rng.normal(0.0, 1.0, size=(n, 2))
+    p, pixels, R, t = random_scene(rng, n, 1.0, planar, rotation=_rotation, half_width_xy=0.3, K=K)
     outliers = rng.permutation(n)[: int(round(outlier_ratio * n))]
     pixels[outliers] = rng.uniform((0.0, 0.0), IMAGE_SIZE, size=(len(outliers), 2))
-    return np.ascontiguousarray(p), np.ascontiguousarray(pixels), R, t
-
-
-def _rotation(w: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(w))
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    return np.eye(3) + np.sin(angle) / angle * W + (1.0 - np.cos(angle)) / angle**2 * (W @ W)
+    return p, pixels, R, t
 
 
 def run_method(
@@ -212,12 +204,12 @@ REAL_EXTRA_OUTLIERS = (0.0, 1.0, 3.0)
 
 
 def real_data(methods, seed: int) -> list[dict]:
-    """The COLMAP scene's putative SIFT matches (napose.realdata.colmap_putative_matches), with
+    """The COLMAP scene's putative SIFT matches (napose.tools.realdata.colmap_putative_matches), with
     0, 1 and 3 times as many random matches added (pixels uniform over the image, object points
     drawn from the matched ones): per method and mix, the largest rotation and relative
     translation difference to the bundle-adjusted poses over the images, and the median time."""
-    from napose.datasets import colmap, data_dir
-    from napose.realdata import colmap_putative_matches
+    from napose.tools.datasets import colmap, data_dir
+    from napose.tools.realdata import colmap_putative_matches
 
     matches = colmap_putative_matches()
     model = colmap.read_model(data_dir("maupertuis_colmap") / "sparse")
@@ -483,7 +475,7 @@ def _markdown(
             "",
             "For each of the 4 images of data/maupertuis_colmap, putative 2D-3D matches: each SIFT "
             "keypoint's nearest descriptor among those of the 3D points seen in the other images, "
-            "kept by Lowe's ratio test (0.8; napose.realdata.colmap_putative_matches); then 1x and "
+            "kept by Lowe's ratio test (0.8; napose.tools.realdata.colmap_putative_matches); then 1x and "
             "3x as many random matches added. Unconfirmed: the matches that COLMAP's tracks do not "
             "confirm (random ones included). Each method's pose is compared with the "
             "bundle-adjusted one (the largest difference over the images; the same 4 px threshold "
