@@ -1,11 +1,30 @@
 #!/usr/bin/env bash
 # Install everything needed and run every test: the C++ doctest tests and the replays of the C++
 # fuzzers' saved findings (CMake + ctest), the C++ example built against the installed CMake
-# package, and the Python tests (pytest). Exits non-zero if anything fails.
+# package, and the Python tests (pytest). Exits non-zero if anything fails. Prints the wall time of
+# each stage and the total at the end.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
+timings=()
+stage_start=$SECONDS
+# Ends the current stage: records its name and wall time, and starts the next one.
+stage_done() {
+  timings+=("$(printf '%-44s %5d s' "$1" $((SECONDS - stage_start)))")
+  stage_start=$SECONDS
+}
+report() {
+  local line
+  echo "test.sh: wall time per stage"
+  for line in "${timings[@]}"; do
+    echo "  $line"
+  done
+  printf '  %-44s %5d s\n' "total" "$SECONDS"
+}
+trap report EXIT
+
 bash scripts/bootstrap.sh test
+stage_done "bootstrap (venv, package build)"
 
 if [ ! -f tests/cpp/CMakeLists.txt ]; then
   echo "test.sh: tests/cpp/CMakeLists.txt is missing: the C++ tests cannot be built" >&2
@@ -23,9 +42,11 @@ fi
   -DNAPOSE_BUILD_TESTS=ON \
   -DPython_EXECUTABLE="$PWD/.venv/bin/python"
 .venv/bin/cmake --build build/cpp --parallel 2
+stage_done "C++ tests: configure and build"
 
 status=0
 .venv/bin/ctest --test-dir build/cpp --output-on-failure --no-tests=error --parallel 2 || status=1
+stage_done "C++ tests: ctest"
 
 # The C++ library on its own: `cmake --install` into a prefix inside build/, then examples/cpp built
 # against that prefix alone with find_package(napose) (Eigen from the venv's cmeel-eigen) and run.
@@ -39,8 +60,10 @@ eigen_prefix="$(.venv/bin/python -c 'import os, sysconfig; print(os.path.join(sy
   -DCMAKE_PREFIX_PATH="$install_prefix;$eigen_prefix"
 .venv/bin/cmake --build build/example-cpp
 build/example-cpp/solve_pose || { echo "test.sh: examples/cpp/solve_pose failed" >&2; status=1; }
+stage_done "C++ example: install, build, run"
 
 .venv/bin/python -m pytest tests/python -q || status=1
+stage_done "pytest"
 
 if [ "$status" -ne 0 ]; then
   echo "test.sh: FAILED" >&2
