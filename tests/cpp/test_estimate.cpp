@@ -67,11 +67,11 @@ double pixel_cost(const Scene& s, const std::vector<std::uint8_t>& mask, const E
   return sum;
 }
 
-// sum |E_i^T X_i / (b_i . X_i)|^2 (ml_refine.hpp's tangent-plane residuals) over the points of
+// sum |E_i^T X_i / (b_i . X_i)|^2 (refine.hpp's tangent-plane residuals) over the points of
 // positive weight.
 double tangent_cost(const napose::BearingCorrespondences& c, const Eigen::Matrix3d& R,
                     const Eigen::Vector3d& t) {
-  const napose::ml_detail::BearingResidual residual{c};
+  const napose::detail::BearingResidual residual{c};
   double sum = 0.0;
   for (int i = 0; i < c.n; ++i) {
     if (c.w(i) == 0.0) continue;
@@ -145,7 +145,7 @@ TEST_CASE("estimate: the default final refinement is the maximum-likelihood pose
       CHECK(cost <=
             pixel_cost(s.scene, mask, object_space.pose.R, object_space.pose.t) * (1.0 + 1e-12));
       CHECK(cost <= pixel_cost(s.scene, mask, none.pose.R, none.pose.t) * (1.0 + 1e-12));
-      // ... and it is a minimum there: ml_refine() from it on those inliers does not move it.
+      // ... and it is a minimum there: refine() from it on those inliers does not move it.
       napose::Correspondences inliers = s.scene.view();
       std::vector<double> weights(mask.begin(), mask.end());
       inliers.weights = weights.data();
@@ -157,7 +157,7 @@ TEST_CASE("estimate: the default final refinement is the maximum-likelihood pose
         Eigen::Map<Eigen::Vector2d>(pixels.data() + 2 * i) =
             800.0 * inliers.d(i) + Eigen::Vector2d(320.0, 240.0);
       inliers.image_points = pixels.data();
-      const napose::MlRefineResult again = napose::ml_refine(inliers, camera, ml.pose.R, ml.pose.t);
+      const napose::RefineResult again = napose::refine(inliers, camera, ml.pose.R, ml.pose.t);
       REQUIRE(again.success());
       CHECK(degrees(rotation_error(again.R, ml.pose.R)) < 1e-6);
       CHECK(relative_error(again.t, ml.pose.t) < 1e-8);
@@ -251,7 +251,7 @@ TEST_CASE("estimate: bearings with an angular threshold") {
   std::vector<double> weights(mask.begin(), mask.end());
   napose::BearingCorrespondences inliers = c;
   inliers.weights = weights.data();
-  const napose::MlRefineResult again = napose::ml_refine(inliers, r.pose.R, r.pose.t);
+  const napose::RefineResult again = napose::refine(inliers, r.pose.R, r.pose.t);
   REQUIRE(again.success());
   CHECK(degrees(rotation_error(again.R, r.pose.R)) < 1e-6);
   CHECK(relative_error(again.t, r.pose.t) < 1e-8);
@@ -381,35 +381,54 @@ TEST_CASE("estimate: points of zero weight are never inliers") {
 
 TEST_CASE("estimate: options are checked") {
   napose::RobustOptions o;
-  CHECK_FALSE(napose::validate(o, false));
-  CHECK_FALSE(napose::validate(o, true));
+  CHECK_FALSE(o.check(false));
+  CHECK_FALSE(o.check(true));
   o.confidence = 1.0;
-  CHECK(std::string(napose::validate(o, false)->argument) == "confidence");
+  CHECK(std::string(o.check(false)->argument) == "confidence");
   o = {};
   o.max_error_px = -1.0;
-  CHECK(std::string(napose::validate(o, false)->argument) == "max_error_px");
-  CHECK_FALSE(napose::validate(o, true));  // the angular threshold is the one in use
+  CHECK(std::string(o.check(false)->argument) == "max_error_px");
+  CHECK_FALSE(o.check(true));  // the angular threshold is the one in use
   o = {};
   o.max_error_rad = 0.0;
-  CHECK(std::string(napose::validate(o, true)->argument) == "max_error_rad");
+  CHECK(std::string(o.check(true)->argument) == "max_error_rad");
   o = {};
   o.max_trials = 5;
-  CHECK(std::string(napose::validate(o, false)->argument) == "max_trials");
+  CHECK(std::string(o.check(false)->argument) == "max_trials");
   o = {};
   o.min_trials = 0;
-  CHECK(std::string(napose::validate(o, false)->argument) == "min_trials");
+  CHECK(std::string(o.check(false)->argument) == "min_trials");
   o = {};
   o.min_inliers = 2;
-  CHECK(std::string(napose::validate(o, false)->argument) == "min_inliers");
+  CHECK(std::string(o.check(false)->argument) == "min_inliers");
   o = {};
   o.final_refinement = static_cast<napose::FinalRefinement>(3);
-  CHECK(std::string(napose::validate(o, false)->argument) == "final_refinement");
+  CHECK(std::string(o.check(false)->argument) == "final_refinement");
   for (napose::FinalRefinement f :
        {napose::FinalRefinement::kNone, napose::FinalRefinement::kObjectSpace,
         napose::FinalRefinement::kMl}) {
     o.final_refinement = f;
-    CHECK_FALSE(napose::validate(o, false));
+    CHECK_FALSE(o.check(false));
   }
+  o = {};
+  o.refine.loss_scale = 0.0;  // the nested options of the final refinement are checked too
+  CHECK(std::string(o.check(false)->argument) == "loss_scale");
+  CHECK(std::string(o.check(true)->argument) == "loss_scale");
+}
+
+TEST_CASE("estimate: the final refinement runs with RobustOptions::refine") {
+  Rng rng(41);
+  const PixelScene s = pixel_scene(rng, 200, 0.3, false);
+  napose::RobustWorkspace ws;
+  std::vector<std::uint8_t> mask(200);
+  napose::RobustOptions options;
+  const napose::RobustResult full = napose::estimate(s.scene.view(), options, &ws, mask.data());
+  REQUIRE(full.pose.status == napose::Status::kOk);
+  // One Levenberg-Marquardt step cannot reach the optimum from the object-space pose of 1 px
+  // noise: the refinement stops unconverged, and says so.
+  options.refine.max_iterations = 1;
+  const napose::RobustResult one_step = napose::estimate(s.scene.view(), options, &ws, mask.data());
+  CHECK(one_step.pose.status == napose::Status::kNotConverged);
 }
 
 TEST_CASE("estimate allocates nothing once its workspace is sized") {
