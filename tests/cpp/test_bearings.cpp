@@ -16,9 +16,10 @@
 #include "napose/validate.hpp"
 #include "scene.hpp"
 
+namespace napose_test::test_bearings {
+
 using napose::Method;
 using napose::Status;
-using namespace napose_test;
 
 namespace {
 
@@ -508,3 +509,5 @@ TEST_CASE("bearings: solve allocates nothing on the heap") {
     CHECK(rp.status != Status::kDegenerate);
   }
 }
+
+}  // namespace napose_test::test_bearings

@@ -14,10 +14,11 @@
 #include "napose/camera.hpp"
 #include "scene.hpp"
 
+namespace napose_test::test_camera {
+
 using napose::Camera;
 using napose::UnprojectStatus;
 using Model = Camera::Model;
-using namespace napose_test;
 
 namespace {
 
@@ -427,3 +428,5 @@ TEST_CASE("the camera functions allocate nothing") {
   CHECK_FALSE(napose::make_camera(Model::kRadialTangential, 1, 1, 0, 0, 0, k, 8, &c).has_value());
   Eigen::internal::set_is_malloc_allowed(true);
 }
+
+}  // namespace napose_test::test_camera

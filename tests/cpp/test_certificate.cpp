@@ -9,7 +9,7 @@
 #include "napose/solve.hpp"
 #include "scene.hpp"
 
-using namespace napose_test;
+namespace napose_test::test_certificate {
 
 namespace {
 
@@ -155,3 +155,5 @@ TEST_CASE("certificate: planar minima, and the mirror minimum that costs more is
   CHECK(refused > 50);
   CHECK(certified > 50);
 }
+
+}  // namespace napose_test::test_certificate

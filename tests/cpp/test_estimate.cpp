@@ -15,7 +15,7 @@
 #include "napose/estimate.hpp"
 #include "scene.hpp"
 
-using namespace napose_test;
+namespace napose_test::test_estimate {
 
 namespace {
 
@@ -451,3 +451,5 @@ TEST_CASE("estimate allocates nothing once its workspace is sized") {
     CHECK(r.num_trials > 100);  // many trials ran without allocating
   }
 }
+
+}  // namespace napose_test::test_estimate

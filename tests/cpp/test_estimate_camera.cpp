@@ -12,7 +12,7 @@
 #include "napose/estimate_camera.hpp"
 #include "scene.hpp"
 
-using namespace napose_test;
+namespace napose_test::test_estimate_camera {
 
 TEST_CASE("estimate from camera pixels: pixels the camera cannot unproject are outliers") {
   const napose::Camera camera = make(napose::Camera::Model::kFisheye, 300.0, 300.0, 640.0, 512.0,
@@ -48,3 +48,5 @@ TEST_CASE("estimate from camera pixels: pixels the camera cannot unproject are o
   CHECK(relative_error(r.pose.t, s.t) < 1e-2);
   CHECK(r.pose.reprojection_rms < 2.0);
 }
+
+}  // namespace napose_test::test_estimate_camera

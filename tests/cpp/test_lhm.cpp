@@ -8,8 +8,9 @@
 #include "objpose_reference.hpp"
 #include "scene.hpp"
 
+namespace napose_test::test_lhm {
+
 using napose::Status;
-using namespace napose_test;
 
 namespace {
 
@@ -310,3 +311,5 @@ TEST_CASE("lhm: too few points and degenerate geometry") {
     CHECK(napose::lhm(s.view()).status == Status::kDegenerate);
   }
 }
+
+}  // namespace napose_test::test_lhm

@@ -17,12 +17,13 @@
 #include "napose/refine.hpp"
 #include "scene.hpp"
 
+namespace napose_test::test_ml_refine {
+
 using napose::Camera;
 using napose::Loss;
 using napose::RefineOptions;
 using napose::RefineResult;
 using napose::Status;
-using namespace napose_test;
 
 namespace {
 
@@ -448,3 +449,5 @@ TEST_CASE("ml_refine: a far world origin changes neither the pose nor its covari
           1e-6 * near.camera_center_covariance.norm());
   }
 }
+
+}  // namespace napose_test::test_ml_refine

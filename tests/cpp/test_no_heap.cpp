@@ -33,8 +33,9 @@ void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
+namespace napose_test::test_no_heap {
+
 using napose::Method;
-using namespace napose_test;
 
 TEST_CASE("lhm and solve allocate nothing") {
   Rng rng(41);
@@ -101,3 +102,5 @@ TEST_CASE("ml_refine allocates nothing") {
     CHECK(g_new_calls.load() - before == 0);
   }
 }
+
+}  // namespace napose_test::test_no_heap

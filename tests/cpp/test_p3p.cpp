@@ -10,7 +10,7 @@
 #include "napose/solvers/p3p.hpp"
 #include "scene.hpp"
 
-using namespace napose_test;
+namespace napose_test::test_p3p {
 
 namespace {
 
@@ -123,3 +123,5 @@ TEST_CASE("p3p: degenerate samples give kDegenerate and no solution") {
     CHECK(sol.num_solutions == 0);
   }
 }
+
+}  // namespace napose_test::test_p3p

@@ -12,9 +12,10 @@
 #include "napose/solve.hpp"
 #include "scene.hpp"
 
+namespace napose_test::test_solve {
+
 using napose::Method;
 using napose::Status;
-using namespace napose_test;
 
 namespace {
 
@@ -505,3 +506,5 @@ TEST_CASE("solve: LHM is not run on planar targets") {
   CHECK(r.status == Status::kPlanarUnsupported);
   CHECK_FALSE(r.success());
 }
+
+}  // namespace napose_test::test_solve

@@ -9,7 +9,7 @@
 #include "napose/solvers/theorem5_perspective.hpp"
 #include "scene.hpp"
 
-using namespace napose_test;
+namespace napose_test::test_theorems {
 
 namespace {
 
@@ -70,3 +70,5 @@ TEST_CASE("Omega annihilates the true rotation on noise-free data, and only it (
     CHECK(eig.eigenvalues()(1) > 1e-8 * eig.eigenvalues()(8));
   }
 }
+
+}  // namespace napose_test::test_theorems

@@ -11,7 +11,7 @@
 #include "napose/validate.hpp"
 #include "scene.hpp"
 
-using namespace napose_test;
+namespace napose_test::test_validate {
 
 TEST_CASE("validate accepts good input and names the argument, the problem and the row") {
   Rng rng(31);
@@ -120,3 +120,5 @@ TEST_CASE("options check themselves and name the option") {
   unproject.max_iterations = 0;
   CHECK(std::string(unproject.check()->argument) == "max_iterations");
 }
+
+}  // namespace napose_test::test_validate

@@ -21,6 +21,8 @@
 #include "fuzz_input.hpp"
 #include "napose/camera.hpp"
 
+namespace fuzz_camera {
+
 namespace {
 
 using napose::Camera;
@@ -140,3 +142,5 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   return 0;
 }
+
+}  // namespace fuzz_camera

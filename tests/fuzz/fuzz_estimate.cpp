@@ -19,6 +19,8 @@
 #include "napose/estimate.hpp"
 #include "napose/validate.hpp"
 
+namespace fuzz_estimate {
+
 namespace {
 
 using napose::fuzz::Input;
@@ -129,3 +131,5 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   return 0;
 }
+
+}  // namespace fuzz_estimate

@@ -24,6 +24,8 @@
 #include "napose/so3.hpp"
 #include "napose/validate.hpp"
 
+namespace fuzz_ml_refine {
+
 namespace {
 
 using napose::fuzz::Input;
@@ -156,3 +158,5 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   return 0;
 }
+
+}  // namespace fuzz_ml_refine

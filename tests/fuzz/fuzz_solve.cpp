@@ -12,6 +12,8 @@
 #include "napose/solve.hpp"
 #include "napose/validate.hpp"
 
+namespace fuzz_solve {
+
 namespace {
 
 using napose::fuzz::Input;
@@ -62,3 +64,5 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   NAPOSE_FUZZ_CHECK(napose::fuzz::same_pose(r, napose::solve(c, options)));
   return 0;
 }
+
+}  // namespace fuzz_solve

@@ -12,6 +12,8 @@
 #include "napose/solve.hpp"
 #include "napose/validate.hpp"
 
+namespace fuzz_solve_bearings {
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   napose::fuzz::Input in(data, size);
   napose::SolveOptions options;
@@ -39,3 +41,5 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   NAPOSE_FUZZ_CHECK(napose::fuzz::same_pose(r, napose::solve(c, options)));
   return 0;
 }
+
+}  // namespace fuzz_solve_bearings

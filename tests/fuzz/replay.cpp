@@ -59,18 +59,14 @@ void replay(const char* harness, Harness test_one_input) {
 }
 
 TEST_SUITE("fuzz regressions") {
-  TEST_CASE("fuzz_camera_regressions") {
-    replay("fuzz_camera", fuzz_camera::replay_fuzz_camera);
-  }
+  TEST_CASE("fuzz_camera_regressions") { replay("fuzz_camera", fuzz_camera::replay_fuzz_camera); }
   TEST_CASE("fuzz_estimate_regressions") {
     replay("fuzz_estimate", fuzz_estimate::replay_fuzz_estimate);
   }
   TEST_CASE("fuzz_ml_refine_regressions") {
     replay("fuzz_ml_refine", fuzz_ml_refine::replay_fuzz_ml_refine);
   }
-  TEST_CASE("fuzz_solve_regressions") {
-    replay("fuzz_solve", fuzz_solve::replay_fuzz_solve);
-  }
+  TEST_CASE("fuzz_solve_regressions") { replay("fuzz_solve", fuzz_solve::replay_fuzz_solve); }
   TEST_CASE("fuzz_solve_bearings_regressions") {
     replay("fuzz_solve_bearings", fuzz_solve_bearings::replay_fuzz_solve_bearings);
   }
