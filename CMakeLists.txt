@@ -45,6 +45,16 @@ target_include_directories(napose INTERFACE
 target_link_libraries(napose INTERFACE Eigen3::Eigen)
 target_compile_features(napose INTERFACE cxx_std_17)
 
+# Compile time: the targets built here (the Python extension, the C++ tests) instantiate the Eigen
+# decompositions that the solvers use once, in src/eigen_instances.cpp compiled with the target's
+# flags, instead of in every unit (include/napose/detail/eigen_instances.hpp).
+function(napose_share_eigen_instances target)
+  set(source "${PROJECT_SOURCE_DIR}/src/eigen_instances.cpp")
+  target_sources(${target} PRIVATE "${source}")
+  set_source_files_properties("${source}" PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+  target_compile_definitions(${target} PRIVATE NAPOSE_EXTERN_EIGEN_INSTANCES)
+endfunction()
+
 # cmake --install: the headers and the CMake package napose (not part of the Python wheel).
 if(NOT SKBUILD)
   include(cmake/install.cmake)
@@ -64,6 +74,7 @@ if(SKBUILD)
   nanobind_add_module(_core NB_STATIC NOMINSIZE ${NAPOSE_BINDING_SOURCES})
   target_include_directories(_core PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src/bindings")
   target_link_libraries(_core PRIVATE napose::napose)
+  napose_share_eigen_instances(_core)
   install(TARGETS _core LIBRARY DESTINATION napose)
 
   # Type stubs, generated from the built module and installed next to it.

@@ -36,20 +36,19 @@ if [ ! -d tests/python ]; then
 fi
 
 # Eigen comes from the venv's cmeel-eigen: CMakeLists.txt asks this Python for its cmeel.prefix.
+# The tests at -O1: they compile in a fraction of -O3's time and run in seconds (the extension keeps
+# -O3; the example below is built as a user builds it, Release).
 .venv/bin/cmake -S . -B build/cpp -G Ninja \
   -DCMAKE_MAKE_PROGRAM="$PWD/.venv/bin/ninja" \
   -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_CXX_FLAGS_RELEASE=-O1 \
   -DNAPOSE_BUILD_TESTS=ON \
   -DPython_EXECUTABLE="$PWD/.venv/bin/python"
-.venv/bin/cmake --build build/cpp --parallel 2
-stage_done "C++ tests: configure and build"
 
-status=0
-.venv/bin/ctest --test-dir build/cpp --output-on-failure --no-tests=error --parallel 2 || status=1
-stage_done "C++ tests: ctest"
-
-# The C++ library on its own: `cmake --install` into a prefix inside build/, then examples/cpp built
-# against that prefix alone with find_package(napose) (Eigen from the venv's cmeel-eigen) and run.
+# The C++ library on its own: `cmake --install` into a prefix inside build/ (headers only: nothing
+# to build first), then examples/cpp built against that prefix alone with find_package(napose)
+# (Eigen from the venv's cmeel-eigen). The example (one unit) is built in the background while the
+# tests build, its output in build/example-cpp.log, shown if it fails.
 install_prefix="$PWD/build/cpp-install"
 rm -rf "$install_prefix"
 .venv/bin/cmake --install build/cpp --prefix "$install_prefix"
@@ -58,9 +57,30 @@ eigen_prefix="$(.venv/bin/python -c 'import os, sysconfig; print(os.path.join(sy
   -DCMAKE_MAKE_PROGRAM="$PWD/.venv/bin/ninja" \
   -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$install_prefix;$eigen_prefix"
-.venv/bin/cmake --build build/example-cpp
-build/example-cpp/solve_pose || { echo "test.sh: examples/cpp/solve_pose failed" >&2; status=1; }
-stage_done "C++ example: install, build, run"
+.venv/bin/cmake --build build/example-cpp > build/example-cpp.log 2>&1 &
+example_build=$!
+if ! .venv/bin/cmake --build build/cpp --parallel 2; then
+  kill "$example_build" 2> /dev/null || true
+  wait "$example_build" || true
+  exit 1
+fi
+status=0
+example_built=1
+if ! wait "$example_build"; then
+  cat build/example-cpp.log
+  echo "test.sh: building examples/cpp failed" >&2
+  status=1
+  example_built=0
+fi
+stage_done "C++ build: tests and example (in parallel)"
+
+.venv/bin/ctest --test-dir build/cpp --output-on-failure --no-tests=error --parallel 2 || status=1
+stage_done "C++ tests: ctest"
+
+if [ "$example_built" -eq 1 ]; then
+  build/example-cpp/solve_pose || { echo "test.sh: examples/cpp/solve_pose failed" >&2; status=1; }
+fi
+stage_done "C++ example: run"
 
 .venv/bin/python -m pytest tests/python -q || status=1
 stage_done "pytest"

@@ -77,6 +77,7 @@
 
 #include "napose/camera.hpp"
 #include "napose/correspondences.hpp"
+#include "napose/detail/eigen_instances.hpp"
 #include "napose/so3.hpp"
 #include "napose/status.hpp"
 #include "napose/types.hpp"

@@ -10,6 +10,8 @@
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 
+#include "napose/detail/eigen_instances.hpp"
+
 namespace napose {
 
 // hat(w) x = w cross x.

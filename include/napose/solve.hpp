@@ -40,6 +40,7 @@
 
 #include "napose/correspondences.hpp"
 #include "napose/cost.hpp"
+#include "napose/detail/eigen_instances.hpp"
 #include "napose/pose.hpp"
 #include "napose/so3.hpp"
 #include "napose/solvers/certificate.hpp"

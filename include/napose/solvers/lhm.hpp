@@ -45,6 +45,7 @@
 #include <Eigen/SVD>
 
 #include "napose/correspondences.hpp"
+#include "napose/detail/eigen_instances.hpp"
 #include "napose/pose.hpp"
 #include "napose/status.hpp"
 

@@ -39,6 +39,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "napose/correspondences.hpp"
+#include "napose/detail/eigen_instances.hpp"
 
 namespace napose {
 

@@ -41,6 +41,7 @@
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
+#include "napose/detail/eigen_instances.hpp"
 #include "napose/status.hpp"
 
 namespace napose {

@@ -29,6 +29,7 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
+#include "napose/detail/eigen_instances.hpp"
 #include "napose/solvers/moments.hpp"
 #include "napose/solvers/theorem4_affine.hpp"
 #include "napose/solvers/theorem5_perspective.hpp"

@@ -23,6 +23,7 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
+#include "napose/detail/eigen_instances.hpp"
 #include "napose/solvers/moments.hpp"
 
 namespace napose {

@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
+#include "napose/detail/eigen_instances.hpp"
 #include "napose/so3.hpp"
 #include "napose/solvers/moments.hpp"
 #include "napose/types.hpp"

@@ -37,6 +37,7 @@
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
+#include "napose/detail/eigen_instances.hpp"
 #include "napose/so3.hpp"
 #include "napose/solvers/theorem5_perspective.hpp"
 
