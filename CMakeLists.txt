@@ -36,13 +36,14 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE HINTS ${NAPOSE_CMEEL_PREFIXES})
 message(STATUS "napose: Eigen ${Eigen3_VERSION} from ${Eigen3_DIR}")
 
-# The C++ core: header-only.
+# The C++ core: header-only; napose/batch.hpp runs std::threads.
+find_package(Threads REQUIRED)
 add_library(napose INTERFACE)
 add_library(napose::napose ALIAS napose)
 target_include_directories(napose INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(napose INTERFACE Eigen3::Eigen)
+target_link_libraries(napose INTERFACE Eigen3::Eigen Threads::Threads)
 target_compile_features(napose INTERFACE cxx_std_17)
 
 # cmake --install: the headers and the CMake package napose (not part of the Python wheel).

@@ -3,11 +3,15 @@
 //
 // The points are a fixed set in the world frame; their pixels are made in this program from a
 // known pose cam_from_world (X_cam = R p + t) and intrinsics K. napose solves the pose back from
-// the pixels; the program prints it and its error against the known pose, and exits with status 1
-// when the error is not at the level of rounding (noise-free data: every method of napose but the
-// closed forms on their own is exact).
+// the pixels; the program prints it and its error against the known pose. Then the same with a
+// camera with radial-tangential distortion (solve and robust estimation through the camera
+// model), and a batch of problems solved on two threads. It exits with status 1 when an error is
+// not at the level of rounding (noise-free data: every method of napose but the closed forms on
+// their own is exact).
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -64,6 +68,69 @@ int main() {
   const double translation_error = (pose.t - t_true).norm() / t_true.norm();
   std::printf("error vs the known pose: rotation %.3g rad, translation %.3g (relative)\n",
               rotation_error, translation_error);
-  const bool exact = pose.success() && rotation_error < 1e-9 && translation_error < 1e-9;
+  bool exact = pose.success() && rotation_error < 1e-9 && translation_error < 1e-9;
+  const auto check = [&](const char* what, const napose::PoseResult& r) {
+    const double dR = napose::rotation_vector(r.R * R_true.transpose()).norm();
+    const double dt = (r.t - t_true).norm() / t_true.norm();
+    std::printf("%s: status %s, rotation error %.3g rad, translation %.3g, rms %.3g px\n", what,
+                napose::to_string(r.status), dR, dt, r.reprojection_rms);
+    exact = exact && r.success() && dR < 1e-8 && dt < 1e-8;
+  };
+
+  // A camera with OpenCV's radial-tangential distortion (k1 k2 p1 p2 k3): its pixels.
+  const double dist[] = {-0.28, 0.07, 1e-3, -5e-4, 0.01};
+  napose::Camera camera;
+  if (const auto error =
+          napose::make_camera(napose::Camera::Model::kRadialTangential, K, dist, 5, &camera)) {
+    std::printf("%s: %s\n", error->argument, error->problem);
+    return 1;
+  }
+  double distorted[n * 2];
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d X =
+        R_true * Eigen::Map<const Eigen::Vector3d>(object_points + 3 * i) + t_true;
+    Eigen::Map<Eigen::Vector2d>(distorted + 2 * i) = napose::project(camera, X);
+  }
+  napose::Correspondences cd = c;
+  cd.image_points = distorted;
+  napose::CameraSolveWorkspace solve_ws;
+  napose::UnprojectFailure failure;
+  check("radtan solve", napose::solve(cd, camera, {}, &solve_ws, &failure));
+  if (failure.row >= 0) {
+    std::printf("pixel %d cannot be unprojected (%s)\n", failure.row,
+                napose::to_string(failure.status));
+    return 1;
+  }
+  napose::CameraRobustWorkspace robust_ws;
+  unsigned char inliers[n];
+  const napose::RobustResult robust = napose::estimate(cd, camera, {}, &robust_ws, inliers);
+  std::printf("radtan estimate: %d inliers of %d\n", robust.num_inliers, n);
+  check("radtan estimate", robust.pose);
+
+  // A batch: the pinhole problem three times over, solved on two threads.
+  const int B = 3;
+  std::vector<double> batch_points, batch_pixels;
+  std::vector<std::int64_t> offsets = {0};
+  for (int b = 0; b < B; ++b) {
+    batch_points.insert(batch_points.end(), object_points, object_points + 3 * n);
+    batch_pixels.insert(batch_pixels.end(), pixels, pixels + 2 * n);
+    offsets.push_back(offsets.back() + n);
+  }
+  napose::Batch batch;
+  batch.object_points = batch_points.data();
+  batch.image_points = batch_pixels.data();
+  batch.offsets = offsets.data();
+  batch.num_problems = B;
+  batch.normalizations = &c.normalization;
+  batch.num_normalizations = 1;
+  std::vector<napose::PoseResult> poses(B);
+  const auto batch_error = napose::solve_batch(
+      batch, {}, {2}, [&](std::int64_t b, const napose::PoseResult& r) { poses[b] = r; });
+  if (batch_error) {
+    std::printf("problem %lld: %s: %s\n", static_cast<long long>(batch_error->problem),
+                batch_error->error.argument, batch_error->error.problem);
+    return 1;
+  }
+  for (const napose::PoseResult& r : poses) check("batch", r);
   return exact ? 0 : 1;
 }

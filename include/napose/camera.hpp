@@ -82,6 +82,10 @@ constexpr const char* to_string(Camera::Model model) {
   return "unknown";
 }
 
+// Every camera model, in order (from_string(), names.hpp).
+inline constexpr Camera::Model kCameraModels[] = {
+    Camera::Model::kPinhole, Camera::Model::kRadialTangential, Camera::Model::kFisheye};
+
 enum class UnprojectStatus : std::uint8_t {
   kOk = 0,
   // Newton's method hit its iteration cap, or stalled, before the residual met the tolerance.

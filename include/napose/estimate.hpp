@@ -96,6 +96,10 @@ constexpr const char* to_string(FinalRefinement refinement) {
   return "unknown";
 }
 
+// Every FinalRefinement, in order (from_string(), names.hpp).
+inline constexpr FinalRefinement kFinalRefinements[] = {
+    FinalRefinement::kNone, FinalRefinement::kObjectSpace, FinalRefinement::kMl};
+
 struct RobustOptions {
   double max_error_px = 4.0;  // inlier threshold in pixels (pinhole K, or bearings with Jacobians)
   double max_error_rad = 5e-3;  // inlier threshold in radians (bearings without Jacobians)

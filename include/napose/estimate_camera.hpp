@@ -7,7 +7,9 @@
 // Newton's method does not converge, or whose bearing's pixel overflows) has no bearing: in robust
 // estimation it is one more wrong match, so it gets weight 0, which makes it an outlier (never
 // sampled, never an inlier) rather than an error for the whole call; RobustResult's
-// num_unprojectable counts such pixels (the valid ranges: docs/math.md#sec-9-6).
+// num_unprojectable counts such pixels (the valid ranges: docs/math.md#sec-9-6). A pinhole camera
+// needs none of this: its pixels are normalized by its K and the errors are the exact pixel
+// errors, as estimate() with c.normalization = CameraNormalization::from_intrinsics(camera.K()).
 #pragma once
 
 #include <cstddef>
@@ -37,6 +39,11 @@ struct CameraRobustWorkspace {
 inline RobustResult estimate(const Correspondences& c, const Camera& camera,
                              const RobustOptions& options, CameraRobustWorkspace* ws,
                              std::uint8_t* inlier_mask) {
+  if (camera.model == Camera::Model::kPinhole) {
+    Correspondences pinhole = c;
+    pinhole.normalization = CameraNormalization::from_intrinsics(camera.K());
+    return estimate(pinhole, options, &ws->robust, inlier_mask);
+  }
   const auto n = static_cast<std::size_t>(c.n);
   ws->bearings.resize(3 * n);
   ws->jacobians.resize(6 * n);

@@ -6,15 +6,18 @@
 // theorem or method) are in napose/solvers/; napose/detail/ is private.
 #pragma once
 
+#include "napose/batch.hpp"
 #include "napose/camera.hpp"
 #include "napose/correspondences.hpp"
 #include "napose/cost.hpp"
 #include "napose/estimate.hpp"
 #include "napose/estimate_camera.hpp"
+#include "napose/names.hpp"
 #include "napose/pose.hpp"
 #include "napose/refine.hpp"
 #include "napose/so3.hpp"
 #include "napose/solve.hpp"
+#include "napose/solve_camera.hpp"
 #include "napose/solvers/certificate.hpp"
 #include "napose/solvers/lhm.hpp"
 #include "napose/solvers/moments.hpp"

@@ -30,6 +30,11 @@ constexpr const char* to_string(Method method) {
   return "unknown";
 }
 
+// Every Method, in order (from_string(), names.hpp).
+inline constexpr Method kMethods[] = {
+    Method::kAuto,       Method::kAffine,          Method::kPerspective,
+    Method::kAffineIter, Method::kPerspectiveIter, Method::kLhm};
+
 // Default stopping tolerances. Theorem 6 stops when |w| / alpha < tol (the tangent of the last
 // rotation step); LHM stops when the relative decrease of its object-space error is < tol.
 constexpr double kDefaultTheorem6Tol = 1e-10;

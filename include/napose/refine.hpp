@@ -96,6 +96,9 @@ constexpr const char* to_string(Loss loss) {
   return "unknown";
 }
 
+// Every Loss, in order (from_string(), names.hpp).
+inline constexpr Loss kLosses[] = {Loss::kSquared, Loss::kHuber, Loss::kCauchy, Loss::kTruncated};
+
 struct RefineOptions {
   Loss loss = Loss::kSquared;
   double loss_scale = 1.0;   // c of the robust losses, in the residual's unit (pixels / tangent)

@@ -38,4 +38,9 @@ constexpr const char* to_string(Status status) {
   return "unknown";
 }
 
+// Every Status, in order (from_string(), names.hpp).
+inline constexpr Status kStatuses[] = {
+    Status::kOk,           Status::kDegenerate,   Status::kPlanarUnsupported, Status::kTooFewPoints,
+    Status::kNotConverged, Status::kBehindCamera, Status::kLocalMinimum};
+
 }  // namespace napose

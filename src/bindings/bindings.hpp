@@ -1,5 +1,7 @@
 // bindings.hpp: the pieces of the napose._core extension and what they share. Each register_*()
-// lives in its own register_*.cpp and is called from module.cpp.
+// lives in its own register_*.cpp and is called from module.cpp. The bindings convert the Python
+// arguments (arguments.hpp, input_array.hpp), release the GIL, call the library and turn its
+// errors into ValueErrors; the work is in include/napose/.
 #pragma once
 
 #include <cstddef>
@@ -8,12 +10,15 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 
+#include "input_array.hpp"
 #include "napose/camera.hpp"
 #include "napose/correspondences.hpp"
+#include "napose/names.hpp"
 #include "napose/pose.hpp"
 #include "napose/status.hpp"
 #include "napose/validate.hpp"
@@ -26,26 +31,39 @@ namespace napose::bindings {
 
 namespace nb = nanobind;
 
-// Input arrays, read in place: float64, C-contiguous, on the CPU. An array that already has this
-// form (napose.solve() makes sure of it) is wrapped without a copy.
-using ObjectPoints = nb::ndarray<const double, nb::shape<-1, 3>, nb::c_contig, nb::device::cpu>;
-using ImagePoints = nb::ndarray<const double, nb::shape<-1, 2>, nb::c_contig, nb::device::cpu>;
-using Weights = nb::ndarray<const double, nb::shape<-1>, nb::c_contig, nb::device::cpu>;
-using Intrinsics = nb::ndarray<const double, nb::shape<3, 3>, nb::c_contig, nb::device::cpu>;
-
 void register_solve(nb::module_& m);
 void register_diagnostics(nb::module_& m);
 void register_camera(nb::module_& m);
 void register_batch(nb::module_& m);
 void register_refine(nb::module_& m);
+void register_estimate(nb::module_& m);
+
+// A number in messages and reprs as Python writes a float: the shortest text that reads back as
+// the same double ("0.5", "1e-300", "-1.0").
+inline std::string format_number(double x) { return nb::repr(nb::float_(x)).c_str(); }
+
+// ", " between the names of `values`.
+template <class Enum, std::size_t N>
+std::string names_of(const Enum (&values)[N]) {
+  std::string names;
+  for (Enum value : values) names += (names.empty() ? "" : ", ") + std::string(to_string(value));
+  return names;
+}
+
+// The value of `values` named `name` (from_string, names.hpp), or the ValueError
+// "<argument>: unknown <what> '<name>' (expected one of <names>)".
+template <class Enum, std::size_t N>
+Enum parse_enum(std::string_view name, const Enum (&values)[N], const char* argument,
+                const char* what) {
+  if (const std::optional<Enum> value = from_string(name, values)) return *value;
+  throw nb::value_error((std::string(argument) + ": unknown " + what + " '" + std::string(name) +
+                         "' (expected one of " + names_of(values) + ")")
+                            .c_str());
+}
 
 // The Method named `name` (one of napose.METHODS; not "lhm" for bearings), or a ValueError naming
 // the argument (register_solve.cpp).
 Method parse_method(std::string_view name, bool bearings = false);
-void register_estimate(nb::module_& m);
-
-// The Status named `name` (one of napose.STATUSES), or a ValueError (register_solve.cpp).
-Status parse_status(std::string_view name);
 
 // The options of napose.estimate() from its Python arguments (arguments.hpp), or a ValueError
 // naming the one that is not a number or out of range (register_estimate.cpp); the threshold is
@@ -55,9 +73,11 @@ RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle
                                   nb::handle min_inliers, nb::handle seed,
                                   std::string_view final_refinement);
 
-// "<argument>: <problem> (row i)" as a ValueError.
-[[noreturn]] inline void raise_input_error(const InputError& error) {
-  std::string message = std::string(error.argument) + ": " + error.problem;
+// "<argument>: <problem> (row i)" as a ValueError; a batch's "<argument>[<problem>]: ...".
+[[noreturn]] inline void raise_input_error(const InputError& error, std::int64_t problem = -1) {
+  std::string message = error.argument;
+  if (problem >= 0) message += "[" + std::to_string(problem) + "]";
+  message += std::string(": ") + error.problem;
   if (error.index >= 0) message += " (row " + std::to_string(error.index) + ")";
   throw nb::value_error(message.c_str());
 }
@@ -70,11 +90,24 @@ RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle
                             .c_str());
 }
 
+// validate(c), then run() with the GIL released; a failed validation as a ValueError.
+template <class View, class Run>
+auto validated(const View& c, const Run& run) {
+  std::optional<InputError> error;
+  std::optional<decltype(run())> result;
+  {
+    nb::gil_scoped_release release;
+    error = validate(c);
+    if (!error) result.emplace(run());
+  }
+  if (error) raise_input_error(*error);
+  return std::move(*result);
+}
+
 // The number of rows n of object_points, checked against the rows of the second array (named
-// `name`) and of the weights (a std::optional<Weights> or a pointer to an InputArray: anything
-// that tests false when absent and has ->shape(0)), and to fit in an int.
-template <class WeightsArray>
-int checked_rows(std::size_t n, std::size_t rows, const char* name, const WeightsArray& weights) {
+// `name`) and of the weights (absent: nullptr), and to fit in an int.
+inline int checked_rows(std::size_t n, std::size_t rows, const char* name,
+                        const InputArray<>* weights) {
   if (rows != n)
     throw nb::value_error((std::string(name) + ": has " + std::to_string(rows) +
                            " rows but object_points has " + std::to_string(n))
@@ -88,11 +121,11 @@ int checked_rows(std::size_t n, std::size_t rows, const char* name, const Weight
   return static_cast<int>(n);
 }
 
-// A view of the arrays (no copy): nb::ndarray arguments or InputArrays (input_array.hpp). Checks
-// that the row counts agree and fit in an int; the values are checked by napose::validate().
-template <class Points3, class Points2, class WeightsArray>
-Correspondences make_correspondences(const Points3& object_points, const Points2& image_points,
-                                     const WeightsArray& weights) {
+// A view of the arrays (no copy). Checks that the row counts agree and fit in an int; the values
+// are checked by napose::validate().
+inline Correspondences make_correspondences(const InputArray<>& object_points,
+                                            const InputArray<>& image_points,
+                                            const InputArray<>* weights) {
   Correspondences c;
   c.n = checked_rows(object_points.shape(0), image_points.shape(0), "image_points", weights);
   c.object_points = object_points.data();
@@ -102,16 +135,23 @@ Correspondences make_correspondences(const Points3& object_points, const Points2
 }
 
 // The same for object points and bearings ((n, 3), any non-zero length).
-template <class Points3, class WeightsArray>
-BearingCorrespondences make_bearing_correspondences(const Points3& object_points,
-                                                    const Points3& bearings,
-                                                    const WeightsArray& weights) {
+inline BearingCorrespondences make_bearing_correspondences(const InputArray<>& object_points,
+                                                           const InputArray<>& bearings,
+                                                           const InputArray<>* weights) {
   BearingCorrespondences c;
   c.n = checked_rows(object_points.shape(0), bearings.shape(0), "bearings", weights);
   c.object_points = object_points.data();
   c.bearings = bearings.data();
   c.weights = weights ? weights->data() : nullptr;
   return c;
+}
+
+// The (3, 3) intrinsic matrix of the array K (row-major), checked by validate_intrinsics().
+inline Eigen::Matrix3d intrinsics(const InputArray<>& K) {
+  const Eigen::Matrix3d matrix =
+      Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K.data());
+  if (const auto error = validate_intrinsics(matrix)) raise_input_error(*error);
+  return matrix;
 }
 
 }  // namespace napose::bindings

@@ -18,6 +18,7 @@
 #include "arguments.hpp"
 #include "bindings.hpp"
 #include "napose/camera.hpp"
+#include "napose/names.hpp"
 
 namespace napose::bindings {
 
@@ -26,68 +27,6 @@ namespace {
 using namespace nb::literals;
 
 using Model = Camera::Model;
-
-constexpr Model kModels[] = {Model::kPinhole, Model::kRadialTangential, Model::kFisheye};
-
-using PointsCam = ObjectPoints;  // (n, 3) camera-frame points
-using Pixels = ImagePoints;      // (n, 2) pixels
-using Coefficients = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-
-Model parse_model(std::string_view name) {
-  for (Model model : kModels)
-    if (name == to_string(model)) return model;
-  throw nb::value_error(("model: unknown model '" + std::string(name) +
-                         "' (expected one of pinhole, radtan, fisheye)")
-                            .c_str());
-}
-
-std::string shape_string(nb::handle shape) {
-  std::string text = nb::repr(shape).c_str();
-  return text;
-}
-
-// value as numpy.ndarray: array-likes are converted, anything else is a ValueError naming the
-// argument. Arrays are never copied here.
-nb::object as_ndarray(nb::handle value, const char* name) {
-  nb::module_ np = nb::module_::import_("numpy");
-  try {
-    return np.attr("asarray")(value);
-  } catch (nb::python_error& error) {
-    throw nb::value_error((std::string(name) + ": cannot be read as an array of numbers (" +
-                           nb::str(error.value()).c_str() + ")")
-                              .c_str());
-  }
-}
-
-// Real numbers only (integer, unsigned or floating dtypes), as C-contiguous float64 (no copy when
-// the array already is).
-nb::object as_float64_array(nb::handle array, const char* name) {
-  nb::handle dtype = array.attr("dtype");
-  const std::string kind = nb::cast<std::string>(dtype.attr("kind"));
-  if (kind != "i" && kind != "u" && kind != "f")
-    throw nb::value_error(
-        (std::string(name) + ": must hold real numbers, got dtype " + nb::str(dtype).c_str())
-            .c_str());
-  nb::module_ np = nb::module_::import_("numpy");
-  return np.attr("ascontiguousarray")(array, "dtype"_a = "float64");
-}
-
-// An (n, columns) array-like as a float64 C-contiguous view: read in place when it already is one,
-// else converted; a wrong shape or dtype is a ValueError naming the argument.
-template <typename Array>
-Array as_rows(nb::handle value, const char* name, std::size_t columns) {
-  Array rows;
-  if (nb::try_cast(value, rows, /*convert=*/false)) return rows;
-  nb::object array = as_ndarray(value, name);
-  nb::tuple shape = nb::cast<nb::tuple>(array.attr("shape"));
-  if (shape.size() != 2 || nb::cast<std::size_t>(shape[1]) != columns)
-    throw nb::value_error((std::string(name) + ": expected shape (n, " + std::to_string(columns) +
-                           "), got " + shape_string(shape))
-                              .c_str());
-  return nb::cast<Array>(as_float64_array(array, name));
-}
-
-std::string format_float(double x) { return nb::repr(nb::float_(x)).c_str(); }
 
 [[noreturn]] void raise_camera_error(const InputError& error, std::size_t num_coefficients) {
   std::string message = std::string(error.argument) + ": " + error.problem;
@@ -121,27 +60,19 @@ Camera build_camera(Model model, double fx, double fy, double cx, double cy, dou
   for (nb::handle extent : shape) non_unit += nb::cast<std::size_t>(extent) != 1;
   if (shape.size() == 0 || shape.size() > 2 || non_unit > 1)
     throw nb::value_error(
-        ("dist: expected a vector of coefficients, got shape " + shape_string(shape)).c_str());
-  nb::object flat = as_float64_array(array, "dist").attr("ravel")();
-  const Coefficients coefficients = nb::cast<Coefficients>(flat);
+        ("dist: expected a vector of coefficients, got shape " + shape_string(array)).c_str());
+  const InputArray<> coefficients(array.attr("reshape")(-1), "dist", {-1});
   return build_camera(model, fx, fy, cx, cy, skew, coefficients.data(), coefficients.shape(0));
 }
 
-Camera from_K(nb::handle K, nb::handle dist, nb::handle model_name) {
-  const Model model = parse_model(name_argument(model_name, "model"));
-  if (K.is_none()) raise_argument_error(K, "K", "a (3, 3) intrinsic matrix");
-  Intrinsics matrix;
-  if (!nb::try_cast(K, matrix, /*convert=*/false)) {
-    nb::object array = as_ndarray(K, "K");
-    nb::tuple shape = nb::cast<nb::tuple>(array.attr("shape"));
-    if (!(shape.size() == 2 && nb::cast<std::size_t>(shape[0]) == 3 &&
-          nb::cast<std::size_t>(shape[1]) == 3))
-      throw nb::value_error(("K: expected shape (3, 3), got " + shape_string(shape)).c_str());
-    matrix = nb::cast<Intrinsics>(as_float64_array(array, "K"));
-  }
-  const Eigen::Matrix3d k =
-      Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(matrix.data());
-  if (const auto error = validate_intrinsics(k)) raise_input_error(*error);
+Model parse_model(nb::handle name) {
+  return parse_enum(name_argument(name, "model"), kCameraModels, "model", "model");
+}
+
+Camera from_K(nb::handle K_arg, nb::handle dist, nb::handle model_name) {
+  const Model model = parse_model(model_name);
+  if (K_arg.is_none()) raise_argument_error(K_arg, "K", "a (3, 3) intrinsic matrix");
+  const Eigen::Matrix3d k = intrinsics(InputArray<>(K_arg, "K", {3, 3}));
   return build_camera(model, k(0, 0), k(1, 1), k(0, 2), k(1, 2), k(0, 1), dist);
 }
 
@@ -169,7 +100,7 @@ int row_count(std::size_t rows, const char* name) {
 
 nb::object project(const Camera& camera, nb::handle points_cam, nb::handle return_mask_arg) {
   const bool return_mask = flag(return_mask_arg, "return_mask");
-  const PointsCam points = as_rows<PointsCam>(points_cam, "points_cam", 3);
+  const InputArray<> points(points_cam, "points_cam", {-1, 3});
   const int n = row_count(points.shape(0), "points_cam");
   double* pixels;
   bool* ok = nullptr;
@@ -218,7 +149,7 @@ const char* unproject_failure(const Camera& camera, UnprojectStatus status) {
 
 nb::object unproject(const Camera& camera, nb::handle pixels_in, nb::handle return_mask_arg) {
   const bool return_mask = flag(return_mask_arg, "return_mask");
-  const Pixels pixels = as_rows<Pixels>(pixels_in, "pixels", 2);
+  const InputArray<> pixels(pixels_in, "pixels", {-1, 2});
   const int n = row_count(pixels.shape(0), "pixels");
   double* bearings;
   bool* ok = nullptr;
@@ -261,14 +192,15 @@ std::vector<double> coefficients(const Camera& c) {
 }
 
 std::string repr(const Camera& c) {
-  std::string text = "napose.Camera(fx=" + format_float(c.fx) + ", fy=" + format_float(c.fy) +
-                     ", cx=" + format_float(c.cx) + ", cy=" + format_float(c.cy) +
-                     ", skew=" + format_float(c.skew) + ", dist=";
+  std::string text = "napose.Camera(fx=" + format_number(c.fx) + ", fy=" + format_number(c.fy) +
+                     ", cx=" + format_number(c.cx) + ", cy=" + format_number(c.cy) +
+                     ", skew=" + format_number(c.skew) + ", dist=";
   if (c.num_coefficients == 0) {
     text += "None";
   } else {
     text += "[";
-    for (int i = 0; i < c.num_coefficients; ++i) text += (i > 0 ? ", " : "") + format_float(c.k[i]);
+    for (int i = 0; i < c.num_coefficients; ++i)
+      text += (i > 0 ? ", " : "") + format_number(c.k[i]);
     text += "]";
   }
   return text + ", model='" + to_string(c.model) + "')";
@@ -297,10 +229,9 @@ void register_camera(nb::module_& m) {
           "__init__",
           [](Camera* self, nb::handle fx, nb::handle fy, nb::handle cx, nb::handle cy,
              nb::handle skew, nb::handle dist, nb::handle model) {
-            new (self) Camera(build_camera(parse_model(name_argument(model, "model")),
-                                           real_number(fx, "fx"), real_number(fy, "fy"),
-                                           real_number(cx, "cx"), real_number(cy, "cy"),
-                                           real_number(skew, "skew"), dist));
+            new (self) Camera(build_camera(parse_model(model), real_number(fx, "fx"),
+                                           real_number(fy, "fy"), real_number(cx, "cx"),
+                                           real_number(cy, "cy"), real_number(skew, "skew"), dist));
           },
           "fx"_a.none(), "fy"_a.none(), "cx"_a.none(), "cy"_a.none(), "skew"_a.none() = 0.0,
           "dist"_a.none() = nb::none(), "model"_a.none() = "pinhole",
@@ -382,8 +313,8 @@ void register_camera(nb::module_& m) {
       .def("__getstate__", &state)
       .def("__setstate__", [](Camera* self, const State& state) {
         const auto& [fx, fy, cx, cy, skew, dist, model] = state;
-        new (self) Camera(
-            build_camera(parse_model(model), fx, fy, cx, cy, skew, dist.data(), dist.size()));
+        new (self) Camera(build_camera(parse_enum(model, kCameraModels, "model", "model"), fx, fy,
+                                       cx, cy, skew, dist.data(), dist.size()));
       });
 }
 

@@ -23,28 +23,10 @@
 #include "napose/camera.hpp"
 #include "napose/estimate.hpp"
 #include "napose/estimate_camera.hpp"
+#include "napose/names.hpp"
 #include "pose_result.hpp"
 
 namespace napose::bindings {
-
-namespace {
-
-constexpr FinalRefinement kFinalRefinements[] = {
-    FinalRefinement::kNone, FinalRefinement::kObjectSpace, FinalRefinement::kMl};
-
-FinalRefinement parse_final_refinement(std::string_view name) {
-  std::string names;
-  for (FinalRefinement refinement : kFinalRefinements) {
-    if (name == to_string(refinement)) return refinement;
-    names += names.empty() ? "" : ", ";
-    names += to_string(refinement);
-  }
-  throw nb::value_error(("final_refinement: unknown final refinement '" + std::string(name) +
-                         "' (expected one of " + names + ")")
-                            .c_str());
-}
-
-}  // namespace
 
 RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle confidence,
                                   nb::handle min_trials, nb::handle max_trials,
@@ -58,7 +40,8 @@ RobustOptions make_robust_options(nb::handle max_error, bool angular, nb::handle
   o.max_trials = integer(max_trials, "max_trials");
   o.min_inliers = integer(min_inliers, "min_inliers");
   o.seed = unsigned_integer(seed, "seed");
-  o.final_refinement = parse_final_refinement(final_refinement);
+  o.final_refinement =
+      parse_enum(final_refinement, kFinalRefinements, "final_refinement", "final refinement");
   if (const auto error = validate(o, angular)) raise_input_error(*error);
   return o;
 }
@@ -121,73 +104,68 @@ void require_three(int n) {
         ("object_points: at least 3 points are needed, got " + std::to_string(n)).c_str());
 }
 
-// At least 3 points, validate(c), then run(c, workspace, mask) with the GIL released, the mask
-// filled in place.
+// At least 3 points, validate(c), then run(mask) with the GIL released, the mask filled in place.
 template <class View, class Run>
 PyRobustResult validated_estimate(const View& c, const Run& run) {
   require_three(c.n);
   MaskBuffer mask(static_cast<std::size_t>(c.n));
-  std::optional<InputError> error;
-  RobustResult r;
-  {
-    nb::gil_scoped_release release;
-    error = validate(c);
-    RobustWorkspace ws;
-    if (!error) r = run(c, &ws, mask.data);
-  }
-  if (error) raise_input_error(*error);
+  const RobustResult r = validated(c, [&] { return run(mask.data); });
   return PyRobustResult(r, mask.array);
 }
 
-PyRobustResult estimate(const ObjectPoints& object_points, const ImagePoints& image_points,
-                        const Intrinsics& K, const std::optional<Weights>& weights,
-                        nb::handle max_error_px, nb::handle confidence, nb::handle min_trials,
-                        nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
-                        std::string_view final_refinement) {
+PyRobustResult estimate(nb::handle object_points_arg, nb::handle image_points_arg, nb::handle K_arg,
+                        nb::handle weights_arg, nb::handle max_error_px, nb::handle confidence,
+                        nb::handle min_trials, nb::handle max_trials, nb::handle min_inliers,
+                        nb::handle seed, std::string_view final_refinement) {
+  const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
+  const InputArray<> image_points(image_points_arg, "image_points", {-1, 2});
+  const OptionalInputArray weights(weights_arg, "weights", {-1});
+  const InputArray<> K(K_arg, "K", {3, 3});
   const RobustOptions options = make_robust_options(
       max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, final_refinement);
-  Correspondences c = make_correspondences(object_points, image_points, weights);
-  const Eigen::Matrix3d intrinsics =
-      Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K.data());
-  if (const auto error = validate_intrinsics(intrinsics)) raise_input_error(*error);
-  c.normalization = CameraNormalization::from_intrinsics(intrinsics);
-  return validated_estimate(
-      c, [&](const Correspondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
-        return napose::estimate(view, options, ws, mask);
-      });
+  Correspondences c = make_correspondences(object_points, image_points, weights.get());
+  c.normalization = CameraNormalization::from_intrinsics(intrinsics(K));
+  return validated_estimate(c, [&](std::uint8_t* mask) {
+    RobustWorkspace ws;
+    return napose::estimate(c, options, &ws, mask);
+  });
 }
 
-// Pixels of a camera with distortion (napose/estimate_camera.hpp): a pixel the camera cannot
-// unproject is an outlier, counted in num_unprojectable; reprojection_rms is measured through the
-// camera model, in pixels, over the inliers.
-PyRobustResult estimate_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
-                               const Camera& camera, const std::optional<Weights>& weights,
+// Pixels of a camera with distortion (napose/estimate_camera.hpp).
+PyRobustResult estimate_camera(nb::handle object_points_arg, nb::handle image_points_arg,
+                               const Camera& camera, nb::handle weights_arg,
                                nb::handle max_error_px, nb::handle confidence,
                                nb::handle min_trials, nb::handle max_trials, nb::handle min_inliers,
                                nb::handle seed, std::string_view final_refinement) {
+  const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
+  const InputArray<> image_points(image_points_arg, "image_points", {-1, 2});
+  const OptionalInputArray weights(weights_arg, "weights", {-1});
   const RobustOptions options = make_robust_options(
       max_error_px, false, confidence, min_trials, max_trials, min_inliers, seed, final_refinement);
-  const Correspondences c = make_correspondences(object_points, image_points, weights);
+  const Correspondences c = make_correspondences(object_points, image_points, weights.get());
   const Camera cam = camera;
-  return validated_estimate(c,
-                            [&](const Correspondences& view, RobustWorkspace*, std::uint8_t* mask) {
-                              CameraRobustWorkspace ws;
-                              return napose::estimate(view, cam, options, &ws, mask);
-                            });
+  return validated_estimate(c, [&](std::uint8_t* mask) {
+    CameraRobustWorkspace ws;
+    return napose::estimate(c, cam, options, &ws, mask);
+  });
 }
 
-PyRobustResult estimate_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
-                                 const std::optional<Weights>& weights, nb::handle max_error_rad,
+PyRobustResult estimate_bearings(nb::handle object_points_arg, nb::handle bearings_arg,
+                                 nb::handle weights_arg, nb::handle max_error_rad,
                                  nb::handle confidence, nb::handle min_trials,
                                  nb::handle max_trials, nb::handle min_inliers, nb::handle seed,
                                  std::string_view final_refinement) {
+  const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
+  const InputArray<> bearings(bearings_arg, "bearings", {-1, 3});
+  const OptionalInputArray weights(weights_arg, "weights", {-1});
   const RobustOptions options = make_robust_options(
       max_error_rad, true, confidence, min_trials, max_trials, min_inliers, seed, final_refinement);
-  const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
-  return validated_estimate(
-      c, [&](const BearingCorrespondences& view, RobustWorkspace* ws, std::uint8_t* mask) {
-        return napose::estimate(view, nullptr, options, ws, mask);
-      });
+  const BearingCorrespondences c =
+      make_bearing_correspondences(object_points, bearings, weights.get());
+  return validated_estimate(c, [&](std::uint8_t* mask) {
+    RobustWorkspace ws;
+    return napose::estimate(c, nullptr, options, &ws, mask);
+  });
 }
 
 }  // namespace

@@ -20,6 +20,7 @@
 #include "arguments.hpp"
 #include "bindings.hpp"
 #include "napose/camera.hpp"
+#include "napose/names.hpp"
 #include "napose/refine.hpp"
 #include "napose/so3.hpp"
 #include "napose/status.hpp"
@@ -31,10 +32,6 @@ namespace {
 
 using namespace nb::literals;
 
-constexpr Loss kLosses[] = {Loss::kSquared, Loss::kHuber, Loss::kCauchy, Loss::kTruncated};
-
-using Rotation = Intrinsics;  // (3, 3) float64, C-contiguous
-using Translation = nb::ndarray<const double, nb::shape<3>, nb::c_contig, nb::device::cpu>;
 using Matrix33View = nb::ndarray<nb::numpy, const double, nb::shape<3, 3>, nb::c_contig>;
 using Matrix66View = nb::ndarray<nb::numpy, const double, nb::shape<6, 6>, nb::c_contig>;
 using Vector3View = nb::ndarray<nb::numpy, const double, nb::shape<3>, nb::c_contig>;
@@ -79,23 +76,6 @@ struct PyRefineResult {
         start(std::move(start)) {}
 };
 
-std::string format_number(double x) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%g", x);
-  return buffer;
-}
-
-Loss parse_loss(std::string_view name) {
-  std::string names;
-  for (Loss loss : kLosses) {
-    if (name == to_string(loss)) return loss;
-    names += names.empty() ? "" : ", ";
-    names += to_string(loss);
-  }
-  throw nb::value_error(
-      ("loss: unknown loss '" + std::string(name) + "' (expected one of " + names + ")").c_str());
-}
-
 // The options from the Python arguments (arguments.hpp), checked; errors name the Python
 // argument (loss_scale_px / sigma_px for pixels, loss_scale_rad / sigma_rad for bearings).
 RefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg,
@@ -103,7 +83,7 @@ RefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg,
   const std::string scale_name = "loss_scale_" + std::string(unit);
   const std::string sigma_name = "sigma_" + std::string(unit);
   RefineOptions options;
-  options.loss = parse_loss(name_argument(loss, "loss"));
+  options.loss = parse_enum(name_argument(loss, "loss"), kLosses, "loss", "loss");
   const double loss_scale = real_number(loss_scale_arg, scale_name.c_str());
   const int max_iterations = integer(max_iterations_arg, "max_iterations");
   const std::optional<double> sigma = optional_real_number(sigma_arg, sigma_name.c_str());
@@ -129,75 +109,80 @@ RefineOptions make_options(nb::handle loss, nb::handle loss_scale_arg,
 }
 
 // R (a rotation to 1e-6) and t (finite) of the start.
-void read_start(const Rotation& R_in, const Translation& t_in, Eigen::Matrix3d* R,
-                Eigen::Vector3d* t) {
+void read_start(nb::handle R_arg, nb::handle t_arg, Eigen::Matrix3d* R, Eigen::Vector3d* t) {
+  const InputArray<> R_in(R_arg, "R", {3, 3});
+  const InputArray<> t_in(t_arg, "t", {3});
   *R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R_in.data());
   *t = Eigen::Map<const Eigen::Vector3d>(t_in.data());
   if (const auto error = validate_rotation(*R)) raise_input_error(*error);
   if (!t->allFinite()) throw nb::value_error("t: contains NaN or Inf");
 }
 
-// A start from solve() that did not produce a pose (anything but 'ok' or 'not_converged') is not
-// refined: its status is returned.
+// A start from solve() or estimate() (a PoseResult) that did not produce a pose (anything but
+// 'ok' or 'not_converged') is not refined: its status is returned.
 std::optional<Status> failed_start(const nb::object& start) {
   if (start.is_none()) return std::nullopt;
-  const std::string status = nb::cast<std::string>(start.attr("status"));
-  if (status == "ok" || status == "not_converged") return std::nullopt;
-  return parse_status(status);
+  const Status status = nb::cast<const PyPoseResult&>(start).status;
+  if (status == Status::kOk || status == Status::kNotConverged) return std::nullopt;
+  return status;
 }
 
-// Reads and checks the start, then runs refine_view(view, R, t, options) on the view with the GIL
-// released (not at all when the start from solve() failed).
+// Runs refine_view(R, t) on the view with the GIL released (not at all when the start from solve()
+// failed).
 template <class View, class Kernel>
-PyRefineResult run(const View& c, const Rotation& R_in, const Translation& t_in,
+PyRefineResult run(const View& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                    const RefineOptions& options, bool bearings, nb::object start,
                    const Kernel& refine_view) {
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  read_start(R_in, t_in, &R, &t);
-  RefineResult result;
   if (const auto status = failed_start(start)) {
+    RefineResult result;
     result.R = R;
     result.t = t;
     result.status = *status;
     return PyRefineResult(result, options.loss, bearings, std::move(start));
   }
-  std::optional<InputError> error;
-  {
-    nb::gil_scoped_release release;
-    error = validate(c);
-    if (!error) result = refine_view(c, R, t, options);
-  }
-  if (error) raise_input_error(*error);
+  const RefineResult result = validated(c, [&] { return refine_view(R, t); });
   return PyRefineResult(result, options.loss, bearings, std::move(start));
 }
 
-PyRefineResult refine(const ObjectPoints& object_points, const ImagePoints& image_points,
-                      const Camera& camera, const Rotation& R, const Translation& t,
-                      const std::optional<Weights>& weights, nb::handle loss,
-                      nb::handle loss_scale_px, nb::handle max_iterations, nb::handle sigma_px,
-                      nb::object start) {
+// The arguments in the order of napose.refine(): object_points, image_points, camera, R, t,
+// weights.
+PyRefineResult refine(nb::handle object_points_arg, nb::handle image_points_arg,
+                      const Camera& camera, nb::handle R_arg, nb::handle t_arg,
+                      nb::handle weights_arg, nb::handle loss, nb::handle loss_scale_px,
+                      nb::handle max_iterations, nb::handle sigma_px, nb::object start) {
+  const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
+  const InputArray<> image_points(image_points_arg, "image_points", {-1, 2});
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  read_start(R_arg, t_arg, &R, &t);
+  const OptionalInputArray weights(weights_arg, "weights", {-1});
   const RefineOptions options = make_options(loss, loss_scale_px, max_iterations, sigma_px, "px");
-  const Correspondences c = make_correspondences(object_points, image_points, weights);
+  const Correspondences c = make_correspondences(object_points, image_points, weights.get());
   const Camera cam = camera;
-  return run(
-      c, R, t, options, false, std::move(start),
-      [&cam](const Correspondences& view, const Eigen::Matrix3d& R0, const Eigen::Vector3d& t0,
-             const RefineOptions& o) { return refine(view, cam, R0, t0, o); });
+  return run(c, R, t, options, false, std::move(start),
+             [&](const Eigen::Matrix3d& R0, const Eigen::Vector3d& t0) {
+               return napose::refine(c, cam, R0, t0, options);
+             });
 }
 
-PyRefineResult refine_bearings(const ObjectPoints& object_points, const ObjectPoints& bearings,
-                               const Rotation& R, const Translation& t,
-                               const std::optional<Weights>& weights, nb::handle loss,
-                               nb::handle loss_scale_rad, nb::handle max_iterations,
-                               nb::handle sigma_rad, nb::object start) {
+PyRefineResult refine_bearings(nb::handle object_points_arg, nb::handle bearings_arg,
+                               nb::handle R_arg, nb::handle t_arg, nb::handle weights_arg,
+                               nb::handle loss, nb::handle loss_scale_rad,
+                               nb::handle max_iterations, nb::handle sigma_rad, nb::object start) {
+  const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
+  const InputArray<> bearings(bearings_arg, "bearings", {-1, 3});
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  read_start(R_arg, t_arg, &R, &t);
+  const OptionalInputArray weights(weights_arg, "weights", {-1});
   const RefineOptions options =
       make_options(loss, loss_scale_rad, max_iterations, sigma_rad, "rad");
-  const BearingCorrespondences c = make_bearing_correspondences(object_points, bearings, weights);
-  return run(
-      c, R, t, options, true, std::move(start),
-      [](const BearingCorrespondences& view, const Eigen::Matrix3d& R0, const Eigen::Vector3d& t0,
-         const RefineOptions& o) { return refine(view, R0, t0, o); });
+  const BearingCorrespondences c =
+      make_bearing_correspondences(object_points, bearings, weights.get());
+  return run(c, R, t, options, true, std::move(start),
+             [&](const Eigen::Matrix3d& R0, const Eigen::Vector3d& t0) {
+               return napose::refine(c, R0, t0, options);
+             });
 }
 
 // The pickled state of a PyRefineResult: every field, the status and the loss by name.
@@ -221,7 +206,7 @@ void set_refine_state(PyRefineResult* r, const RefineState& state) {
   std::copy(R.begin(), R.end(), r->R.data());
   std::copy(t.begin(), t.end(), r->t.data());
   std::copy(rvec.begin(), rvec.end(), r->rvec.data());
-  r->status = parse_status(status);
+  r->status = parse_enum(status, kStatuses, "status", "status");
   r->iterations = iterations;
   r->cost = cost;
   r->reprojection_rms = reprojection_rms;
@@ -232,7 +217,7 @@ void set_refine_state(PyRefineResult* r, const RefineState& state) {
   r->sigma_estimated = sigma_estimated;
   r->dof = dof;
   r->num_inliers = num_inliers;
-  r->loss = parse_loss(loss);
+  r->loss = parse_enum(loss, kLosses, "loss", "loss");
   r->bearings = bearings;
   r->start = start;
 }
@@ -334,12 +319,14 @@ void register_refine(nb::module_& m) {
       });
 
   m.def("refine", &refine, "object_points"_a, "image_points"_a, "camera"_a, "R"_a, "t"_a,
-        "weights"_a = nb::none(), "loss"_a.none() = "squared", "loss_scale_px"_a.none() = 1.0,
-        "max_iterations"_a.none() = 100, "sigma_px"_a.none() = nb::none(), "start"_a = nb::none(),
+        "weights"_a.none() = nb::none(), "loss"_a.none() = "squared",
+        "loss_scale_px"_a.none() = 1.0, "max_iterations"_a.none() = 100,
+        "sigma_px"_a.none() = nb::none(), "start"_a = nb::none(),
         "Maximum-likelihood pose from pixels; see napose.refine().");
   m.def("refine_bearings", &refine_bearings, "object_points"_a, "bearings"_a, "R"_a, "t"_a,
-        "weights"_a = nb::none(), "loss"_a.none() = "squared", "loss_scale_rad"_a.none() = 1e-3,
-        "max_iterations"_a.none() = 100, "sigma_rad"_a.none() = nb::none(), "start"_a = nb::none(),
+        "weights"_a.none() = nb::none(), "loss"_a.none() = "squared",
+        "loss_scale_rad"_a.none() = 1e-3, "max_iterations"_a.none() = 100,
+        "sigma_rad"_a.none() = nb::none(), "start"_a = nb::none(),
         "Maximum-likelihood pose from bearings; see napose.refine_bearings().");
 }
 

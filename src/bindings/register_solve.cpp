@@ -2,9 +2,7 @@
 // return.
 #include <algorithm>
 #include <cmath>
-#include <cstddef>
 #include <cstdio>
-#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -20,11 +18,11 @@
 
 #include "arguments.hpp"
 #include "bindings.hpp"
-#include "input_array.hpp"
 #include "napose/camera.hpp"
 #include "napose/pose.hpp"
 #include "napose/so3.hpp"
 #include "napose/solve.hpp"
+#include "napose/solve_camera.hpp"
 #include "napose/status.hpp"
 #include "pose_result.hpp"
 
@@ -32,55 +30,23 @@ namespace napose::bindings {
 
 namespace {
 
-constexpr Method kMethods[] = {Method::kAuto,       Method::kAffine,          Method::kPerspective,
-                               Method::kAffineIter, Method::kPerspectiveIter, Method::kLhm};
-constexpr Status kStatuses[] = {
-    Status::kOk,           Status::kDegenerate,   Status::kPlanarUnsupported, Status::kTooFewPoints,
-    Status::kNotConverged, Status::kBehindCamera, Status::kLocalMinimum};
-
 using Matrix33View = nb::ndarray<nb::numpy, const double, nb::shape<3, 3>, nb::c_contig>;
 using Vector3View = nb::ndarray<nb::numpy, const double, nb::shape<3>, nb::c_contig>;
 
-std::string format_number(double x) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%g", x);
-  return buffer;
-}
-
 // LHM reads image points (solvers/lhm.hpp): not available for bearings.
-constexpr bool available_for_bearings(Method method) { return method != Method::kLhm; }
-
-std::string methods_list(bool bearings) {
-  std::string names;
-  for (Method method : kMethods) {
-    if (bearings && !available_for_bearings(method)) continue;
-    if (!names.empty()) names += ", ";
-    names += to_string(method);
-  }
-  return names;
-}
+constexpr Method kBearingMethods[] = {Method::kAuto, Method::kAffine, Method::kPerspective,
+                                      Method::kAffineIter, Method::kPerspectiveIter};
 
 }  // namespace
 
 Method parse_method(std::string_view name, bool bearings) {
-  for (Method method : kMethods)
-    if (name == to_string(method)) {
-      if (bearings && !available_for_bearings(method))
-        throw nb::value_error(("method: '" + std::string(name) +
-                               "' is not available for bearings (expected one of " +
-                               methods_list(true) + ")")
-                                  .c_str());
-      return method;
-    }
-  throw nb::value_error(("method: unknown method '" + std::string(name) + "' (expected one of " +
-                         methods_list(bearings) + ")")
-                            .c_str());
-}
-
-Status parse_status(std::string_view name) {
-  for (Status status : kStatuses)
-    if (name == to_string(status)) return status;
-  throw nb::value_error(("status: unknown status '" + std::string(name) + "'").c_str());
+  if (!bearings) return parse_enum(name, kMethods, "method", "method");
+  if (from_string(name, kMethods) && !from_string(name, kBearingMethods))
+    throw nb::value_error(("method: '" + std::string(name) +
+                           "' is not available for bearings (expected one of " +
+                           names_of(kBearingMethods) + ")")
+                              .c_str());
+  return parse_enum(name, kBearingMethods, "method", "method");
 }
 
 PoseState pose_state(const PyPoseResult& r) {
@@ -95,7 +61,7 @@ void set_pose_state(PyPoseResult* r, const PoseState& state) {
   std::copy(R.begin(), R.end(), r->R.data());
   std::copy(t.begin(), t.end(), r->t.data());
   std::copy(rvec.begin(), rvec.end(), r->rvec.data());
-  r->status = parse_status(status);
+  r->status = parse_enum(status, kStatuses, "status", "status");
   r->method = parse_method(method);
   r->iterations = iterations;
   r->total_iterations = total_iterations;
@@ -127,119 +93,52 @@ SolveOptions make_options(nb::handle method_arg, nb::handle tol_arg, nb::handle 
   return options;
 }
 
-// The weights argument, absent when None.
-class OptionalWeights {
- public:
-  explicit OptionalWeights(nb::handle weights) {
-    if (!weights.is_none()) array_.emplace(weights, "weights", -1, 0);
-  }
-  const InputArray* get() const { return array_ ? &*array_ : nullptr; }
-
- private:
-  std::optional<InputArray> array_;
-};
-
-// The arrays are taken as Python objects and read in place by InputArray (input_array.hpp), in
-// the order napose.solve() documents them: object_points, image_points, weights, K.
+// The arrays, in the order napose.solve() documents them: object_points, image_points, weights,
+// K (input_array.hpp).
 PyPoseResult solve(nb::handle object_points_arg, nb::handle image_points_arg, nb::handle K_arg,
                    nb::handle weights_arg, nb::handle method, nb::handle tol,
                    nb::handle max_iterations) {
-  const InputArray object_points(object_points_arg, "object_points", -1, 3);
-  const InputArray image_points(image_points_arg, "image_points", -1, 2);
-  const OptionalWeights weights(weights_arg);
-  std::optional<InputArray> K;
-  if (!K_arg.is_none()) K.emplace(K_arg, "K", 3, 3);
+  const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
+  const InputArray<> image_points(image_points_arg, "image_points", {-1, 2});
+  const OptionalInputArray weights(weights_arg, "weights", {-1});
+  const OptionalInputArray K(K_arg, "K", {3, 3});
   const SolveOptions options = make_options(method, tol, max_iterations);
   Correspondences c = make_correspondences(object_points, image_points, weights.get());
-  if (K) {
-    const Eigen::Matrix3d intrinsics =
-        Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K->data());
-    if (const auto error = validate_intrinsics(intrinsics)) raise_input_error(*error);
-    c.normalization = CameraNormalization::from_intrinsics(intrinsics);
-  }
-
-  std::optional<InputError> error;
-  std::optional<PyPoseResult> result;
-  {
-    nb::gil_scoped_release release;
-    error = validate(c);
-    if (!error) result.emplace(napose::solve(c, options));
-  }
-  if (error) raise_input_error(*error);
-  return *result;
+  if (K.get()) c.normalization = CameraNormalization::from_intrinsics(intrinsics(*K.get()));
+  return validated(c, [&] { return PyPoseResult(napose::solve(c, options)); });
 }
 
-// Pixels of a camera with distortion. Each pixel is unprojected (camera.hpp); a radial-tangential
-// camera then solves on the undistorted normalized points (the cost J of (4) in that plane), a
-// fisheye on the bearings (the object-space cost, so sight rays beyond 90 degrees work). The
-// reprojection error is measured where the pixels are: through the camera model, in pixels.
-PyPoseResult solve_camera(const ObjectPoints& object_points, const ImagePoints& image_points,
-                          const Camera& camera, const std::optional<Weights>& weights,
-                          nb::handle method, nb::handle tol, nb::handle max_iterations) {
-  const bool bearings = camera.model == Camera::Model::kFisheye;
-  const SolveOptions options = make_options(method, tol, max_iterations, bearings);
-  Correspondences c = make_correspondences(object_points, image_points, weights);
-  std::optional<InputError> error = validate(c);
-  if (error) raise_input_error(*error);
-  std::vector<double> rays(3 * static_cast<std::size_t>(c.n));
-  std::optional<PyPoseResult> result;
+// Pixels of a napose.Camera (napose/solve_camera.hpp).
+PyPoseResult solve_camera(nb::handle object_points_arg, nb::handle image_points_arg,
+                          const Camera& camera, nb::handle weights_arg, nb::handle method,
+                          nb::handle tol, nb::handle max_iterations) {
+  const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
+  const InputArray<> image_points(image_points_arg, "image_points", {-1, 2});
+  const OptionalInputArray weights(weights_arg, "weights", {-1});
+  const SolveOptions options =
+      make_options(method, tol, max_iterations, camera.model == Camera::Model::kFisheye);
+  const Correspondences c = make_correspondences(object_points, image_points, weights.get());
+  const Camera cam = camera;
   UnprojectFailure failure;
-  {
-    nb::gil_scoped_release release;
-    failure = unproject_rows(camera, c.image_points, c.n, rays.data());
-    // Radial-tangential: the undistorted normalized points, written over the bearings in place
-    // (point i moves from 3 i to 2 i, below any bearing not yet read).
-    if (!bearings && failure.row < 0)
-      for (int i = 0; i < c.n; ++i)
-        Eigen::Map<Eigen::Vector2d>(rays.data() + 2 * i) =
-            Eigen::Vector2d(rays[3 * i], rays[3 * i + 1]) / rays[3 * i + 2];
-    if (failure.row < 0) {
-      PoseResult r;
-      if (bearings) {
-        BearingCorrespondences cb;
-        cb.object_points = c.object_points;
-        cb.bearings = rays.data();
-        cb.weights = c.weights;
-        cb.n = c.n;
-        r = napose::solve(cb, options);
-      } else {
-        Correspondences cn = c;
-        cn.image_points = rays.data();
-        cn.normalization = CameraNormalization::identity();
-        r = napose::solve(cn, options);
-      }
-      result.emplace(r);
-      result->reprojection_rms = camera_reprojection_rms(camera, c, r.R, r.t);
-      // A point the camera cannot see at this pose (outside the model's valid range: an infinite
-      // RMS) has no pixel: as a point behind a pinhole camera, the pose is not a success.
-      if (!std::isfinite(result->reprojection_rms) && result->status == Status::kOk)
-        result->status = Status::kBehindCamera;
-    }
-  }
+  PyPoseResult result = validated(c, [&] {
+    CameraSolveWorkspace ws;
+    return PyPoseResult(napose::solve(c, cam, options, &ws, &failure));
+  });
   if (failure.row >= 0) raise_unproject_error(failure);
-  return *result;
+  return result;
 }
 
 // Object points with the bearings of their sight rays, read in place (no copy).
 PyPoseResult solve_bearings(nb::handle object_points_arg, nb::handle bearings_arg,
                             nb::handle weights_arg, nb::handle method, nb::handle tol,
                             nb::handle max_iterations) {
-  const InputArray object_points(object_points_arg, "object_points", -1, 3);
-  const InputArray bearings(bearings_arg, "bearings", -1, 3);
-  const OptionalWeights weights(weights_arg);
+  const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
+  const InputArray<> bearings(bearings_arg, "bearings", {-1, 3});
+  const OptionalInputArray weights(weights_arg, "weights", {-1});
   const SolveOptions options = make_options(method, tol, max_iterations, true);
   const BearingCorrespondences c =
       make_bearing_correspondences(object_points, bearings, weights.get());
-
-  std::optional<InputError> error;
-  std::optional<PyPoseResult> result;
-  {
-    nb::gil_scoped_release release;
-    error = validate(c);
-    if (!error) result.emplace(napose::solve(c, options));
-  }
-  if (error) raise_input_error(*error);
-  return *result;
+  return validated(c, [&] { return PyPoseResult(napose::solve(c, options)); });
 }
 
 std::string repr(const PyPoseResult& r) {
@@ -322,16 +221,17 @@ void register_solve(nb::module_& m) {
         nb::arg("method").none() = "auto", nb::arg("tol").none() = nb::none(),
         nb::arg("max_iterations").none() = 100,
         "Pose from arrays (C-contiguous float64 ones read in place, others converted by "
-        "napose._as_float64); see napose.solve().");
+        "numpy); see napose.solve().");
   m.def("solve_camera", &solve_camera, nb::arg("object_points"), nb::arg("image_points"),
-        nb::arg("camera"), nb::arg("weights") = nb::none(), nb::arg("method").none() = "auto",
-        nb::arg("tol").none() = nb::none(), nb::arg("max_iterations").none() = 100,
+        nb::arg("camera"), nb::arg("weights").none() = nb::none(),
+        nb::arg("method").none() = "auto", nb::arg("tol").none() = nb::none(),
+        nb::arg("max_iterations").none() = 100,
         "Pose from pixels of a napose.Camera (with distortion); see napose.solve().");
   m.def("solve_bearings", &solve_bearings, nb::arg("object_points"), nb::arg("bearings"),
         nb::arg("weights").none() = nb::none(), nb::arg("method").none() = "auto",
         nb::arg("tol").none() = nb::none(), nb::arg("max_iterations").none() = 100,
         "Pose from object points and bearings (C-contiguous float64 arrays read in place, others "
-        "converted by napose._as_float64); see napose.solve_bearings().");
+        "converted by numpy); see napose.solve_bearings().");
 }
 
 }  // namespace napose::bindings

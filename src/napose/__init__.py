@@ -43,42 +43,6 @@ __all__ = [
     "solve_bearings",
 ]
 
-_FLOAT64 = np.dtype(np.float64)
-_REAL_KINDS = "iuf"
-
-
-def _as_float64(value, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """``value`` as a C-contiguous float64 array of the given shape (a leading None: any length),
-    or a ValueError naming the argument.
-
-    Returns the input itself when it already is such an array (no copy). The C++ functions that
-    take arrays as Python objects read such arrays directly and call this for anything else
-    (src/bindings/input_array.hpp).
-    """
-    if type(value) is np.ndarray:
-        array = value
-    else:
-        try:
-            array = np.asarray(value)
-        except (TypeError, ValueError) as error:
-            raise ValueError(f"{name}: cannot be read as an array of numbers ({error})") from None
-    array_shape = array.shape
-    if not (
-        len(array_shape) == len(shape)
-        and array_shape[1:] == shape[1:]
-        and (shape[0] is None or array_shape[0] == shape[0])
-    ):
-        expected = ", ".join("n" if s is None else str(s) for s in shape)
-        expected = f"({expected},)" if len(shape) == 1 else f"({expected})"
-        raise ValueError(f"{name}: expected shape {expected}, got {array_shape}")
-    dtype = array.dtype
-    if dtype is _FLOAT64 or dtype == _FLOAT64:
-        if array.flags.c_contiguous:
-            return array
-    elif dtype.kind not in _REAL_KINDS:
-        raise ValueError(f"{name}: must hold real numbers, got dtype {dtype}")
-    return np.ascontiguousarray(array, dtype=_FLOAT64)
-
 
 def solve(
     object_points,
@@ -133,45 +97,29 @@ def solve(
     Arrays that are already C-contiguous float64 are read in place, without a copy; the solve
     itself runs with the GIL released.
     """
-    if refine is None and (K is None or type(K) is np.ndarray):  # the common call: all in C++
+    if refine is None and (K is None or type(K) is np.ndarray):  # the common call
         return _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
     _check_refine(refine)
-    object_points = _as_float64(object_points, "object_points", (None, 3))
-    image_points = _as_float64(image_points, "image_points", (None, 2))
-    if weights is not None:
-        weights = _as_float64(weights, "weights", (None,))
-    camera = K
     if isinstance(K, Camera):
-        if K.model != "pinhole":
-            result = _core.solve_camera(
-                object_points, image_points, K, weights, method, tol, max_iterations
-            )
-            return _refine_solved(result, refine, object_points, image_points, camera, weights)
-        K = K.K
-    if K is not None:
-        K = _as_float64(K, "K", (3, 3))
-    result = _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
+        camera = K
+        result = _core.solve_camera(
+            object_points, image_points, K, weights, method, tol, max_iterations
+        )
+    else:
+        result = _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
+        camera = Camera(1.0, 1.0, 0.0, 0.0) if K is None else None
     if refine is None:
         return result
     if camera is None:
-        camera = Camera(1.0, 1.0, 0.0, 0.0)
-    elif not isinstance(camera, Camera):
         camera = Camera.from_K(K)
-    return _refine_solved(result, refine, object_points, image_points, camera, weights)
+    return _core.refine(
+        object_points, image_points, camera, result.R, result.t, weights, start=result
+    )
 
 
 def _check_refine(refine) -> None:
     if refine is not None and refine != "ml":
         raise ValueError(f"refine: unknown refinement {refine!r} (expected None or 'ml')")
-
-
-def _refine_solved(result, refine, object_points, image_points, camera, weights):
-    """The solve's result, or (refine="ml") its maximum-likelihood refinement."""
-    if refine is None:
-        return result
-    return _core.refine(
-        object_points, image_points, camera, result.R, result.t, weights, start=result
-    )
 
 
 def solve_bearings(
@@ -222,10 +170,6 @@ def solve_bearings(
     if refine is None:  # all of it in C++
         return _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
     _check_refine(refine)
-    object_points = _as_float64(object_points, "object_points", (None, 3))
-    bearings = _as_float64(bearings, "bearings", (None, 3))
-    if weights is not None:
-        weights = _as_float64(weights, "weights", (None,))
     result = _core.solve_bearings(object_points, bearings, weights, method, tol, max_iterations)
     return _core.refine_bearings(object_points, bearings, result.R, result.t, weights, start=result)
 
@@ -234,37 +178,11 @@ def solve_bearings(
 _FINAL_REFINEMENTS = ("ml", "object_space", "none")
 
 
-def _robust_arguments(
-    object_points,
-    points,
-    name,
-    weights,
-    confidence,
-    min_trials,
-    max_trials,
-    min_inliers,
-    seed,
-    refine,
-) -> tuple:
-    """The arrays (object points, image points or bearings, weights) and the options of
-    estimate() and estimate_bearings() (the numbers are checked in C++, src/bindings/arguments.hpp,
-    with errors that name them)."""
-    object_points = _as_float64(object_points, "object_points", (None, 3))
-    points = _as_float64(points, name, (None, 2 if name == "image_points" else 3))
-    if weights is not None:
-        weights = _as_float64(weights, "weights", (None,))
+def _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine) -> tuple:
+    """The options of estimate() and estimate_bearings() but the threshold, as _core takes them
+    (the numbers are checked in C++, src/bindings/arguments.hpp, with errors that name them)."""
     refinement = final_refinement(refine, _FINAL_REFINEMENTS)
-    return (
-        object_points,
-        points,
-        weights,
-        confidence,
-        min_trials,
-        max_trials,
-        min_inliers,
-        seed,
-        refinement,
-    )
+    return confidence, min_trials, max_trials, min_inliers, seed, refinement
 
 
 def estimate(
@@ -345,42 +263,42 @@ def estimate(
     Arrays that are already C-contiguous float64 are read in place; the work runs with the GIL
     released.
     """
-    object_points, image_points, weights, *options = _robust_arguments(
-        object_points,
-        image_points,
-        "image_points",
-        weights,
-        confidence,
-        min_trials,
-        max_trials,
-        min_inliers,
-        seed,
-        refine,
-    )
-    camera = camera_or_K
-    if isinstance(camera_or_K, Camera) and camera_or_K.model != "pinhole":
+    options = _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine)
+    if isinstance(camera_or_K, Camera):
+        camera = camera_or_K
         result = _core.estimate_camera(
-            object_points, image_points, camera_or_K, weights, max_error_px, *options
+            object_points, image_points, camera, weights, max_error_px, *options
         )
     else:
-        if isinstance(camera_or_K, Camera):
-            camera_or_K = camera_or_K.K
         if camera_or_K is None:
             raise ValueError(
                 "camera_or_K: a (3, 3) intrinsic matrix or a napose.Camera is required"
             )
-        K = _as_float64(camera_or_K, "K", (3, 3))
-        result = _core.estimate(object_points, image_points, K, weights, max_error_px, *options)
+        result = _core.estimate(
+            object_points, image_points, camera_or_K, weights, max_error_px, *options
+        )
     if refine != "ml" or not result.success:
         return result
-    if not isinstance(camera, Camera):
-        camera = Camera.from_K(K)
+    if not isinstance(camera_or_K, Camera):
+        camera = Camera.from_K(camera_or_K)
+    return _core.refine(
+        object_points,
+        image_points,
+        camera,
+        result.R,
+        result.t,
+        _inlier_weights(result, weights),
+        start=result,
+    )
+
+
+def _inlier_weights(result, weights) -> np.ndarray:
+    """The weights of a refinement on the inliers of a robust result: the weights (or 1) of its
+    inliers, 0 elsewhere."""
     inlier_weights = np.asarray(result.inlier_mask, dtype=np.float64)
     if weights is not None:
-        inlier_weights *= weights
-    return _core.refine(
-        object_points, image_points, camera, result.R, result.t, inlier_weights, start=result
-    )
+        inlier_weights *= np.asarray(weights, dtype=np.float64)
+    return inlier_weights
 
 
 def estimate_bearings(
@@ -408,26 +326,12 @@ def estimate_bearings(
     of ``estimate()``; refine="ml" finishes with ``napose.refine_bearings()`` on the inliers (the
     covariance).
     """
-    object_points, bearings, weights, *options = _robust_arguments(
-        object_points,
-        bearings,
-        "bearings",
-        weights,
-        confidence,
-        min_trials,
-        max_trials,
-        min_inliers,
-        seed,
-        refine,
-    )
+    options = _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine)
     result = _core.estimate_bearings(object_points, bearings, weights, max_error_rad, *options)
     if refine != "ml" or not result.success:
         return result
-    inlier_weights = np.asarray(result.inlier_mask, dtype=np.float64)
-    if weights is not None:
-        inlier_weights *= weights
     return _core.refine_bearings(
-        object_points, bearings, result.R, result.t, inlier_weights, start=result
+        object_points, bearings, result.R, result.t, _inlier_weights(result, weights), start=result
     )
 
 
@@ -495,15 +399,9 @@ def refine(
             all-zero weights, a bad K, R not a rotation, an unknown loss, loss_scale_px <= 0,
             sigma_px <= 0, max_iterations < 1.
     """
-    object_points = _as_float64(object_points, "object_points", (None, 3))
-    image_points = _as_float64(image_points, "image_points", (None, 2))
     if camera_or_K is None:
         raise ValueError("camera_or_K: a napose.Camera or a (3, 3) intrinsic matrix is required")
     camera = camera_or_K if isinstance(camera_or_K, Camera) else Camera.from_K(camera_or_K)
-    R = _as_float64(R, "R", (3, 3))
-    t = _as_float64(t, "t", (3,))
-    if weights is not None:
-        weights = _as_float64(weights, "weights", (None,))
     return _core.refine(
         object_points,
         image_points,
@@ -551,12 +449,6 @@ def refine_bearings(
     Raises:
         ValueError: as for ``refine()`` (loss_scale_rad, sigma_rad), and a bearing of zero length.
     """
-    object_points = _as_float64(object_points, "object_points", (None, 3))
-    bearings = _as_float64(bearings, "bearings", (None, 3))
-    R = _as_float64(R, "R", (3, 3))
-    t = _as_float64(t, "t", (3,))
-    if weights is not None:
-        weights = _as_float64(weights, "weights", (None,))
     return _core.refine_bearings(
         object_points, bearings, R, t, weights, loss, loss_scale_rad, max_iterations, sigma_rad
     )

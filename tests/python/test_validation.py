@@ -227,8 +227,8 @@ class _Subclass(np.ndarray):
 
 
 def test_buffers_and_array_variants_give_the_float64_answer(rng):
-    """C++ reads C-contiguous float64 buffers in place and hands everything else to
-    napose._as_float64: read-only arrays, memoryviews, array.array, big-endian and subclassed
+    """C++ reads C-contiguous float64 buffers in place and has numpy convert everything else
+    (src/bindings/input_array.hpp): read-only arrays, memoryviews, array.array, big-endian and subclassed
     arrays all give the answer of plain float64 arrays."""
     import array
 
