@@ -101,16 +101,18 @@ def solve(
         return _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
     _check_refine(refine)
     if isinstance(K, Camera):
-        camera = K
         result = _core.solve_camera(
             object_points, image_points, K, weights, method, tol, max_iterations
         )
     else:
         result = _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
-        camera = Camera(1.0, 1.0, 0.0, 0.0) if K is None else None
     if refine is None:
         return result
-    if camera is None:
+    if isinstance(K, Camera):
+        camera = K
+    elif K is None:
+        camera = Camera(1.0, 1.0, 0.0, 0.0)
+    else:
         camera = Camera.from_K(K)
     return _core.refine(
         object_points, image_points, camera, result.R, result.t, weights, start=result
