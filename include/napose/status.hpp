@@ -39,6 +39,11 @@ constexpr const char* to_string(Status status) {
   return "unknown";
 }
 
+// Every Status, in order (from_string(), names.hpp).
+inline constexpr Status kStatuses[] = {
+    Status::kOk,           Status::kDegenerate,   Status::kPlanarUnsupported, Status::kTooFewPoints,
+    Status::kNotConverged, Status::kBehindCamera, Status::kLocalMinimum};
+
 // A bad input or option, named: validate() of the inputs and check() of the options return it,
 // the bindings turn it into a ValueError.
 struct InputError {
