@@ -131,7 +131,7 @@ std::optional<BatchError> solve_batch(const Batch& batch, const SolveOptions& op
 // weights), problem b's inlier mask written to inlier_masks + offsets[b] (N entries in all);
 // store(b, const RobustResult&) receives each result. Returns the first problem's input error
 // (fewer than 3 points, validate()), if any.
-// Preconditions: those of Batch and validate(options, false); batch.num_normalizations >= 1.
+// Preconditions: those of Batch and options.check(); batch.num_normalizations >= 1.
 template <class Store>
 std::optional<BatchError> estimate_batch(const Batch& batch, const RobustOptions& options,
                                          const BatchOptions& batch_options,
