@@ -3,8 +3,8 @@
 Frames and units: a pose is cam_from_world, ``X_cam = R @ p + t`` for an object point ``p`` given
 in the world (object) frame. ``t`` is in the length unit of the object points; ``R`` and ``rvec``
 (axis * angle, radians, OpenCV's Rodrigues convention) rotate world into camera coordinates. Image
-points are pixels when an intrinsic matrix ``K`` is given, and normalized coordinates
-``(x / z, y / z)`` of the camera frame (focal length 1) when it is not. Bearings (``solve_bearings``,
+points are pixels when a ``camera`` (an intrinsic matrix ``K`` or a ``napose.Camera``) is given,
+and normalized coordinates ``(x / z, y / z)`` of the camera frame (focal length 1) when it is not. Bearings (``solve_bearings``,
 any central camera) are directions of the sight rays in the camera frame, of any non-zero length.
 
 ``refine`` / ``refine_bearings`` (and ``solve(..., refine="ml")``) give the maximum-likelihood pose
@@ -47,7 +47,7 @@ __all__ = [
 def solve(
     object_points,
     image_points,
-    K=None,
+    camera=None,
     *,
     weights=None,
     method: str = "auto",
@@ -59,9 +59,9 @@ def solve(
 
     Args:
         object_points: (n, 3) points p_i in the world (object) frame, any length unit.
-        image_points: (n, 2) their images: pixels when ``K`` is given, normalized coordinates
-            (focal length 1, ``(x / z, y / z)`` in the camera frame) when ``K`` is None.
-        K: optional (3, 3) intrinsic matrix ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]``, fx, fy > 0,
+        image_points: (n, 2) their images: pixels when ``camera`` is given, normalized
+            coordinates (focal length 1, ``(x / z, y / z)`` in the camera frame) when it is None.
+        camera: optional (3, 3) intrinsic matrix K ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]``, fx, fy > 0,
             or a ``napose.Camera`` (with distortion: radial-tangential pixels are undistorted and
             solved in the normalized plane, fisheye pixels as bearings; ``reprojection_rms`` is
             then measured through the camera model, in pixels; a pixel the camera cannot
@@ -74,7 +74,7 @@ def solve(
         max_iterations: at most this many iterations (>= 1).
         refine: None (default) returns the solve's ``PoseResult``; "ml" finishes with
             ``napose.refine()`` (squared loss, sigma estimated) from the solved pose, in pixels
-            through ``K`` or the camera (normalized units without ``K``), and returns its
+            through the camera (normalized units without one), and returns its
             ``RefineResult`` (with the covariance; ``result.start`` is the solve's
             ``PoseResult``). A solve that fails (status other than "ok" or "not_converged") is
             not refined: the RefineResult carries its status.
@@ -84,7 +84,7 @@ def solve(
         cam_from_world (``X_cam = R @ p + t``) with ``R``
         (3, 3), ``t`` (3,) in the unit of the object points, ``rvec`` (3,), ``success``,
         ``status``, ``method``, ``iterations``, ``total_iterations``, ``cost`` (J of eq. 4 in
-        normalized coordinates) and ``reprojection_rms`` (pixels when ``K`` is given).
+        normalized coordinates) and ``reprojection_rms`` (pixels when a camera is given).
         Too few points or degenerate / coplanar geometry give ``success=False`` and a status,
         not an exception.
 
@@ -97,23 +97,25 @@ def solve(
     Arrays that are already C-contiguous float64 are read in place, without a copy; the solve
     itself runs with the GIL released.
     """
-    if refine is None and (K is None or type(K) is np.ndarray):  # the common call
-        return _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
+    if refine is None and (camera is None or type(camera) is np.ndarray):  # the common call
+        return _core.solve(
+            object_points, image_points, camera, weights, method, tol, max_iterations
+        )
     _check_refine(refine)
-    if isinstance(K, Camera):
+    if isinstance(camera, Camera):
         result = _core.solve_camera(
-            object_points, image_points, K, weights, method, tol, max_iterations
+            object_points, image_points, camera, weights, method, tol, max_iterations
         )
     else:
-        result = _core.solve(object_points, image_points, K, weights, method, tol, max_iterations)
+        result = _core.solve(
+            object_points, image_points, camera, weights, method, tol, max_iterations
+        )
     if refine is None:
         return result
-    if isinstance(K, Camera):
-        camera = K
-    elif K is None:
+    if camera is None:
         camera = Camera(1.0, 1.0, 0.0, 0.0)
-    else:
-        camera = Camera.from_K(K)
+    elif not isinstance(camera, Camera):
+        camera = Camera.from_K(camera)
     return _core.refine(
         object_points, image_points, camera, result.R, result.t, weights, start=result
     )
@@ -190,7 +192,7 @@ def _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refin
 def estimate(
     object_points,
     image_points,
-    camera_or_K,
+    camera,
     *,
     max_error_px: float = 4.0,
     confidence: float = 0.9999,
@@ -220,7 +222,7 @@ def estimate(
     Args:
         object_points: (n, 3) points in the world (object) frame, n >= 3.
         image_points: (n, 2) their pixels.
-        camera_or_K: a (3, 3) intrinsic matrix or a ``napose.Camera``.
+        camera: a (3, 3) intrinsic matrix or a ``napose.Camera``.
         max_error_px: the inlier threshold in pixels (> 0).
         confidence: in (0, 1): the probability of drawing at least one all-inlier sample.
         min_trials, max_trials: bounds on the number of samples (1 <= min_trials <= max_trials).
@@ -266,23 +268,20 @@ def estimate(
     released.
     """
     options = _robust_options(confidence, min_trials, max_trials, min_inliers, seed, refine)
-    if isinstance(camera_or_K, Camera):
-        camera = camera_or_K
+    if isinstance(camera, Camera):
         result = _core.estimate_camera(
             object_points, image_points, camera, weights, max_error_px, *options
         )
     else:
-        if camera_or_K is None:
-            raise ValueError(
-                "camera_or_K: a (3, 3) intrinsic matrix or a napose.Camera is required"
-            )
+        if camera is None:
+            raise ValueError("camera: a (3, 3) intrinsic matrix or a napose.Camera is required")
         result = _core.estimate(
-            object_points, image_points, camera_or_K, weights, max_error_px, *options
+            object_points, image_points, camera, weights, max_error_px, *options
         )
     if refine != "ml" or not result.success:
         return result
-    if not isinstance(camera_or_K, Camera):
-        camera = Camera.from_K(camera_or_K)
+    if not isinstance(camera, Camera):
+        camera = Camera.from_K(camera)
     return _core.refine(
         object_points,
         image_points,
@@ -340,7 +339,7 @@ def estimate_bearings(
 def refine(
     object_points,
     image_points,
-    camera_or_K,
+    camera,
     R,
     t,
     *,
@@ -360,7 +359,7 @@ def refine(
     Args:
         object_points: (n, 3) points p_i in the world frame.
         image_points: (n, 2) their pixels u_i.
-        camera_or_K: a ``napose.Camera`` or a (3, 3) intrinsic matrix (pinhole).
+        camera: a ``napose.Camera`` or a (3, 3) intrinsic matrix (pinhole).
         R: (3, 3) start rotation cam_from_world (a rotation to 1e-6).
         t: (3,) start translation.
         weights: optional (n,) non-negative weights, not all zero: point i's noise has standard
@@ -395,9 +394,9 @@ def refine(
             all-zero weights, a bad K, R not a rotation, an unknown loss, loss_scale_px <= 0,
             sigma_px <= 0, max_iterations < 1.
     """
-    if camera_or_K is None:
-        raise ValueError("camera_or_K: a napose.Camera or a (3, 3) intrinsic matrix is required")
-    camera = camera_or_K if isinstance(camera_or_K, Camera) else Camera.from_K(camera_or_K)
+    if camera is None:
+        raise ValueError("camera: a napose.Camera or a (3, 3) intrinsic matrix is required")
+    camera = camera if isinstance(camera, Camera) else Camera.from_K(camera)
     return _core.refine(
         object_points,
         image_points,

@@ -74,30 +74,26 @@ def _stack(points, name: str, width: int) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(rows), offsets
 
 
-def _intrinsics(camera_or_K) -> np.ndarray | None:
+def _intrinsics(camera) -> np.ndarray | None:
     """None, or the intrinsic matrices as a C-contiguous (1 or B, 3, 3) float64 array."""
-    if camera_or_K is None:
+    if camera is None:
         return None
-    if isinstance(camera_or_K, Camera):
-        camera_or_K = [camera_or_K]
-    if (
-        isinstance(camera_or_K, (list, tuple))
-        and camera_or_K
-        and isinstance(camera_or_K[0], Camera)
-    ):
-        if any(not isinstance(c, Camera) or c.model != "pinhole" for c in camera_or_K):
-            raise ValueError("camera_or_K: solve_batch takes pinhole cameras only (no distortion)")
-        camera_or_K = [c.K for c in camera_or_K]
+    if isinstance(camera, Camera):
+        camera = [camera]
+    if isinstance(camera, (list, tuple)) and camera and isinstance(camera[0], Camera):
+        if any(not isinstance(c, Camera) or c.model != "pinhole" for c in camera):
+            raise ValueError("camera: solve_batch takes pinhole cameras only (no distortion)")
+        camera = [c.K for c in camera]
     try:
-        K = np.asarray(camera_or_K)
+        K = np.asarray(camera)
     except (TypeError, ValueError) as error:
-        raise ValueError(f"camera_or_K: cannot be read as an array of numbers ({error})") from None
+        raise ValueError(f"camera: cannot be read as an array of numbers ({error})") from None
     if K.dtype.kind not in "iuf":
-        raise ValueError(f"camera_or_K: must hold real numbers, got dtype {K.dtype}")
+        raise ValueError(f"camera: must hold real numbers, got dtype {K.dtype}")
     if K.shape == (3, 3):
         K = K[np.newaxis]
     if K.ndim != 3 or K.shape[1:] != (3, 3):
-        raise ValueError(f"camera_or_K: expected shape (3, 3) or (B, 3, 3), got {K.shape}")
+        raise ValueError(f"camera: expected shape (3, 3) or (B, 3, 3), got {K.shape}")
     return np.ascontiguousarray(K, dtype=np.float64)
 
 
@@ -123,7 +119,7 @@ def _packed(object_points, image_points) -> tuple[np.ndarray, np.ndarray, np.nda
 def solve_batch(
     object_points,
     image_points,
-    camera_or_K=None,
+    camera=None,
     *,
     method: str = "auto",
     threads: int | None = None,
@@ -136,7 +132,7 @@ def solve_batch(
         object_points: (B, n, 3) array, or a list of B (n_b, 3) arrays (the n_b may differ).
         image_points: (B, n, 2) array, or a list of B (n_b, 2) arrays: pixels when a camera is
             given, normalized coordinates otherwise.
-        camera_or_K: None, one (3, 3) intrinsic matrix or pinhole ``napose.Camera`` for every
+        camera: None, one (3, 3) intrinsic matrix or pinhole ``napose.Camera`` for every
             problem, or B of them ((B, 3, 3) array or a list).
         method: one of ``napose.METHODS``.
         threads: worker threads (>= 1); None for the machine's hardware concurrency.
@@ -154,7 +150,7 @@ def solve_batch(
     """
     rows_3d, rows_2d, offsets = _packed(object_points, image_points)
     R, t, success, status, iterations, cost = _core.solve_batch(
-        rows_3d, rows_2d, offsets, _intrinsics(camera_or_K), method, threads
+        rows_3d, rows_2d, offsets, _intrinsics(camera), method, threads
     )
     return BatchResult(
         R=R, t=t, success=success, status=_STATUS_NAMES[status], iterations=iterations, cost=cost
@@ -187,7 +183,7 @@ class EstimateBatchResult(BatchResult):
 def estimate_batch(
     object_points,
     image_points,
-    camera_or_K,
+    camera,
     *,
     max_error_px: float = 4.0,
     confidence: float = 0.9999,
@@ -204,7 +200,7 @@ def estimate_batch(
 
     Args:
         object_points, image_points: as for ``solve_batch`` (pixels), at least 3 points a problem.
-        camera_or_K: one (3, 3) intrinsic matrix or pinhole ``napose.Camera`` for every problem,
+        camera: one (3, 3) intrinsic matrix or pinhole ``napose.Camera`` for every problem,
             or B of them ((B, 3, 3) array or a list).
         max_error_px, confidence, min_trials, max_trials, min_inliers, seed: as for
             ``napose.estimate()``.
@@ -222,15 +218,15 @@ def estimate_batch(
         ValueError: as ``solve_batch`` for the data (naming the problem and row), fewer than 3
             points in a problem, and the options' errors of ``napose.estimate()``.
     """
-    if camera_or_K is None:
-        raise ValueError("camera_or_K: (3, 3) intrinsic matrices or napose.Cameras are required")
+    if camera is None:
+        raise ValueError("camera: (3, 3) intrinsic matrices or napose.Cameras are required")
     rows_3d, rows_2d, offsets = _packed(object_points, image_points)
     refinement = final_refinement(refine, ("object_space", "none"))
     (R, t, success, status, iterations, cost), num_inliers, num_trials, mask = _core.estimate_batch(
         rows_3d,
         rows_2d,
         offsets,
-        _intrinsics(camera_or_K),
+        _intrinsics(camera),
         max_error_px,
         confidence,
         min_trials,

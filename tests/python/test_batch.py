@@ -205,7 +205,7 @@ def test_estimate_batch_validation(rng):
         napose.estimate_batch(
             object_points, [image_points[0], image_points[1][:8], image_points[2]], K
         )
-    with pytest.raises(ValueError, match="camera_or_K: .* required"):
+    with pytest.raises(ValueError, match="camera: .* required"):
         napose.estimate_batch(object_points, image_points, None)
     bad_K = np.stack([K] * 3)
     bad_K[1, 2, 2] = 2.0

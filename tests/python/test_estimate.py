@@ -167,7 +167,7 @@ def test_bad_input_is_a_value_error(rng):
         napose.estimate(p, bad, K)
     with pytest.raises(ValueError, match="^K:"):
         napose.estimate(p, pixels, np.eye(3) * [1.0, -1.0, 1.0])
-    with pytest.raises(ValueError, match="^camera_or_K:"):
+    with pytest.raises(ValueError, match="^camera:"):
         napose.estimate(p, pixels, None)
     with pytest.raises(ValueError, match="^weights: are all zero"):
         napose.estimate(p, pixels, K, weights=np.zeros(20))

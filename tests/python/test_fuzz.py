@@ -646,11 +646,11 @@ def check_refine(case: Case, result) -> None:
 # solve_batch: B problems, as a (B, n, 3) / (B, n, 2) array or as lists of (n_b, 3) / (n_b, 2)
 # arrays, with no camera, one K or pinhole Camera for all, or one per problem.
 
-BATCH_ARGUMENTS = ("object_points", "image_points", "camera_or_K", "K", "method", "threads")
+BATCH_ARGUMENTS = ("object_points", "image_points", "camera", "K", "method", "threads")
 
 
 def _batch_camera(draw):
-    """(camera_or_K, per-problem K for _pixels): how the B problems' intrinsics are passed."""
+    """(camera, per-problem K for _pixels): how the B problems' intrinsics are passed."""
     kind = draw(
         st.sampled_from(
             ["none", "none", "one", "one", "camera", "per_problem", "cameras", "wrong_count"]
@@ -668,7 +668,7 @@ def _batch_camera(draw):
 def _batch_intrinsics(draw, kind: str, B: int):
     """The per-problem intrinsics of the kinds "per_problem" ((B, 3, 3) array, one entry
     sometimes bad), "cameras" (a list of B pinhole cameras, one sometimes with distortion) and
-    "wrong_count" (B + 1 matrices): (camera_or_K, [K_b])."""
+    "wrong_count" (B + 1 matrices): (camera, [K_b])."""
     if kind == "cameras":
         cameras = [draw(valid_cameras(models=("pinhole",))) for _ in range(B)]
         if B and draw(st.integers(0, 5)) == 0:
@@ -695,10 +695,10 @@ def _batch_intrinsics(draw, kind: str, B: int):
 @st.composite
 def solve_batch_cases(draw):
     B = draw(st.integers(0, 6))
-    kind, camera_or_K = _batch_camera(draw)
-    per_problem = [camera_or_K] * B
+    kind, camera = _batch_camera(draw)
+    per_problem = [camera] * B
     if kind in ("per_problem", "cameras", "wrong_count"):
-        camera_or_K, per_problem = _batch_intrinsics(draw, kind, B)
+        camera, per_problem = _batch_intrinsics(draw, kind, B)
     object_points, image_points = [], []
     for b in range(B):
         p, X, _ = draw(geometries())
@@ -737,22 +737,20 @@ def solve_batch_cases(draw):
             },
         )
     )
-    return Case((object_points, image_points, camera_or_K), kwargs)
+    return Case((object_points, image_points, camera), kwargs)
 
 
 def _batch_problem(case: Case, b: int) -> tuple:
     """(object_points, image_points, K) of problem b as napose.solve() takes them."""
-    object_points, image_points, camera_or_K = case.args
-    if isinstance(camera_or_K, napose.Camera):
-        K = camera_or_K
-    elif (
-        isinstance(camera_or_K, list) and camera_or_K and isinstance(camera_or_K[0], napose.Camera)
-    ):
-        K = camera_or_K[b]
-    elif camera_or_K is None:
+    object_points, image_points, camera = case.args
+    if isinstance(camera, napose.Camera):
+        K = camera
+    elif isinstance(camera, list) and camera and isinstance(camera[0], napose.Camera):
+        K = camera[b]
+    elif camera is None:
         K = None
     else:
-        Ks = _float64(camera_or_K)
+        Ks = _float64(camera)
         K = Ks if Ks.shape == (3, 3) else Ks[0 if len(Ks) == 1 else b]
     return object_points[b], image_points[b], K
 
@@ -1080,7 +1078,7 @@ TARGETS = [
         (
             "object_points",
             "image_points",
-            "camera_or_K",
+            "camera",
             "K",
             "weights",
             "max_error_px",
@@ -1100,7 +1098,7 @@ TARGETS = [
         (
             "object_points",
             "image_points",
-            "camera_or_K",
+            "camera",
             "K",
             "R",
             "t",

@@ -555,9 +555,9 @@ def test_seed_range():
 def test_none_for_a_required_camera_names_it():
     obj, pix, K, _, _ = _valid()
     solved = napose.solve(obj, pix, K)
-    with pytest.raises(ValueError, match="^camera_or_K: "):
+    with pytest.raises(ValueError, match="^camera: "):
         napose.refine(obj, pix, None, solved.R, solved.t)
     with pytest.raises(ValueError, match="^K: "):
         napose.Camera.from_K(None)
-    with pytest.raises(ValueError, match="^camera_or_K: "):
+    with pytest.raises(ValueError, match="^camera: "):
         napose.estimate(obj, pix, None)

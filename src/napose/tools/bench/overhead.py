@@ -99,9 +99,12 @@ def _calls(P: np.ndarray, D: np.ndarray, methods: list[str]) -> dict[str, tuple[
     estimate_batch on one thread, with one sample (the call's cost does not depend on it)."""
     calls = {}
     for method in methods:
-        calls[f"napose.solve, {method}"] = (_loop(napose.solve, P, D, K=_K, method=method), len(P))
+        calls[f"napose.solve, {method}"] = (
+            _loop(napose.solve, P, D, camera=_K, method=method),
+            len(P),
+        )
         calls[f"napose.solve_batch, {method}, per pose"] = _batch(P, D, method=method)
-    calls[_ESTIMATE] = (_loop(napose.estimate, P, D, camera_or_K=_K, **_ONE_TRIAL), len(P))
+    calls[_ESTIMATE] = (_loop(napose.estimate, P, D, camera=_K, **_ONE_TRIAL), len(P))
     calls[f"{_ESTIMATE_BATCH}, per pose"] = (
         lambda: napose.estimate_batch(P, D, _K, threads=1, **_ONE_TRIAL),
         len(P),
@@ -118,8 +121,8 @@ def _noop_calls(P: np.ndarray, D: np.ndarray) -> dict[str, tuple[Callable, int]]
     B = len(P)
     bearings = np.concatenate([D, np.ones(D.shape[:2] + (1,))], axis=2)
     return {
-        "an empty function, the same loop": (_loop(_empty, P, D, K=_K), B),
-        "napose.solve": (_loop(napose.solve, P, D, K=_K), B),
+        "an empty function, the same loop": (_loop(_empty, P, D, camera=_K), B),
+        "napose.solve": (_loop(napose.solve, P, D, camera=_K), B),
         "napose.solve, no K": (_loop(napose.solve, P, D), B),
         "napose.solve_bearings": (_loop(napose.solve_bearings, P, bearings), B),
         "napose.solve_batch, per pose": _batch(P, D),
