@@ -69,8 +69,11 @@ Model parse_model(nb::handle name) {
   return parse_enum(name_argument(name, "model"), kCameraModels, "model", "model");
 }
 
+// model None: OpenCV's reading of a K with distCoeffs, radtan when dist is given, else pinhole.
 Camera from_K(nb::handle K_arg, nb::handle dist, nb::handle model_name) {
-  const Model model = parse_model(model_name);
+  const Model model = !model_name.is_none() ? parse_model(model_name)
+                      : dist.is_none()      ? Model::kPinhole
+                                            : Model::kRadialTangential;
   if (K_arg.is_none()) raise_argument_error(K_arg, "K", "a (3, 3) intrinsic matrix");
   const Eigen::Matrix3d k = intrinsics(InputArray<>(K_arg, "K", {3, 3}));
   return build_camera(model, k(0, 0), k(1, 1), k(0, 2), k(1, 2), k(0, 1), dist);
@@ -239,11 +242,11 @@ void register_camera(nb::module_& m) {
           "coefficients (OpenCV's order) for 'radtan', 4 for 'fisheye'. The model is never\n"
           "inferred. Invalid values raise ValueError naming the argument.")
       .def_static("from_K", &from_K, "K"_a.none(), "dist"_a.none() = nb::none(),
-                  "model"_a.none() = "pinhole",
-                  "A camera from a (3, 3) intrinsic matrix K (upper triangular, K[2] = [0, 0, "
-                  "1],\n"
-                  "fx, fy > 0; K[0, 1] is the skew) and optional distortion coefficients, as "
-                  "Camera().")
+                  "model"_a.none() = nb::none(),
+                  "A camera from a (3, 3) intrinsic matrix K (upper triangular, K[2] = [0, 0, 1],\n"
+                  "fx, fy > 0; K[0, 1] is the skew) and optional distortion coefficients, as\n"
+                  "Camera(). model None: 'radtan' when dist is given (as OpenCV reads K with\n"
+                  "distCoeffs), 'pinhole' when it is not; or 'pinhole', 'radtan', 'fisheye'.")
       .def_prop_ro(
           "fx", [](const Camera& c) { return c.fx; }, "Focal length along u, pixels.")
       .def_prop_ro(

@@ -392,6 +392,15 @@ def test_properties_and_from_K():
     assert repr(same) == repr(camera)
     skewed = napose.Camera.from_K([[500, 2, 320], [0, 510, 240], [0, 0, 1]])
     assert skewed.skew == 2.0 and skewed.model == "pinhole"
+    # Coefficients without a model are OpenCV's distCoeffs: the radial-tangential model.
+    inferred = napose.Camera.from_K(camera.K, camera.dist)
+    assert inferred.model == "radtan" and repr(inferred) == repr(camera)
+    four = napose.Camera.from_K(camera.K, [0.1, -0.01, 1e-3, 2e-3])
+    assert four.model == "radtan"
+    fisheye = napose.Camera.from_K(camera.K, [0.1, -0.01, 1e-3, 2e-3], model="fisheye")
+    assert fisheye.model == "fisheye"
+    with pytest.raises(ValueError, match="^dist: the pinhole model takes no distortion"):
+        napose.Camera.from_K(camera.K, [0.1, 0.0, 0.0, 0.0], model="pinhole")
 
 
 @pytest.mark.parametrize("name", list(ALL))

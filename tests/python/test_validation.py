@@ -481,6 +481,8 @@ _NAMES = {
 }
 _FLAGS = {"project": ["return_mask"], "unproject": ["return_mask"]}
 _OPTIONAL = {"tol", "sigma_px", "sigma_rad", "threads"}
+# from_K's model may be None: inferred from dist, as OpenCV reads K with distCoeffs.
+_OPTIONAL_IN = {("from_K", "model")}
 
 
 def _cases(table, bad_values):
@@ -489,7 +491,7 @@ def _cases(table, bad_values):
         for call, arguments in table.items()
         for argument in arguments
         for value in bad_values
-        if not (value is None and argument in _OPTIONAL)
+        if not (value is None and (argument in _OPTIONAL or (call, argument) in _OPTIONAL_IN))
     ]
 
 
