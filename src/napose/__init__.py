@@ -436,30 +436,14 @@ def refine_bearings(
             length.
         R, t: the start pose cam_from_world (R a rotation to 1e-6).
         weights: optional (n,) non-negative weights, not all zero.
-        loss: 'squared', 'huber' (rho(s) = s for s <= c^2, 2 c sqrt(s) - c^2
-            beyond), 'cauchy' (c^2 log(1 + s / c^2)) or 'truncated' (min(s, c^2); it needs a start
-            whose inliers' residuals are below c); s = |r_i|^2, c the loss scale.
+        loss: one of ``napose.LOSSES``, as for ``refine()``.
         loss_scale_rad: c of the robust losses, tangent units ~ radians (> 0).
         max_iterations: at most this many Levenberg-Marquardt steps (>= 1).
         sigma_rad: the bearings' noise per tangent direction (> 0), or None to estimate it.
 
     Returns:
-        A read-only ``RefineResult``: ``R``, ``t``, ``rvec``, ``success``, ``status``,
-        ``iterations`` (Levenberg-Marquardt steps tried), ``cost`` (sum_i w_i rho(|r_i|^2)),
-        ``reprojection_rms``, ``covariance`` (6, 6), ``camera_center_covariance`` (3, 3),
-        ``sigma``, ``sigma_estimated``, ``dof``, ``num_inliers``, ``loss``.
-
-        ``covariance`` is sigma^2 (J^T W J)^-1 at the optimum for the pose error x = [dw; dt] in
-        the left-perturbation chart ``R = exp(hat(dw)) @ R_hat``, ``t = t_hat + dt``: dw a
-        rotation vector in radians and dt a translation in the unit of the object points, both
-        in the camera frame, in the order [dw_x, dw_y, dw_z, dt_x, dt_y, dt_z]. W holds the final
-        IRLS weights w_i rho'(|r_i|^2). sigma is the one given, or estimated as
-        sqrt(sum_i W_i |r_i|^2 / dof) with dof = 2 * num_inliers - 6 (NaN covariance when
-        dof = 0). ``camera_center_covariance`` is that of C = -R^T t (world frame).
-        A start with a point of positive weight behind the camera (or outside the camera model's
-        valid range) gives status "behind_camera"; fewer than 3 points of positive weight
-        "too_few_points"; a singular J^T W J "degenerate"; max_iterations reached
-        "not_converged".
+        A read-only ``RefineResult`` as ``refine()`` returns it, with ``cost``, ``sigma`` and
+        ``reprojection_rms`` in tangent units (~ radians) instead of pixels.
 
     Raises:
         ValueError: as for ``refine()`` (loss_scale_rad, sigma_rad), and a bearing of zero length.
