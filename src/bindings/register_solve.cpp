@@ -86,10 +86,13 @@ SolveOptions make_options(nb::handle method_arg, nb::handle tol_arg, nb::handle 
           ("tol: must be a finite number > 0 (got " + format_number(*tol) + ")").c_str());
     options.tol = *tol;
   }
-  if (max_iterations < 1)
-    throw nb::value_error(
-        ("max_iterations: must be >= 1 (got " + std::to_string(max_iterations) + ")").c_str());
   options.max_iterations = max_iterations;
+  // The method is parsed and tol checked above (stricter: a given tol must be > 0, None is the
+  // default): what check() can refuse here is max_iterations.
+  if (const auto error = options.check())
+    throw nb::value_error((std::string(error->argument) + ": " + error->problem + " (got " +
+                           std::to_string(max_iterations) + ")")
+                              .c_str());
   return options;
 }
 
