@@ -694,6 +694,14 @@ inline UnprojectFailure unproject_rows(const Camera& c, const double* pixels, in
   return UnprojectFailure{};
 }
 
+// The pixels of c as a pinhole problem of `camera` (its K as c.normalization). Precondition:
+// camera.model == kPinhole.
+inline Correspondences pinhole_view(const Correspondences& c, const Camera& camera) {
+  Correspondences pinhole = c;
+  pinhole.normalization = CameraNormalization::from_intrinsics(camera.K());
+  return pinhole;
+}
+
 // sqrt(sum w_i |project(camera, R p_i + t) - u_i|^2 / sum w_i) over the points of positive weight,
 // with the pixels u_i in c.image_points; infinite when such a point leaves the camera's valid
 // range.

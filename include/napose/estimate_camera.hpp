@@ -39,11 +39,8 @@ struct CameraRobustWorkspace {
 inline RobustResult estimate(const Correspondences& c, const Camera& camera,
                              const RobustOptions& options, CameraRobustWorkspace* ws,
                              std::uint8_t* inlier_mask) {
-  if (camera.model == Camera::Model::kPinhole) {
-    Correspondences pinhole = c;
-    pinhole.normalization = CameraNormalization::from_intrinsics(camera.K());
-    return estimate(pinhole, options, &ws->robust, inlier_mask);
-  }
+  if (camera.model == Camera::Model::kPinhole)
+    return estimate(pinhole_view(c, camera), options, &ws->robust, inlier_mask);
   const auto n = static_cast<std::size_t>(c.n);
   ws->bearings.resize(3 * n);
   ws->jacobians.resize(6 * n);

@@ -37,11 +37,7 @@ struct CameraSolveWorkspace {
 inline PoseResult solve(const Correspondences& c, const Camera& camera, const SolveOptions& options,
                         CameraSolveWorkspace* ws, UnprojectFailure* failure) {
   *failure = UnprojectFailure{};
-  if (camera.model == Camera::Model::kPinhole) {
-    Correspondences pinhole = c;
-    pinhole.normalization = CameraNormalization::from_intrinsics(camera.K());
-    return solve(pinhole, options);
-  }
+  if (camera.model == Camera::Model::kPinhole) return solve(pinhole_view(c, camera), options);
   ws->rays.resize(3 * static_cast<std::size_t>(c.n));
   double* rays = ws->rays.data();
   *failure = unproject_rows(camera, c.image_points, c.n, rays);
