@@ -34,7 +34,11 @@
 // docs/math.md#sec-9-3-2), and on every new best run the local optimization: Theorem 6
 // on the best hypothesis's inliers (weights w_i times 0/1) from its pose, rescored, repeated while
 // the score falls (at most kMaxLocalSteps times; one Theorem 6 run costs one pass over the points
-// for the moments, and its start is already near the minimum). The loop stops after
+// for the moments, and its start is already near the minimum), then widened steps: Theorem 6 on
+// the points within 8, 6, 4, 3, 2 and 1.5 times the threshold in turn, each set taken from the
+// pose the one before gave, kept when it lowers the score (and followed by the steps above), so
+// that a hypothesis near the pose but fitted to few of its inliers reaches it (improve_widely()).
+// The loop stops after
 //   k = log(1 - confidence) / log(1 - eps^3 (1 - 1/A)) trials, eps = inliers / points of positive
 // weight, 1/A the SPRT's bound on rejecting a good hypothesis (0 with options.sprt false), bounded
 // by [min_trials, max_trials].
@@ -526,6 +530,20 @@ inline bool theorem6_from(const BearingCorrespondences& view, const Eigen::Matri
   return R->allFinite() && t->allFinite();
 }
 
+// Rescores (R, t) and makes it the best, with its mask and weights, when the score falls; returns
+// whether it fell.
+template <class Problem>
+bool take_if_better(const Problem& problem, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                    double T2, std::uint8_t* mask, double* weights, Best* best) {
+  const double s = score(problem, R, t, T2, best->score);
+  if (!(s < best->score)) return false;
+  best->R = R;
+  best->t = t;
+  best->score = s;
+  best->num_inliers = mark_inliers(problem, R, t, T2, mask, weights);
+  return true;
+}
+
 // One step of the local optimization: Theorem 6 on the best hypothesis's inliers from its pose,
 // rescored; the best is updated and the mask rewritten when the score falls. Returns whether it
 // fell.
@@ -535,13 +553,56 @@ bool improve_locally(const Problem& problem, double T2, std::uint8_t* mask, doub
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
   if (!theorem6_from(problem.view, best->R, &R, &t)) return false;
-  const double s = score(problem, R, t, T2, best->score);
-  if (!(s < best->score)) return false;
-  best->R = R;
-  best->t = t;
-  best->score = s;
-  best->num_inliers = mark_inliers(problem, R, t, T2, mask, weights);
-  return true;
+  return take_if_better(problem, R, t, T2, mask, weights, best);
+}
+
+// The widened step of the local optimization (after the shrinking threshold of Lebeda, Matas and
+// Chum, "Fixing the locally optimized RANSAC", BMVC 2012): Theorem 6 on the points within
+// kLocalWidening[k] times the threshold of the pose reached, k = 0, 1, ..., from the best
+// hypothesis's pose; the pose reached is rescored at the threshold and taken as the best when the
+// score falls, else the best hypothesis's mask and weights are written back. A hypothesis from two
+// inliers and an outlier fits a few inliers near the two; the wider sets pull in more of them.
+constexpr std::array<double, 6> kLocalWidening = {8.0, 6.0, 4.0, 3.0, 2.0, 1.5};
+template <class Problem>
+bool improve_widely(const Problem& problem, double T2, std::uint8_t* mask, double* weights,
+                    Best* best) {
+  Eigen::Matrix3d R = best->R;
+  Eigen::Vector3d t = best->t;
+  bool finite = true;
+  for (double widening : kLocalWidening) {
+    mark_inliers(problem, R, t, widening * widening * T2, mask, weights);
+    if (!theorem6_from(problem.view, R, &R, &t)) {
+      finite = false;
+      break;
+    }
+  }
+  if (finite && take_if_better(problem, R, t, T2, mask, weights, best)) return true;
+  mark_inliers(problem, best->R, best->t, T2, mask, weights);
+  return false;
+}
+
+// The local optimization of a new best hypothesis: Theorem 6 on its inliers while the score falls
+// (at most kMaxLocalSteps times), then, while a widened step lowers the score (at most
+// kMaxLocalSteps times; after the first, only while the one before raised the inlier count by
+// kWideningGain or more: a pose already at the inliers' optimum only gains or loses a few at the
+// threshold), the same again from the pose it reached. Counts the poses tried in *tried.
+constexpr double kWideningGain = 1.1;
+template <class Problem>
+void optimize_locally(const Problem& problem, double T2, std::uint8_t* mask, double* weights,
+                      Best* best, int* tried) {
+  int inliers_before = 0;
+  for (int widened = 0; widened <= kMaxLocalSteps; ++widened) {
+    if (widened > 0) {
+      if (widened > 1 && best->num_inliers < kWideningGain * inliers_before) return;
+      inliers_before = best->num_inliers;
+      ++*tried;
+      if (!improve_widely(problem, T2, mask, weights, best)) return;
+    }
+    for (int step = 0; step < kMaxLocalSteps; ++step) {
+      ++*tried;
+      if (!improve_locally(problem, T2, mask, weights, best)) break;
+    }
+  }
 }
 
 // The kObjectSpace final refinement: solve() (kAuto: every start, so no local minimum near the
@@ -747,10 +808,7 @@ RobustResult run(Problem problem, const RobustOptions& options, double threshold
       best.t = solutions.t[k];
       best.score = s;
       best.num_inliers = mark_inliers(problem, best.R, best.t, T2, inlier_mask, weights);
-      for (int step = 0; step < kMaxLocalSteps; ++step) {
-        ++result.num_local_optimizations;
-        if (!improve_locally(problem, T2, inlier_mask, weights, &best)) break;
-      }
+      optimize_locally(problem, T2, inlier_mask, weights, &best, &result.num_local_optimizations);
       redesign();
     }
   }
