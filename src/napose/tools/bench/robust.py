@@ -425,9 +425,59 @@ def _min_inliers_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
+def _cells_where(by_key: dict, fails) -> list[str]:
+    """The cells (as 'general n=50 90 %: <detail>') where fails(row) gives a detail string."""
+    out = []
+    for (planar, n, ratio), row in sorted(by_key.items()):
+        detail = fails(row) if "napose" in row else None
+        if detail:
+            out.append(f"{'planar' if planar else 'general'} n={n} {int(100 * ratio)} %: {detail}")
+    return out
+
+
+def _time_and_accuracy_lines(by_key: dict) -> list[str]:
+    """The time aims (napose's median time at most 0.5x PoseLib's and at most OpenCV
+    USAC_MAGSAC's) and the accuracy aim (median rotation error within 5 % of the best peer's
+    where napose succeeds), each with the cells that miss it."""
+
+    def slower(peer: str, factor: float):
+        def fails(row):
+            if peer not in row:
+                return None
+            ratio = row["napose"]["median_time_ms"] / row[peer]["median_time_ms"]
+            return f"{ratio:.2f}x" if ratio > factor else None
+
+        return fails
+
+    def less_accurate(row):
+        mine = row["napose"]["median_rotation_deg"]
+        peers = [
+            c["median_rotation_deg"]
+            for m, c in row.items()
+            if m != "napose" and c["median_rotation_deg"] is not None
+        ]
+        if mine is None or not peers or mine <= 1.05 * min(peers):
+            return None
+        return f"{mine:.4f} deg > 1.05 x {min(peers):.4f}"
+
+    lines = []
+    for label, fails in (
+        ("Time at most 0.5x PoseLib's", slower("poselib", 0.5)),
+        ("Time at most OpenCV USAC_MAGSAC's", slower("opencv-usac-magsac", 1.0)),
+        ("Median rotation error within 5 % of the best peer's", less_accurate),
+    ):
+        missed = _cells_where(by_key, fails)
+        lines.append(
+            f"{label} in every cell: "
+            + ("yes." if not missed else f"no, in {len(missed)}: " + "; ".join(missed) + ".")
+        )
+    return lines
+
+
 def _verdict(cells: list[dict]) -> list[str]:
-    """Whether the aims hold: success at least the best peer's in every cell, and at 50 %
-    outliers at least 3 times faster than PoseLib (median over the cells of the time ratio)."""
+    """Whether the aims hold: success at least the best peer's in every cell, the time and
+    accuracy aims (_time_and_accuracy_lines), and at 50 % outliers at least 3 times faster than
+    PoseLib (median over the cells of the time ratio)."""
     by_key: dict[tuple, dict[str, dict]] = {}
     for cell in cells:
         by_key.setdefault((cell["planar"], cell["n"], cell["outlier_ratio"]), {})[
@@ -443,7 +493,8 @@ def _verdict(cells: list[dict]) -> list[str]:
             )
     lines = [
         "Success at least the best peer's in every cell: "
-        + ("yes." if not short else "no, short in " + "; ".join(short) + ".")
+        + ("yes." if not short else "no, short in " + "; ".join(short) + "."),
+        *_time_and_accuracy_lines(by_key),
     ]
     ratios = [
         row["poselib"]["median_time_ms"] / row["napose"]["median_time_ms"]
