@@ -28,6 +28,7 @@
 #include "napose/solvers/theorem4_affine.hpp"
 #include "napose/solvers/theorem5_perspective.hpp"
 #include "napose/solvers/theorem6_iteration.hpp"
+#include "napose/solvers/up2p.hpp"
 #include "napose/solvers/upright.hpp"
 #include "napose/status.hpp"
 #include "napose/types.hpp"
