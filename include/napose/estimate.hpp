@@ -80,6 +80,18 @@
 // smaller than those of a hypothesis from 3 of them, which the test assumes; on pure outliers such
 // sets reached log10 NFA -2.8 (4 inliers, m = 20) and -2.6 (5 inliers, m = 200).
 //
+// Gravity prior (options.gravity: the camera's vertical known, e.g. from an IMU): every pose holds
+// R up_world = -gravity_cam (normalized; solve_upright.hpp). The samples have 2 points, solved by
+// up2p (solvers/up2p.hpp: at most 2 poses each), so that the stopping rule, PROSAC's growth and
+// its stopping rule take eps^2 for eps^3 (a sample is all inliers more often: at 80 % outliers
+// 1/0.04 rather than 1/0.008 trials per good sample); the local optimization and the kObjectSpace
+// refinement run solve_upright() (the pose of least J that holds the prior, in closed form) on
+// the inliers in place of Theorem 6 and solve(). kMl is not available with a prior
+// (options.check()). The SPRT and the significance test are unchanged (tests counts 2 poses per
+// sample; the test's m - 3 and j - 3, written for samples of 3, leave out one more inlier than
+// a sample of 2 fits, which only makes it stricter). The frame of gravity_cam is that of the
+// image points' sight rays (of c.b(i) for bearings).
+//
 // Preconditions: validate(c), options.check() and, with scores, validate_scores() hold;
 // inlier_mask has room for c.n entries.
 // Memory: a RobustWorkspace holds every per-point buffer; it is sized once per call (no allocation
@@ -106,7 +118,9 @@
 #include "napose/refine.hpp"
 #include "napose/significance.hpp"
 #include "napose/solve.hpp"
+#include "napose/solve_upright.hpp"
 #include "napose/solvers/p3p.hpp"
+#include "napose/solvers/up2p.hpp"
 #include "napose/status.hpp"
 #include "napose/validate.hpp"
 
@@ -142,9 +156,13 @@ struct RobustOptions {
                          // score every hypothesis in full (up to the MSAC bound), for comparison
   RefineOptions refine;  // of the final kMl refinement (residuals in pixels; tangent units for
                          // bearings without Jacobians)
+  // A known vertical (gravity prior; see "Gravity prior" at the top of this file): every pose
+  // tried and returned has R up_world = -gravity_cam (normalized); none: no constraint.
+  std::optional<GravityPrior> gravity;
 
   // The threshold in use is named by `angular` (max_error_rad) or not (max_error_px); the other is
-  // not checked. Errors name the option (those of `refine` as RefineOptions::check() does).
+  // not checked. Errors name the option (those of `refine` as RefineOptions::check() does, those
+  // of `gravity` as GravityPrior::check() does: gravity_cam, up_world).
   std::optional<InputError> check(bool angular = false) const {
     const double threshold = angular ? max_error_rad : max_error_px;
     if (!(std::isfinite(threshold) && threshold > 0.0))
@@ -161,6 +179,13 @@ struct RobustOptions {
         final_refinement != FinalRefinement::kObjectSpace &&
         final_refinement != FinalRefinement::kMl)
       return InputError{"final_refinement", "must be none, object_space or ml", -1};
+    if (gravity) {
+      if (const auto error = gravity->check()) return error;
+      if (final_refinement == FinalRefinement::kMl)
+        return InputError{"final_refinement",
+                          "ml with a gravity prior is not available (use object_space or none)",
+                          -1};
+    }
     return refine.check();
   }
 };
@@ -480,12 +505,70 @@ int mark_inliers(const Problem& problem, const Eigen::Matrix3d& R, const Eigen::
   return count;
 }
 
+// The poses of one minimal sample (P3P's or up2p's).
+struct MinimalPoses {
+  std::array<Eigen::Matrix3d, kMaxP3PSolutions> R;
+  std::array<Eigen::Vector3d, kMaxP3PSolutions> t;
+  int count = 0;
+  Status status = Status::kDegenerate;  // kOk when the sample is not degenerate
+};
+
+template <class Solutions>
+MinimalPoses minimal_poses(const Solutions& solutions) {
+  MinimalPoses poses;
+  for (int k = 0; k < solutions.num_solutions; ++k) {
+    poses.R[k] = solutions.R[k];
+    poses.t[k] = solutions.t[k];
+  }
+  poses.count = solutions.num_solutions;
+  poses.status = solutions.status;
+  return poses;
+}
+
+// The minimal solver of the loop: P3P on samples of 3 points or, with a gravity prior, up2p on
+// samples of 2 (with the prior's up directions, unit: R up_world = up_camera).
+struct MinimalSolver {
+  const GravityPrior* prior = nullptr;
+  Eigen::Vector3d up_world = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d up_camera = Eigen::Vector3d::UnitZ();
+
+  explicit MinimalSolver(const std::optional<GravityPrior>& gravity) {
+    if (!gravity) return;
+    prior = &*gravity;
+    up_world = unit_vector(gravity->up_world);
+    up_camera = -unit_vector(gravity->gravity_cam);
+  }
+  int sample_size() const { return prior ? 2 : 3; }
+  // The most poses one sample gives.
+  int max_poses() const { return prior ? kMaxUp2pSolutions : kMaxP3PSolutions; }
+
+  // The poses of the sample: the candidates at the first sample_size() positions of `drawn`.
+  template <class Problem>
+  MinimalPoses solve(const Problem& problem, const int* candidates,
+                     const std::array<int, 3>& drawn) const {
+    if (prior) {
+      const int i = candidates[drawn[0]], j = candidates[drawn[1]];
+      const std::array<Eigen::Vector3d, 2> x = {problem.p(i), problem.p(j)};
+      const std::array<Eigen::Vector3d, 2> y = {problem.bearing(i), problem.bearing(j)};
+      return minimal_poses(up2p(x, y, up_world, up_camera));
+    }
+    const std::array<int, 3> sample = {candidates[drawn[0]], candidates[drawn[1]],
+                                       candidates[drawn[2]]};
+    const std::array<Eigen::Vector3d, 3> x = {problem.p(sample[0]), problem.p(sample[1]),
+                                              problem.p(sample[2])};
+    const std::array<Eigen::Vector3d, 3> y = {
+        problem.bearing(sample[0]), problem.bearing(sample[1]), problem.bearing(sample[2])};
+    return minimal_poses(p3p(x, y));
+  }
+};
+
 struct Best {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   double score = std::numeric_limits<double>::infinity();
   int num_inliers = 0;
-  Status status = Status::kOk;  // of the final refinement (kOk for P3P and the local optimization)
+  Status status = Status::kOk;  // of the final refinement (kOk for the minimal solver and the
+                                // local optimization)
   int iterations = 0;           // the final refinement's (RobustResult::pose)
   int total_iterations = 0;
 };
@@ -526,15 +609,29 @@ inline bool theorem6_from(const BearingCorrespondences& view, const Eigen::Matri
   return R->allFinite() && t->allFinite();
 }
 
-// One step of the local optimization: Theorem 6 on the best hypothesis's inliers from its pose,
-// rescored; the best is updated and the mask rewritten when the score falls. Returns whether it
-// fell.
+// The pose on the current inliers (the weights in the view) of the local optimization and of the
+// kObjectSpace refinement's later steps: Theorem 6 from R0 or, with a prior, solve_upright() (its
+// closed form: the pose of least J that holds the prior, no start). False as theorem6_from().
+template <class View>
+bool solve_on_inliers(const View& view, const Eigen::Matrix3d& R0, const GravityPrior* prior,
+                      Eigen::Matrix3d* R, Eigen::Vector3d* t) {
+  if (!prior) return theorem6_from(view, R0, R, t);
+  const PoseResult r = solve_upright(view, *prior);
+  if (r.status == Status::kTooFewPoints || r.status == Status::kDegenerate) return false;
+  *R = r.R;
+  *t = r.t;
+  return R->allFinite() && t->allFinite();
+}
+
+// One step of the local optimization: solve_on_inliers() on the best hypothesis's inliers from its
+// pose, rescored; the best is updated and the mask rewritten when the score falls. Returns whether
+// it fell.
 template <class Problem>
-bool improve_locally(const Problem& problem, double T2, std::uint8_t* mask, double* weights,
-                     Best* best) {
+bool improve_locally(const Problem& problem, const GravityPrior* prior, double T2,
+                     std::uint8_t* mask, double* weights, Best* best) {
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
-  if (!theorem6_from(problem.view, best->R, &R, &t)) return false;
+  if (!solve_on_inliers(problem.view, best->R, prior, &R, &t)) return false;
   const double s = score(problem, R, t, T2, best->score);
   if (!(s < best->score)) return false;
   best->R = R;
@@ -546,13 +643,14 @@ bool improve_locally(const Problem& problem, double T2, std::uint8_t* mask, doub
 
 // The kObjectSpace final refinement: solve() (kAuto: every start, so no local minimum near the
 // hypothesis is taken for the best) on the inliers of the best pose, then, while the inlier set
-// changes, Theorem 6 on the new inliers from the pose reached, at most kMaxRefineSteps times. A
-// step that gives no finite pose ends it with the pose before; the mask and the score are always
-// those of the pose returned.
+// changes, Theorem 6 on the new inliers from the pose reached, at most kMaxRefineSteps times; with
+// a prior, solve_upright() in both places. A step that gives no finite pose ends it with the pose
+// before; the mask and the score are always those of the pose returned.
 template <class Problem>
-void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, double* weights,
-                       Best* best) {
-  const PoseResult r = napose::solve(problem.view, SolveOptions{});
+void refine_on_inliers(const Problem& problem, const GravityPrior* prior, double T2,
+                       std::uint8_t* mask, double* weights, Best* best) {
+  const PoseResult r =
+      prior ? solve_upright(problem.view, *prior) : napose::solve(problem.view, SolveOptions{});
   if (!(r.R.allFinite() && r.t.allFinite()) || r.status == Status::kTooFewPoints ||
       r.status == Status::kDegenerate)
     return;
@@ -567,7 +665,8 @@ void refine_on_inliers(const Problem& problem, double T2, std::uint8_t* mask, do
     best->score = score(problem, best->R, best->t, T2, std::numeric_limits<double>::infinity());
     Eigen::Matrix3d R;
     Eigen::Vector3d t;
-    if (!changed || step == kMaxRefineSteps || !theorem6_from(problem.view, best->R, &R, &t))
+    if (!changed || step == kMaxRefineSteps ||
+        !solve_on_inliers(problem.view, best->R, prior, &R, &t))
       return;
     best->R = R;
     best->t = t;
@@ -677,6 +776,8 @@ RobustResult run(Problem problem, const RobustOptions& options, double threshold
   result.pose.status = Status::kTooFewPoints;
   if (m < 3) return result;
   gather_scoring_arrays(&problem, candidates, m, options.seed, ws);
+  const MinimalSolver solver(options.gravity);
+  const int sample_size = solver.sample_size();
 
   std::optional<Prosac> prosac;  // with scores: the candidates best first
   if (scores) {
@@ -684,7 +785,7 @@ RobustResult run(Problem problem, const RobustOptions& options, double threshold
       return scores[i] > scores[j] || (scores[i] == scores[j] && i < j);
     });
     ws->prosac_draws.assign(static_cast<std::size_t>(m), 0);
-    prosac.emplace(m, options.max_trials, ws->prosac_draws.data());
+    prosac.emplace(m, sample_size, options.max_trials, ws->prosac_draws.data());
   }
 
   const double T2 = threshold * threshold;
@@ -707,7 +808,8 @@ RobustResult run(Problem problem, const RobustOptions& options, double threshold
     const double epsilon = kSprtEpsilonShare * ratio;
     if (options.sprt) test = design_sprt(epsilon, delta, models > samples ? models / samples : 1.0);
     if (!prosac) {
-      needed = needed_trials(ratio, options.confidence, options.max_trials, test.rejection());
+      needed = needed_trials(ratio, options.confidence, options.max_trials, test.rejection(),
+                             sample_size);
       return;
     }
     if (best.num_inliers > 0)
@@ -719,20 +821,14 @@ RobustResult run(Problem problem, const RobustOptions& options, double threshold
   while (trials < options.max_trials && (trials < options.min_trials || trials < needed)) {
     ++trials;
     const std::array<int, 3> drawn =
-        prosac ? prosac->draw(&sampler, trials) : sampler.three_below(m);
+        prosac ? prosac->draw(&sampler, trials) : sampler.distinct_below(m, sample_size);
     if (prosac) needed = prosac->trials_needed(trials);
-    const std::array<int, 3> sample = {candidates[drawn[0]], candidates[drawn[1]],
-                                       candidates[drawn[2]]};
-    const std::array<Eigen::Vector3d, 3> x = {problem.p(sample[0]), problem.p(sample[1]),
-                                              problem.p(sample[2])};
-    const std::array<Eigen::Vector3d, 3> y = {
-        problem.bearing(sample[0]), problem.bearing(sample[1]), problem.bearing(sample[2])};
-    const P3PSolutions solutions = p3p(x, y);
-    if (solutions.status != Status::kOk) continue;  // degenerate sample
+    const MinimalPoses poses = solver.solve(problem, candidates, drawn);
+    if (poses.status != Status::kOk) continue;  // degenerate sample
     samples += 1.0;
-    models += solutions.num_solutions;
-    for (int k = 0; k < solutions.num_solutions; ++k) {
-      const double s = score(problem, solutions.R[k], solutions.t[k], T2, best.score,
+    models += poses.count;
+    for (int k = 0; k < poses.count; ++k) {
+      const double s = score(problem, poses.R[k], poses.t[k], T2, best.score,
                              options.sprt ? &test : nullptr, &tally);
       if (std::isinf(s)) {  // rejected by the test
         const double estimate = tally.consistent / tally.tested;
@@ -743,13 +839,13 @@ RobustResult run(Problem problem, const RobustOptions& options, double threshold
         }
       }
       if (!(s < best.score)) continue;
-      best.R = solutions.R[k];
-      best.t = solutions.t[k];
+      best.R = poses.R[k];
+      best.t = poses.t[k];
       best.score = s;
       best.num_inliers = mark_inliers(problem, best.R, best.t, T2, inlier_mask, weights);
       for (int step = 0; step < kMaxLocalSteps; ++step) {
         ++result.num_local_optimizations;
-        if (!improve_locally(problem, T2, inlier_mask, weights, &best)) break;
+        if (!improve_locally(problem, solver.prior, T2, inlier_mask, weights, &best)) break;
       }
       redesign();
     }
@@ -761,19 +857,21 @@ RobustResult run(Problem problem, const RobustOptions& options, double threshold
     return result;
   }
   if (options.final_refinement == FinalRefinement::kObjectSpace)
-    refine_on_inliers(problem, T2, inlier_mask, weights, &best);
+    refine_on_inliers(problem, solver.prior, T2, inlier_mask, weights, &best);
   else if (options.final_refinement == FinalRefinement::kMl)
     ml_on_inliers(problem, options.refine, T2, inlier_mask, weights, &best);
 
   // The pose with its cost and reprojection error over the inliers (the weights in the view).
-  result.pose =
-      make_pose_result(problem.view, best.R, best.t, Method::kAuto, best.status, best.iterations);
+  result.pose = make_pose_result(problem.view, best.R, best.t,
+                                 solver.prior ? Method::kUpright : Method::kAuto, best.status,
+                                 best.iterations);
   result.pose.total_iterations = best.total_iterations;
   result.num_inliers = best.num_inliers;
   result.score = best.score;
   const int k = inlier_squared_errors(problem, best.R, best.t, inlier_mask, ws->errors.data());
-  // The poses tried: up to 4 per sample (P3P) and one per local optimization step.
-  const double tests = 4.0 * trials + result.num_local_optimizations;
+  // The poses tried: up to 4 per sample (P3P; up2p: 2) and one per local optimization step.
+  const double tests =
+      solver.max_poses() * static_cast<double>(trials) + result.num_local_optimizations;
   result.log10_nfa = log10_nfa(ws->errors.data(), k, m, chance_per_squared_error(problem), tests);
   if (best.num_inliers < options.min_inliers)
     result.pose.status = Status::kTooFewPoints;

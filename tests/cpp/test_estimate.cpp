@@ -2,7 +2,8 @@
 // bearings), the inlier mask, the maximum-likelihood final refinement, determinism, failure on pure
 // outliers and degenerate objects, option checks, and no heap allocation once the workspace is
 // sized; PROSAC (detail/prosac.hpp): its order of samples, and the pose in far fewer trials from
-// match scores.
+// match scores; with a gravity prior (2-point samples): the pose through 50-90 % outliers with the
+// prior held, fewer trials, PROSAC's samples of 2, determinism, checks, no heap allocation.
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -18,6 +19,7 @@
 #include "heap_counter.hpp"
 #include "napose/detail/prosac.hpp"
 #include "napose/estimate.hpp"
+#include "napose/solve_upright.hpp"
 #include "napose/validate.hpp"
 #include "scene.hpp"
 
@@ -58,6 +60,19 @@ PixelScene pixel_scene(Rng& rng, int n, double outlier_ratio, bool planar) {
 }
 
 double degrees(double radians) { return radians * 180.0 / 3.14159265358979323846; }
+
+// The exact prior of a scene's pose: gravity_cam = -R up_world (any lengths).
+napose::GravityPrior exact_prior(const Eigen::Matrix3d& R, const Eigen::Vector3d& up_world) {
+  napose::GravityPrior prior;
+  prior.up_world = up_world;
+  prior.gravity_cam = -3.0 * (R * up_world.normalized());
+  return prior;
+}
+
+// |R u - (-g)| for the unit u and g of the prior.
+double prior_error(const Eigen::Matrix3d& R, const napose::GravityPrior& prior) {
+  return (R * prior.up_world.normalized() + prior.gravity_cam.normalized()).norm();
+}
 
 // sum |u_i - project(K, R p_i + t)|^2 in pixels over the points with mask_i set.
 double pixel_cost(const Scene& s, const std::vector<std::uint8_t>& mask, const Eigen::Matrix3d& R,
@@ -387,11 +402,11 @@ TEST_CASE("estimate: the SPRT's threshold and the stopping rule that counts its 
     }
   }
   // k = log(1 - confidence) / log(1 - eps^3 (1 - rejection)).
-  CHECK(napose::detail::needed_trials(0.2, 0.99, 100000, 0.0) ==
+  CHECK(napose::detail::needed_trials(0.2, 0.99, 100000, 0.0, 3) ==
         static_cast<int>(std::ceil(std::log(0.01) / std::log(1.0 - 0.008))));
-  CHECK(napose::detail::needed_trials(0.2, 0.99, 100000, 0.5) ==
+  CHECK(napose::detail::needed_trials(0.2, 0.99, 100000, 0.5, 3) ==
         static_cast<int>(std::ceil(std::log(0.01) / std::log(1.0 - 0.004))));
-  CHECK(napose::detail::needed_trials(0.2, 0.99, 100, 0.5) == 100);
+  CHECK(napose::detail::needed_trials(0.2, 0.99, 100, 0.5, 3) == 100);
 }
 
 TEST_CASE("estimate: the SPRT finds the pose through 80 and 90 % outliers") {
@@ -558,7 +573,7 @@ TEST_CASE("PROSAC: samples from the best first, as the growth function says, the
   CHECK(T_prime[N] >= T_N);
   CHECK(T_prime[N] <= T_N + N);
   std::vector<int> drawn(N, 0);
-  napose::detail::Prosac prosac(N, T_N, drawn.data());
+  napose::detail::Prosac prosac(N, 3, T_N, drawn.data());
   napose::detail::Sampler sampler(7);
   // Trial t (up to T'_N): the candidate at position n - 1 for n the least with T'_n >= t, with
   // two distinct better ones.
@@ -583,7 +598,7 @@ TEST_CASE("PROSAC: samples from the best first, as the growth function says, the
 TEST_CASE("PROSAC: stops once the best-scored candidates had enough samples") {
   constexpr int N = 1000;
   std::vector<int> drawn(N, 0);
-  napose::detail::Prosac prosac(N, 10000, drawn.data());
+  napose::detail::Prosac prosac(N, 3, 10000, drawn.data());
   napose::detail::Sampler sampler(3);
   int t = 0;
   while (t < 30) prosac.draw(&sampler, ++t);
@@ -595,7 +610,7 @@ TEST_CASE("PROSAC: stops once the best-scored candidates had enough samples") {
   CHECK(prosac.trials_needed(t) <= t);
   // A best pose whose inliers are not among the best-scored: RANSAC's bound.
   prosac.set_best([](int j) { return j >= 500; }, 0.9999, 10000);
-  CHECK(prosac.trials_needed(t) == napose::detail::needed_trials(0.5, 0.9999, 10000));
+  CHECK(prosac.trials_needed(t) == napose::detail::needed_trials(0.5, 0.9999, 10000, 0.0, 3));
 }
 
 TEST_CASE("estimate: match scores (PROSAC) find the pose in far fewer trials") {
@@ -698,6 +713,186 @@ TEST_CASE("estimate: dense pure outliers are not significant, sparse true inlier
   const napose::RobustResult untested = napose::estimate(s.scene.view(), options, &ws, mask.data());
   CHECK(untested.success());
   CHECK(untested.log10_nfa == r.log10_nfa);
+}
+
+}  // namespace napose_test::test_estimate
+
+namespace napose_test::test_estimate {
+
+TEST_CASE("estimate with a gravity prior: the pose through 50-90 % outliers, the prior held") {
+  Rng rng(41);
+  for (const double ratio : {0.5, 0.7, 0.8, 0.9}) {
+    for (int trial = 0; trial < 4; ++trial) {
+      const PixelScene s = pixel_scene(rng, 300, ratio, trial % 2 == 1);
+      napose::RobustOptions options;
+      options.gravity = exact_prior(s.scene.R, trial % 2 ? Eigen::Vector3d::UnitZ() : gauss3(rng));
+      for (const napose::FinalRefinement refinement :
+           {napose::FinalRefinement::kObjectSpace, napose::FinalRefinement::kNone}) {
+        options.final_refinement = refinement;
+        napose::RobustWorkspace ws;
+        std::vector<std::uint8_t> mask(300);
+        const napose::RobustResult r = napose::estimate(s.scene.view(), options, &ws, mask.data());
+        CAPTURE(ratio);
+        CAPTURE(trial);
+        CAPTURE(to_string(refinement));
+        REQUIRE(r.success());
+        CHECK(r.pose.method == napose::Method::kUpright);
+        CHECK(prior_error(r.pose.R, *options.gravity) < 1e-9);
+        CHECK(degrees(rotation_error(r.pose.R, s.scene.R)) < 0.5);
+        CHECK(relative_error(r.pose.t, s.scene.t) < 0.02);
+        int found = 0, true_inliers = 0, wrong = 0;
+        for (int i = 0; i < 300; ++i) {
+          true_inliers += !s.is_outlier[i];
+          found += !s.is_outlier[i] && mask[i];
+          wrong += s.is_outlier[i] && mask[i];
+        }
+        CHECK(found >= true_inliers - 2);
+        CHECK(wrong <= 2);
+      }
+    }
+  }
+}
+
+TEST_CASE("estimate with a gravity prior: the closed form on the inliers, fewer trials") {
+  Rng rng(43);
+  long long with_prior = 0, without = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    const PixelScene s = pixel_scene(rng, 300, 0.8, false);
+    napose::RobustOptions options;
+    options.final_refinement = napose::FinalRefinement::kObjectSpace;
+    napose::RobustWorkspace ws;
+    std::vector<std::uint8_t> mask(300), mask_prior(300);
+    const napose::RobustResult free = napose::estimate(s.scene.view(), options, &ws, mask.data());
+    options.gravity = exact_prior(s.scene.R, gauss3(rng));
+    const napose::RobustResult r =
+        napose::estimate(s.scene.view(), options, &ws, mask_prior.data());
+    REQUIRE(free.success());
+    REQUIRE(r.success());
+    without += free.num_trials;
+    with_prior += r.num_trials;
+    // kObjectSpace with the prior: solve_upright() on the inliers it reports.
+    std::vector<double> weights(mask_prior.begin(), mask_prior.end());
+    napose::Correspondences inliers = s.scene.view();
+    inliers.weights = weights.data();
+    const napose::PoseResult upright = napose::solve_upright(inliers, *options.gravity);
+    CHECK(degrees(rotation_error(upright.R, r.pose.R)) < 1e-9);
+    CHECK(relative_error(upright.t, r.pose.t) < 1e-9);
+  }
+  // The stopping rule at eps = 0.2: about 1 / 0.04 trials per good sample of 2 against 1 / 0.008
+  // for samples of 3.
+  CAPTURE(with_prior);
+  CAPTURE(without);
+  CHECK(2 * with_prior < without);
+}
+
+TEST_CASE("estimate with a gravity prior: bearings, scores (PROSAC's samples of 2), same seed") {
+  Rng rng(47);
+  const PixelScene s = pixel_scene(rng, 300, 0.8, false);
+  std::vector<double> bearings(3 * 300), scores(300);
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector2d d = s.scene.view().d(i);
+    Eigen::Map<Eigen::Vector3d>(bearings.data() + 3 * i) = Eigen::Vector3d(d.x(), d.y(), 1.0);
+    scores[i] = (s.is_outlier[i] ? 0.0 : 0.5) + uniform(rng, 0.0, 1.0);
+  }
+  napose::BearingCorrespondences c;
+  c.object_points = s.scene.object.data();
+  c.bearings = bearings.data();
+  c.n = 300;
+  napose::RobustOptions options;
+  options.max_error_rad = 4.0 / 800.0;
+  options.final_refinement = napose::FinalRefinement::kObjectSpace;
+  options.gravity = exact_prior(s.scene.R, Eigen::Vector3d(0.2, -1.0, 0.3));
+  napose::RobustWorkspace ws;
+  std::vector<std::uint8_t> mask(300), again_mask(300), scored_mask(300);
+  const napose::RobustResult r = napose::estimate(c, nullptr, options, &ws, mask.data());
+  REQUIRE(r.success());
+  CHECK(prior_error(r.pose.R, *options.gravity) < 1e-9);
+  CHECK(degrees(rotation_error(r.pose.R, s.scene.R)) < 0.5);
+  const napose::RobustResult again = napose::estimate(c, nullptr, options, &ws, again_mask.data());
+  CHECK(again.pose.R == r.pose.R);
+  CHECK(again.pose.t == r.pose.t);
+  CHECK(again.num_trials == r.num_trials);
+  CHECK(again_mask == mask);
+  const napose::RobustResult scored =
+      napose::estimate(c, nullptr, options, &ws, scored_mask.data(), scores.data());
+  REQUIRE(scored.success());
+  CHECK(prior_error(scored.pose.R, *options.gravity) < 1e-9);
+  CHECK(scored.num_trials < r.num_trials);
+  CHECK(degrees(rotation_error(scored.pose.R, s.scene.R)) < 0.5);
+}
+
+TEST_CASE("PROSAC with samples of 2: the growth function's order, then uniformly") {
+  constexpr int N = 40, T_N = 1000;
+  // T_n = T_N C(n, 2) / C(N, 2), T'_2 = 1, T'_{n+1} = T'_n + ceil(T_{n+1} - T_n).
+  std::vector<double> T_prime(N + 1, 0.0);
+  double T_n = T_N * 2.0 / (40.0 * 39.0);
+  T_prime[2] = 1.0;
+  for (int n = 2; n < N; ++n) {
+    const double next = T_N * (n + 1.0) * n / (40.0 * 39.0);
+    T_prime[n + 1] = T_prime[n] + std::ceil(next - T_n);
+    T_n = next;
+  }
+  std::vector<int> drawn(N, 0);
+  napose::detail::Prosac prosac(N, 2, T_N, drawn.data());
+  napose::detail::Sampler sampler(5);
+  bool as_the_paper = true;
+  int n = 2, t = 1;
+  for (; t <= static_cast<int>(T_prime[N]); ++t) {
+    while (T_prime[n] < t) ++n;
+    const std::array<int, 3> s = prosac.draw(&sampler, t);
+    as_the_paper &= s[1] == n - 1 && s[0] >= 0 && s[0] < n - 1 && s[2] == -1;
+  }
+  CHECK(as_the_paper);
+  std::vector<int> uniform(N, 0);
+  for (int k = 0; k < 4000; ++k, ++t) {
+    const std::array<int, 3> s = prosac.draw(&sampler, t);
+    CHECK(s[0] != s[1]);
+    ++uniform[static_cast<std::size_t>(s[0])];
+    ++uniform[static_cast<std::size_t>(s[1])];
+  }
+  // 8000 draws over 40 positions: 200 each on average, sd 14.
+  CHECK(*std::min_element(uniform.begin(), uniform.end()) > 130);
+  CHECK(*std::max_element(uniform.begin(), uniform.end()) < 270);
+  // k = log(1 - confidence) / log(1 - eps^2 (1 - rejection)).
+  CHECK(napose::detail::needed_trials(0.2, 0.99, 100000, 0.5, 2) ==
+        static_cast<int>(std::ceil(std::log(0.01) / std::log(1.0 - 0.02))));
+}
+
+TEST_CASE("estimate with a gravity prior: checked, and allocates nothing once sized") {
+  napose::RobustOptions o;
+  o.final_refinement = napose::FinalRefinement::kObjectSpace;
+  o.gravity = napose::GravityPrior{};  // gravity_cam zero
+  const auto name = [&] { return std::string(o.check()->argument); };
+  REQUIRE(o.check());
+  CHECK(name() == "gravity_cam");
+  o.gravity->gravity_cam = Eigen::Vector3d(0.0, NAN, 1.0);
+  CHECK(name() == "gravity_cam");
+  o.gravity->gravity_cam = Eigen::Vector3d(0.0, 1.0, 0.0);
+  o.gravity->up_world = Eigen::Vector3d::Zero();
+  CHECK(name() == "up_world");
+  o.gravity->up_world = Eigen::Vector3d(INFINITY, 0.0, 0.0);
+  CHECK(name() == "up_world");
+  o.gravity->up_world = Eigen::Vector3d::UnitZ();
+  CHECK_FALSE(o.check());
+  o.final_refinement = napose::FinalRefinement::kMl;
+  REQUIRE(o.check());
+  CHECK(name() == "final_refinement");
+
+  Rng rng(53);
+  const PixelScene s = pixel_scene(rng, 300, 0.7, false);
+  napose::RobustWorkspace ws;
+  std::vector<std::uint8_t> mask(300);
+  napose::RobustOptions options;
+  options.final_refinement = napose::FinalRefinement::kObjectSpace;
+  options.gravity = exact_prior(s.scene.R, Eigen::Vector3d::UnitY());
+  napose::estimate(s.scene.view(), options, &ws, mask.data());  // sizes the workspace
+  options.seed = 9;
+  const long before = g_new_calls.load();
+  Eigen::internal::set_is_malloc_allowed(false);
+  const napose::RobustResult r = napose::estimate(s.scene.view(), options, &ws, mask.data());
+  Eigen::internal::set_is_malloc_allowed(true);
+  CHECK(g_new_calls.load() - before == 0);
+  CHECK(r.success());
 }
 
 }  // namespace napose_test::test_estimate

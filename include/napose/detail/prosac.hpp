@@ -2,23 +2,24 @@
 // Consensus", CVPR 2005), the sampler and stopping rule of estimate() when the caller gives match
 // scores (estimate.hpp). Private.
 //
-// The N candidates are sorted by score, best first (position 0 the best). Samples are drawn from
-// the top n positions U_n, n growing with the trial count t as the paper's growth function: with
-// T_n = T_N C(n, 3) / C(N, 3), the number of the T_N samples of RANSAC on all N candidates that
-// lie in U_n, and its integer version T'_3 = 1, T'_{n+1} = T'_n + ceil(T_{n+1} - T_n), trial t
-// draws from U_n with n the least such that T'_n >= t: the candidate at position n - 1 and 2
-// others drawn uniformly from U_{n-1} (the samples of U_n that U_{n-1} does not hold); once t
-// exceeds T'_n (after T'_N, or when n is held at n* below), 3 drawn uniformly from U_n. So after
+// The N candidates are sorted by score, best first (position 0 the best). Samples of k points (k =
+// 3 for P3P, 2 for up2p) are drawn from the top n positions U_n, n growing with the trial count t
+// as the paper's growth function: with T_n = T_N C(n, k) / C(N, k), the number of the T_N samples
+// of RANSAC on all N candidates that lie in U_n, and its integer version T'_k = 1,
+// T'_{n+1} = T'_n + ceil(T_{n+1} - T_n), trial t draws from U_n with n the least such that
+// T'_n >= t: the candidate at position n - 1 and k - 1 others drawn uniformly from U_{n-1} (the
+// samples of U_n that U_{n-1} does not hold); once t exceeds T'_n (after T'_N, or when n is held
+// at n* below), k drawn uniformly from U_n. So after
 // T'_N (about T_N) trials PROSAC samples as RANSAC does. Here T_N = options.max_trials (the paper
 // used 200000): within the trial budget every candidate is reached, so that scores that do not
 // predict the inliers cost no more than the budget of RANSAC.
 //
 // Stopping (the paper's maximality with its non-randomness constraint): for the best pose so far
 // with I_n inliers among U_n, and s_n the samples drawn so far that lie in U_n, the search may stop
-// once s_n >= k_n = log(1 - confidence) / log(1 - (I_n / n)^3) (the RANSAC bound of estimate.hpp
-// applied to U_n) for some n whose I_n passes the non-randomness test: P(B >= I_n - 3) < kProsacPsi
-// for B ~ Binomial(n - 3, kProsacBeta), the inliers that a wrong pose would gather by chance
-// besides its own 3. kProsacBeta = 0.05 is a conservative probability that a wrong match agrees
+// once s_n >= k_n = log(1 - confidence) / log(1 - (I_n / n)^k) (the RANSAC bound of estimate.hpp
+// applied to U_n) for some n whose I_n passes the non-randomness test: P(B >= I_n - k) < kProsacPsi
+// for B ~ Binomial(n - k, kProsacBeta), the inliers that a wrong pose would gather by chance
+// besides its own k. kProsacBeta = 0.05 is a conservative probability that a wrong match agrees
 // with a wrong pose (a 4 px disc covers 1.6e-4 of a 640 x 480 image); kProsacPsi = 0.05 is the
 // paper's. n = N is always allowed and is RANSAC's rule, so PROSAC never needs more trials than
 // that for the same best pose. n* is the n that is nearest to stopping (least k_n - s_n); the
@@ -40,13 +41,15 @@ namespace detail {
 constexpr double kProsacBeta = 0.05;
 constexpr double kProsacPsi = 0.05;
 
-// The trials after which a good sample has been drawn, and its hypothesis kept, with probability
-// `confidence`: log(1 - confidence) / log(1 - eps^3 (1 - rejection)), `rejection` the probability
-// that the SPRT rejects a good hypothesis (estimate.hpp); in [0, max_trials] (max_trials when
-// eps^3 is 0).
-inline int needed_trials(double inlier_ratio, double confidence, int max_trials,
-                         double rejection = 0.0) {
-  const double p = inlier_ratio * inlier_ratio * inlier_ratio * (1.0 - rejection);
+// The trials after which a good sample of sample_size points has been drawn, and its hypothesis
+// kept, with probability `confidence`: log(1 - confidence) / log(1 - eps^k (1 - rejection)), k =
+// sample_size, `rejection` the probability that the SPRT rejects a good hypothesis (estimate.hpp);
+// in [0, max_trials] (max_trials when eps^k is 0).
+inline int needed_trials(double inlier_ratio, double confidence, int max_trials, double rejection,
+                         int sample_size) {
+  double p = 1.0;
+  for (int i = 0; i < sample_size; ++i) p *= inlier_ratio;
+  p *= 1.0 - rejection;
   if (!(p > 0.0)) return max_trials;
   if (p >= 1.0) return 0;
   const double k = std::log(1.0 - confidence) / std::log1p(-p);
@@ -55,23 +58,31 @@ inline int needed_trials(double inlier_ratio, double confidence, int max_trials,
 
 class Prosac {
  public:
-  // N candidates (>= 3) in positions 0 .. N - 1, best first; T_N = growth_trials (>= 1);
-  // drawn[j] counts the samples whose worst position is j (N entries, all 0 to begin with).
-  Prosac(int N, int growth_trials, int* drawn)
-      : N_(N), n_star_(N), k_star_(growth_trials), k_all_(growth_trials), drawn_(drawn) {
+  // N candidates (>= 3) in positions 0 .. N - 1, best first; samples of sample_size points (2 or
+  // 3); T_N = growth_trials (>= 1); drawn[j] counts the samples whose worst position is j (N
+  // entries, all 0 to begin with).
+  Prosac(int N, int sample_size, int growth_trials, int* drawn)
+      : N_(N),
+        k_(sample_size),
+        n_(sample_size),
+        n_star_(N),
+        k_star_(growth_trials),
+        k_all_(growth_trials),
+        drawn_(drawn) {
     T_n_ = static_cast<double>(growth_trials);
-    for (int i = 0; i < 3; ++i) T_n_ *= static_cast<double>(3 - i) / static_cast<double>(N - i);
+    for (int i = 0; i < k_; ++i) T_n_ *= static_cast<double>(k_ - i) / static_cast<double>(N - i);
   }
 
-  // The positions of trial t's sample (t = 1, 2, ... in turn): three distinct positions in [0, N).
+  // The positions of trial t's sample (t = 1, 2, ... in turn): sample_size distinct positions in
+  // [0, N), in the first sample_size entries (Sampler::distinct_below()).
   std::array<int, 3> draw(Sampler* sampler, int t) {
     while (n_<n_star_&& static_cast<double>(t)> T_prime_n_) grow();
     std::array<int, 3> sample;
     if (static_cast<double>(t) > T_prime_n_) {
-      sample = sampler->three_below(n_);
+      sample = sampler->distinct_below(n_, k_);
     } else {
-      const std::array<int, 2> pair = sampler->two_below(n_ - 1);
-      sample = {pair[0], pair[1], n_ - 1};
+      sample = sampler->distinct_below(n_ - 1, k_ - 1);
+      sample[k_ - 1] = n_ - 1;
     }
     const int worst = std::max(sample[0], std::max(sample[1], sample[2]));
     ++drawn_[worst];
@@ -84,7 +95,7 @@ class Prosac {
   template <class IsInlier>
   void set_best(const IsInlier& is_inlier, double confidence, int max_trials,
                 double rejection = 0.0) {
-    // B ~ Binomial(n - 3, kProsacBeta); the least c with P(B >= c) < kProsacPsi, kept with
+    // B ~ Binomial(n - k, kProsacBeta); the least c with P(B >= c) < kProsacPsi, kept with
     // tail = P(B >= c) and pmf = P(B = c - 1), updated exactly as n and c grow.
     const double odds = kProsacBeta / (1.0 - kProsacBeta);
     int c = 1;
@@ -96,20 +107,20 @@ class Prosac {
       inliers += is_inlier(j) ? 1 : 0;
       within += drawn_[j];
       const int n = j + 1;
-      if (n < 3) continue;
-      if (n > 3) {  // from Binomial(n - 4) to Binomial(n - 3)
-        const double trials = static_cast<double>(n - 3);
+      if (n < k_) continue;
+      if (n > k_) {  // from Binomial(n - k - 1) to Binomial(n - k)
+        const double trials = static_cast<double>(n - k_);
         tail += kProsacBeta * pmf;
         pmf *= trials * (1.0 - kProsacBeta) / (trials - static_cast<double>(c - 1));
       }
       while (tail >= kProsacPsi) {  // c + 1
-        pmf *= static_cast<double>(n - 3 - c + 1) / static_cast<double>(c) * odds;
+        pmf *= static_cast<double>(n - k_ - c + 1) / static_cast<double>(c) * odds;
         tail -= pmf;
         ++c;
       }
-      if (n < N_ && inliers - 3 < c) continue;  // not significant
+      if (n < N_ && inliers - k_ < c) continue;  // not significant
       const int k =
-          needed_trials(static_cast<double>(inliers) / n, confidence, max_trials, rejection);
+          needed_trials(static_cast<double>(inliers) / n, confidence, max_trials, rejection, k_);
       if (n == N_) k_all_ = k;
       if (chosen && static_cast<long long>(k) - within >= best_remaining) continue;
       chosen = true;
@@ -129,14 +140,15 @@ class Prosac {
 
  private:
   void grow() {
-    const double next = T_n_ * static_cast<double>(n_ + 1) / static_cast<double>(n_ + 1 - 3);
+    const double next = T_n_ * static_cast<double>(n_ + 1) / static_cast<double>(n_ + 1 - k_);
     T_prime_n_ += std::ceil(next - T_n_);
     T_n_ = next;
     ++n_;
   }
 
   int N_;
-  int n_ = 3;
+  int k_;  // the sample size
+  int n_;
   double T_n_;                 // T_n
   double T_prime_n_ = 1.0;     // T'_n
   int n_star_;                 // growth stops here

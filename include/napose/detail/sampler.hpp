@@ -50,6 +50,14 @@ class Sampler {
     c += c >= hi;
     return {ab[0], ab[1], c};
   }
+  // k (1, 2 or 3) distinct, uniform in [0, m), m >= k, in the first k entries (the others -1):
+  // the samples of the robust estimator, 3 points for P3P, 2 for up2p (estimate.hpp).
+  std::array<int, 3> distinct_below(int m, int k) {
+    if (k == 3) return three_below(m);
+    if (k == 1) return {below(m), -1, -1};
+    const std::array<int, 2> ab = two_below(m);
+    return {ab[0], ab[1], -1};
+  }
 
  private:
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
