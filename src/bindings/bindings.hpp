@@ -26,6 +26,7 @@
 namespace napose {
 struct RobustOptions;  // napose/estimate.hpp
 struct RefineOptions;  // napose/refine.hpp
+struct GravityPrior;   // napose/solve_upright.hpp
 }  // namespace napose
 
 namespace napose::bindings {
@@ -71,6 +72,10 @@ Method parse_method(std::string_view name, bool bearings = false);
 // when they came in a dict of that name (register_refine.cpp).
 RefineOptions make_refine_options(nb::handle loss, nb::handle loss_scale, nb::handle max_iterations,
                                   nb::handle sigma, const char* unit, const char* container);
+
+// The gravity prior from (3,) arrays gravity_cam and up_world, checked (GravityPrior::check()), or
+// a ValueError naming the argument (register_solve.cpp).
+GravityPrior make_gravity_prior(nb::handle gravity_cam, nb::handle up_world);
 
 // The options of napose.estimate() from its Python arguments (arguments.hpp), or a ValueError
 // naming the one that is not a number or out of range (register_estimate.cpp); the threshold is

@@ -103,6 +103,23 @@ void set_robust_state(PyRobustResult* r,
   r->log10_nfa = log10_nfa;
 }
 
+// The gravity prior of estimate() into the options: none when gravity_cam is None (then up_world
+// must be None too); up_world None is +z. ValueErrors name gravity_cam, up_world or refine.
+void set_gravity(nb::handle gravity_cam, nb::handle up_world, RobustOptions* options) {
+  if (gravity_cam.is_none()) {
+    if (!up_world.is_none())
+      throw nb::value_error("up_world: given without gravity_cam (the prior needs both)");
+    return;
+  }
+  options->gravity = up_world.is_none()
+                         ? make_gravity_prior(gravity_cam, nb::make_tuple(0.0, 0.0, 1.0))
+                         : make_gravity_prior(gravity_cam, up_world);
+  if (options->final_refinement == FinalRefinement::kMl)
+    throw nb::value_error(
+        "refine: 'ml' is not available with gravity_cam (use 'object_space' or 'none')");
+  if (const auto error = options->check()) raise_input_error(*error);
+}
+
 void require_three(int n) {
   if (n < 3)
     throw nb::value_error(
@@ -134,15 +151,17 @@ PyRobustResult estimate(nb::handle object_points_arg, nb::handle image_points_ar
                         nb::handle weights_arg, nb::handle max_error_px, nb::handle confidence,
                         nb::handle min_trials, nb::handle max_trials, nb::handle min_inliers,
                         nb::handle max_nfa, nb::handle seed, nb::handle refine,
-                        nb::handle refine_arguments, nb::handle scores_arg) {
+                        nb::handle refine_arguments, nb::handle scores_arg, nb::handle gravity_cam,
+                        nb::handle up_world) {
   const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
   const InputArray<> image_points(image_points_arg, "image_points", {-1, 2});
   const OptionalInputArray weights(weights_arg, "weights", {-1});
   const OptionalInputArray scores_array(scores_arg, "scores", {-1});
   const InputArray<> K(K_arg, "K", {3, 3});
-  const RobustOptions options =
+  RobustOptions options =
       make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers,
                           max_nfa, seed, refine, refine_arguments);
+  set_gravity(gravity_cam, up_world, &options);
   Correspondences c = make_correspondences(object_points, image_points, weights.get());
   c.normalization = CameraNormalization::from_intrinsics(intrinsics(K));
   const double* scores = checked_scores(scores_array, c.n);
@@ -158,14 +177,16 @@ PyRobustResult estimate_camera(nb::handle object_points_arg, nb::handle image_po
                                nb::handle max_error_px, nb::handle confidence,
                                nb::handle min_trials, nb::handle max_trials, nb::handle min_inliers,
                                nb::handle max_nfa, nb::handle seed, nb::handle refine,
-                               nb::handle refine_arguments, nb::handle scores_arg) {
+                               nb::handle refine_arguments, nb::handle scores_arg,
+                               nb::handle gravity_cam, nb::handle up_world) {
   const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
   const InputArray<> image_points(image_points_arg, "image_points", {-1, 2});
   const OptionalInputArray weights(weights_arg, "weights", {-1});
   const OptionalInputArray scores_array(scores_arg, "scores", {-1});
-  const RobustOptions options =
+  RobustOptions options =
       make_robust_options(max_error_px, false, confidence, min_trials, max_trials, min_inliers,
                           max_nfa, seed, refine, refine_arguments);
+  set_gravity(gravity_cam, up_world, &options);
   const Correspondences c = make_correspondences(object_points, image_points, weights.get());
   const Camera cam = camera;
   const double* scores = checked_scores(scores_array, c.n);
@@ -180,14 +201,16 @@ PyRobustResult estimate_bearings(nb::handle object_points_arg, nb::handle bearin
                                  nb::handle confidence, nb::handle min_trials,
                                  nb::handle max_trials, nb::handle min_inliers, nb::handle max_nfa,
                                  nb::handle seed, nb::handle refine, nb::handle refine_arguments,
-                                 nb::handle scores_arg) {
+                                 nb::handle scores_arg, nb::handle gravity_cam,
+                                 nb::handle up_world) {
   const InputArray<> object_points(object_points_arg, "object_points", {-1, 3});
   const InputArray<> bearings(bearings_arg, "bearings", {-1, 3});
   const OptionalInputArray weights(weights_arg, "weights", {-1});
   const OptionalInputArray scores_array(scores_arg, "scores", {-1});
-  const RobustOptions options =
+  RobustOptions options =
       make_robust_options(max_error_rad, true, confidence, min_trials, max_trials, min_inliers,
                           max_nfa, seed, refine, refine_arguments);
+  set_gravity(gravity_cam, up_world, &options);
   const BearingCorrespondences c =
       make_bearing_correspondences(object_points, bearings, weights.get());
   const double* scores = checked_scores(scores_array, c.n);
@@ -244,19 +267,22 @@ void register_estimate(nb::module_& m) {
         nb::arg("min_trials").none(), nb::arg("max_trials").none(), nb::arg("min_inliers").none(),
         nb::arg("max_nfa").none(), nb::arg("seed").none(), nb::arg("refine").none(),
         nb::arg("refine_arguments"), nb::arg("scores").none() = nb::none(),
+        nb::arg("gravity_cam").none() = nb::none(), nb::arg("up_world").none() = nb::none(),
         "Robust pose from pixels of a pinhole K; see napose.estimate().");
   m.def("estimate_camera", &estimate_camera, nb::arg("object_points"), nb::arg("image_points"),
         nb::arg("camera"), nb::arg("weights").none(), nb::arg("max_error_px").none(),
         nb::arg("confidence").none(), nb::arg("min_trials").none(), nb::arg("max_trials").none(),
         nb::arg("min_inliers").none(), nb::arg("max_nfa").none(), nb::arg("seed").none(),
         nb::arg("refine").none(), nb::arg("refine_arguments"),
-        nb::arg("scores").none() = nb::none(),
+        nb::arg("scores").none() = nb::none(), nb::arg("gravity_cam").none() = nb::none(),
+        nb::arg("up_world").none() = nb::none(),
         "Robust pose from pixels of a napose.Camera; see napose.estimate().");
   m.def("estimate_bearings", &estimate_bearings, nb::arg("object_points"), nb::arg("bearings"),
         nb::arg("weights").none(), nb::arg("max_error_rad").none(), nb::arg("confidence").none(),
         nb::arg("min_trials").none(), nb::arg("max_trials").none(), nb::arg("min_inliers").none(),
         nb::arg("max_nfa").none(), nb::arg("seed").none(), nb::arg("refine").none(),
         nb::arg("refine_arguments"), nb::arg("scores").none() = nb::none(),
+        nb::arg("gravity_cam").none() = nb::none(), nb::arg("up_world").none() = nb::none(),
         "Robust pose from object points and bearings; see napose.estimate_bearings().");
 }
 

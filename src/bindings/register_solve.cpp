@@ -72,6 +72,16 @@ void set_pose_state(PyPoseResult* r, const PoseState& state) {
   r->alternatives = alternatives;
 }
 
+GravityPrior make_gravity_prior(nb::handle gravity_cam_arg, nb::handle up_world_arg) {
+  const InputArray<> gravity_cam(gravity_cam_arg, "gravity_cam", {3});
+  const InputArray<> up_world(up_world_arg, "up_world", {3});
+  GravityPrior prior;
+  prior.gravity_cam = Eigen::Map<const Eigen::Vector3d>(gravity_cam.data());
+  prior.up_world = Eigen::Map<const Eigen::Vector3d>(up_world.data());
+  if (const auto error = prior.check()) raise_input_error(*error);
+  return prior;
+}
+
 namespace {
 
 // The options from the Python arguments (arguments.hpp), checked.
@@ -153,17 +163,6 @@ PyPoseResult solve_bearings(nb::handle object_points_arg, nb::handle bearings_ar
   const BearingCorrespondences c =
       make_bearing_correspondences(object_points, bearings, weights.get());
   return validated(c, [&] { return PyPoseResult(napose::solve(c, options)); });
-}
-
-// The gravity prior from (3,) arrays, checked (napose/solve_upright.hpp).
-GravityPrior make_gravity_prior(nb::handle gravity_cam_arg, nb::handle up_world_arg) {
-  const InputArray<> gravity_cam(gravity_cam_arg, "gravity_cam", {3});
-  const InputArray<> up_world(up_world_arg, "up_world", {3});
-  GravityPrior prior;
-  prior.gravity_cam = Eigen::Map<const Eigen::Vector3d>(gravity_cam.data());
-  prior.up_world = Eigen::Map<const Eigen::Vector3d>(up_world.data());
-  if (const auto error = prior.check()) raise_input_error(*error);
-  return prior;
 }
 
 PyPoseResult solve_upright(nb::handle object_points_arg, nb::handle image_points_arg,

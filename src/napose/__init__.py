@@ -271,6 +271,8 @@ def estimate(
     refine: str = "ml",
     refine_options: dict | None = None,
     covariance: bool = False,
+    gravity_cam=None,
+    up_world=None,
 ) -> RobustResult | RefineResult:
     """Camera pose from 2D-3D correspondences with outliers (wrong matches): LO-MSAC.
 
@@ -328,6 +330,16 @@ def estimate(
             already through the camera model), and with a fisheye camera it gives the exact
             maximum-likelihood pose through the model (the estimate's is through the camera's
             Jacobian at each pixel). An estimate that did not succeed is returned as it is.
+        gravity_cam: optional (3,) the direction gravity points in (down), in the camera frame,
+            any non-zero length, as for ``solve_upright()``: every pose tried and returned then
+            has ``R @ up_world / |up_world| = -gravity_cam / |gravity_cam|`` (a known vertical,
+            e.g. from an IMU). Hypotheses come from 2 points at a time (up2p: docs/math.md,
+            sec. 10.5), so far fewer samples are needed (the stopping rule with eps^2 for
+            eps^3), and the local optimization and refine="object_space" run
+            ``solve_upright()`` on the inliers (the pose of least J that holds the prior, in
+            closed form). refine="ml" and covariance=True are not available with it.
+        up_world: optional (3,) the world's up direction, any non-zero length (default +z);
+            only with gravity_cam.
 
     Returns:
         A ``RobustResult``: the ``PoseResult`` fields (cost and reprojection_rms over the inliers,
@@ -357,7 +369,9 @@ def estimate(
             <= 0, confidence outside (0, 1), min_trials < 1, max_trials < min_trials,
             min_inliers < 3, max_nfa <= 0 or NaN, refine not in ``napose.REFINEMENTS``,
             refine_options not a dict of refine()'s options or with a value refine() refuses,
-            covariance not a bool, scores not of n entries or with NaN / Inf. A pixel
+            covariance not a bool, scores not of n entries or with NaN / Inf, gravity_cam or
+            up_world not a finite non-zero (3,) vector, up_world without gravity_cam,
+            refine="ml" or covariance=True with gravity_cam. A pixel
             the camera cannot unproject (outside a distorting camera's valid range) is no error
             but a wrong match: an outlier, counted in ``num_unprojectable``.
 
@@ -371,16 +385,17 @@ def estimate(
     )
     options = (confidence, min_trials, max_trials, min_inliers, max_nfa, seed, refine, refinement)
     if covariance is not False:
-        _check_covariance(covariance)
+        _check_covariance(covariance, gravity_cam)
+    prior = (gravity_cam, up_world)
     if isinstance(camera, Camera):
         result = _core.estimate_camera(
-            object_points, image_points, camera, weights, max_error_px, *options, scores
+            object_points, image_points, camera, weights, max_error_px, *options, scores, *prior
         )
     else:
         if camera is None:
             raise ValueError("camera: a (3, 3) intrinsic matrix or a napose.Camera is required")
         result = _core.estimate(
-            object_points, image_points, camera, weights, max_error_px, *options, scores
+            object_points, image_points, camera, weights, max_error_px, *options, scores, *prior
         )
     if not covariance or not result.success:
         return result
@@ -398,9 +413,13 @@ def estimate(
     )
 
 
-def _check_covariance(covariance) -> None:
+def _check_covariance(covariance, gravity_cam) -> None:
     if not isinstance(covariance, (bool, np.bool_)):
         raise ValueError(f"covariance: must be True or False, got {covariance!r}")
+    if covariance and gravity_cam is not None:
+        raise ValueError(
+            "covariance: not available with gravity_cam (its refinement would drop the prior)"
+        )
 
 
 def _inlier_weights(result, weights) -> np.ndarray:
@@ -428,6 +447,8 @@ def estimate_bearings(
     refine: str = "ml",
     refine_options: dict | None = None,
     covariance: bool = False,
+    gravity_cam=None,
+    up_world=None,
 ) -> RobustResult | RefineResult:
     """``estimate()`` on object points and the bearings of their sight rays (any central camera).
 
@@ -441,7 +462,8 @@ def estimate_bearings(
     and the errors are those of ``estimate()``. ``refine_options`` holds
     ``napose.refine_bearings()``'s options ("loss", "loss_scale_rad", "max_iterations",
     "sigma_rad"); covariance=True finishes with ``napose.refine_bearings()`` on the inliers (the
-    covariance).
+    covariance). gravity_cam (in the frame of the bearings) and up_world: the gravity prior of
+    ``estimate()``.
     """
     refinement = (
         _REFINE_BEARINGS_ARGUMENTS
@@ -450,9 +472,9 @@ def estimate_bearings(
     )
     options = (confidence, min_trials, max_trials, min_inliers, max_nfa, seed, refine, refinement)
     if covariance is not False:
-        _check_covariance(covariance)
+        _check_covariance(covariance, gravity_cam)
     result = _core.estimate_bearings(
-        object_points, bearings, weights, max_error_rad, *options, scores
+        object_points, bearings, weights, max_error_rad, *options, scores, gravity_cam, up_world
     )
     if not covariance or not result.success:
         return result

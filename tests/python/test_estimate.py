@@ -674,3 +674,117 @@ def test_log10_nfa_is_pickled_and_shown(rng):
     assert r.success and r.log10_nfa < -50.0
     assert pickle.loads(pickle.dumps(r)).log10_nfa == r.log10_nfa
     assert f"log10_nfa={r.log10_nfa:f}" in repr(r)
+
+
+def _exact_gravity(R, up_world=(0.0, 0.0, 1.0)):
+    """gravity_cam of the pose R for the world's up: -R up_world (any length is allowed)."""
+    up = np.asarray(up_world, dtype=float)
+    return -2.5 * (R @ (up / np.linalg.norm(up)))
+
+
+def _prior_error(R, gravity_cam, up_world=(0.0, 0.0, 1.0)):
+    up = np.asarray(up_world, dtype=float)
+    return np.linalg.norm(R @ (up / np.linalg.norm(up)) + gravity_cam / np.linalg.norm(gravity_cam))
+
+
+@pytest.mark.parametrize("outlier_ratio", [0.5, 0.7, 0.9])
+@pytest.mark.parametrize("refine", ["object_space", "none"])
+def test_gravity_prior_finds_the_pose_and_holds(rng, outlier_ratio, refine):
+    """With the exact gravity, 2-point samples (up2p) find the pose through 50-90 % outliers, and
+    every pose returned holds the prior to 1e-9."""
+    for planar in (False, True):
+        p, pixels, R, t, is_outlier = pixel_scene(
+            rng, n=300, outlier_ratio=outlier_ratio, planar=planar
+        )
+        up = rng.normal(size=3)
+        g = _exact_gravity(R, up)
+        r = napose.estimate(p, pixels, K, gravity_cam=g, up_world=up, refine=refine)
+        assert r.success and r.method == "upright"
+        assert _prior_error(r.R, g, up) < 1e-9
+        assert rotation_angle(r.R, R) < np.radians(0.5)
+        assert np.linalg.norm(r.t - t) < 0.02 * np.linalg.norm(t)
+        assert np.sum(r.inlier_mask & ~is_outlier) >= np.sum(~is_outlier) - 2
+        assert np.sum(r.inlier_mask & is_outlier) <= 2
+
+
+def test_gravity_prior_object_space_is_solve_upright_on_the_inliers(rng):
+    p, pixels, R, _, _ = pixel_scene(rng, n=300, outlier_ratio=0.6)
+    g = _exact_gravity(R)
+    r = napose.estimate(p, pixels, K, gravity_cam=g, refine="object_space")
+    weights = r.inlier_mask.astype(float)
+    closed = napose.solve_upright(p, pixels, K, g, weights=weights)
+    assert rotation_angle(r.R, closed.R) < 1e-9
+    np.testing.assert_allclose(r.t, closed.t, rtol=1e-9, atol=1e-12)
+
+
+def test_gravity_prior_needs_fewer_trials_at_80_percent_outliers(rng):
+    """A sample of 2 is all inliers with probability eps^2 rather than eps^3: at 80 % outliers the
+    stopping rule asks for about a fifth of the trials."""
+    with_prior = without = 0
+    for _ in range(5):
+        p, pixels, R, _, _ = pixel_scene(rng, n=300, outlier_ratio=0.8)
+        free = napose.estimate(p, pixels, K, refine="object_space")
+        r = napose.estimate(p, pixels, K, gravity_cam=_exact_gravity(R), refine="object_space")
+        assert free.success and r.success
+        without += free.num_trials
+        with_prior += r.num_trials
+    assert 2 * with_prior < without
+
+
+def test_gravity_prior_same_seed_same_answer(rng):
+    p, pixels, R, _, _ = pixel_scene(rng, n=200, outlier_ratio=0.7)
+    g = _exact_gravity(R)
+    scores = rng.random(200)
+    for kwargs in ({}, {"scores": scores}):
+        a = napose.estimate(p, pixels, K, gravity_cam=g, refine="none", seed=3, **kwargs)
+        b = napose.estimate(p, pixels, K, gravity_cam=g, refine="none", seed=3, **kwargs)
+        np.testing.assert_array_equal(a.R, b.R)
+        np.testing.assert_array_equal(a.t, b.t)
+        np.testing.assert_array_equal(a.inlier_mask, b.inlier_mask)
+        assert a.num_trials == b.num_trials
+
+
+def test_gravity_prior_with_bearings_and_a_camera(rng):
+    p, pixels, R, _, is_outlier = pixel_scene(rng, n=300, outlier_ratio=0.7)
+    g = _exact_gravity(R)
+    bearings = np.column_stack([(pixels - K[:2, 2]) / 800.0, np.ones(len(pixels))])
+    r = napose.estimate_bearings(
+        p, bearings, max_error_rad=4.0 / 800.0, gravity_cam=g, refine="object_space"
+    )
+    assert r.success and _prior_error(r.R, g) < 1e-9
+    assert rotation_angle(r.R, R) < np.radians(0.5)
+    for model in ("radtan", "fisheye"):
+        camera = _distorting_camera(model)
+        p, pixels, R = _distorted_scene(rng, camera, 300, [3.0, 2.0, 0.5], 1.0)
+        is_outlier = rng.random(300) < 0.7
+        low, high = pixels.min(axis=0), pixels.max(axis=0)
+        pixels[is_outlier] = rng.uniform(low, high, size=(int(is_outlier.sum()), 2))
+        g = _exact_gravity(R, (1.0, 0.0, 0.0))
+        r = napose.estimate(
+            p, pixels, camera, gravity_cam=g, up_world=(1.0, 0.0, 0.0), refine="object_space"
+        )
+        assert r.success and _prior_error(r.R, g, (1.0, 0.0, 0.0)) < 1e-9
+        assert rotation_angle(r.R, R) < np.radians(0.5)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"gravity_cam": (0.0, 0.0, 0.0)}, "gravity_cam"),
+        ({"gravity_cam": (0.0, np.nan, 1.0)}, "gravity_cam"),
+        ({"gravity_cam": (0.0, 1.0)}, "gravity_cam"),
+        ({"gravity_cam": (0.0, 1.0, 0.0), "up_world": (0.0, 0.0, 0.0)}, "up_world"),
+        ({"gravity_cam": (0.0, 1.0, 0.0), "up_world": (np.inf, 0.0, 0.0)}, "up_world"),
+        ({"up_world": (0.0, 0.0, 1.0)}, "up_world"),
+        ({"gravity_cam": (0.0, 1.0, 0.0), "refine": "ml"}, "refine"),
+        ({"gravity_cam": (0.0, 1.0, 0.0)}, "refine"),  # the default refine="ml"
+        ({"gravity_cam": (0.0, 1.0, 0.0), "refine": "none", "covariance": True}, "covariance"),
+    ],
+)
+def test_gravity_prior_is_checked(rng, kwargs, name):
+    p, pixels, _, _, _ = pixel_scene(rng, n=20, outlier_ratio=0.0)
+    with pytest.raises(ValueError, match=f"^{name}:"):
+        napose.estimate(p, pixels, K, **kwargs)
+    bearings = np.column_stack([pixels, np.ones(20)])
+    with pytest.raises(ValueError, match=f"^{name}:"):
+        napose.estimate_bearings(p, bearings, **kwargs)
