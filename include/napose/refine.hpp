@@ -57,6 +57,13 @@
 // chart, where no entry grows with |c|). For the robust losses this is the usual IRLS approximation
 // (the weights held fixed at their values at the optimum).
 //
+// Parameterizations. The Levenberg-Marquardt loop, its stop rules, the polish, the conditioning
+// test and the covariance sigma^2 (J^T W J)^-1 are written once (detail::levenberg_marquardt())
+// for any parameter block of fixed dimension D: a parameterization gives the state, the residuals
+// and their Jacobian with respect to a step y in R^D, applies a step and tells a small one
+// (detail::PoseParameterization, D = 6, is the pose above; refine_focal.hpp adds the focal length
+// and a radial coefficient). Counts and dof then read D for 6.
+//
 // Preconditions: a valid view (validate.hpp), R a rotation (validate_rotation(); the start is its
 // nearest rotation), t finite, the options valid (RefineOptions::validate()).
 // Statuses: kTooFewPoints (fewer than 3 points of positive weight), kBehindCamera (at the start, a
@@ -239,7 +246,94 @@ bool pose_residual(const Residual& residual, int i, const Eigen::Vector3d& p,
   return true;
 }
 
-// What one pass over the points makes of a pose.
+// A pose in the centroid chart about c: X_i = R (p_i - c) + t_c, and t = t_c - R c, the
+// translation of the pose itself (kept with it, so that a pose that never moved is returned with
+// the t it started from, to the bit).
+struct ChartPose {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_c = Eigen::Vector3d::Zero();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+};
+
+// The centroid c of the object points of positive weight (their plain mean), how many they are,
+// and the scale of translation steps: the RMS distance of those points from the camera at the
+// start (weighted). Every parameterization of levenberg_marquardt() below works in this chart.
+struct CentroidChart {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  int num_positive = 0;
+  double scale = std::numeric_limits<double>::quiet_NaN();
+
+  // The pose (R, t) in the chart.
+  ChartPose at(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
+    return ChartPose{R, R * centroid + t, t};
+  }
+  // The pose of rotation R and chart translation t_c.
+  ChartPose moved(const Eigen::Matrix3d& R, const Eigen::Vector3d& t_c) const {
+    return ChartPose{R, t_c, t_c - R * centroid};
+  }
+};
+
+// The chart of the view c at the start pose (R, t).
+template <class View>
+CentroidChart centroid_chart(const View& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  CentroidChart chart;
+  for (int i = 0; i < c.n; ++i) {
+    if (c.w(i) == 0.0) continue;
+    ++chart.num_positive;
+    chart.centroid += c.p(i);
+  }
+  if (chart.num_positive == 0) return chart;
+  chart.centroid /= chart.num_positive;
+  const Eigen::Vector3d t_c = R * chart.centroid + t;
+  double sum_w = 0.0, sum_distance_sq = 0.0;
+  for (int i = 0; i < c.n; ++i) {
+    const double w = c.w(i);
+    if (w == 0.0) continue;
+    sum_w += w;
+    sum_distance_sq += w * (R * (c.p(i) - chart.centroid) + t_c).squaredNorm();
+  }
+  chart.scale = std::sqrt(sum_distance_sq / sum_w);
+  return chart;
+}
+
+// The 6-DOF pose: the step y = (dw, dt_c), R <- exp(hat(dw)) R, t_c <- t_c + dt_c, and the
+// residuals of any Residual model (see refine_residuals()).
+//
+// The interface levenberg_marquardt() asks of a parameterization P (the pose plus a focal length,
+// refine_focal.hpp, is another):
+//   P::kDim, P::kMinPoints   the dimension of a step; the fewest points of positive weight;
+//   P::State                 what is refined;
+//   residual(i, s, &r, &J)   r_i at s and J = d r_i / dy (2 x kDim); false where undefined;
+//   plus(s, y, &s_new)       the state moved by the step y; false when y leaves the domain;
+//   small_step(y, tol)       whether y is below the step tolerance (the stop rule).
+template <class View, class Residual>
+struct PoseParameterization {
+  static constexpr int kDim = 6;
+  static constexpr int kMinPoints = 3;
+  using State = ChartPose;
+  using Step = Eigen::Matrix<double, kDim, 1>;
+
+  const View& c;
+  const Residual& model;
+  CentroidChart chart;
+
+  bool residual(int i, const State& s, Eigen::Vector2d* r,
+                Eigen::Matrix<double, 2, kDim>* J) const {
+    return pose_residual(model, i, Eigen::Vector3d(c.p(i) - chart.centroid), s.R, s.t_c, r, J);
+  }
+  bool plus(const State& s, const Step& y, State* moved) const {
+    *moved =
+        chart.moved(rotation_from_vector(y.template head<3>()) * s.R, s.t_c + y.template tail<3>());
+    return true;
+  }
+  bool small_step(const Step& y, double step_tol) const {
+    return y.template head<3>().norm() <= step_tol &&
+           y.template tail<3>().norm() <= step_tol * chart.scale;
+  }
+};
+
+// What one pass over the points makes of a state (D: the dimension of a step).
+template <int D>
 struct Accumulated {
   bool in_range = true;
   double cost = 0.0;      // F
@@ -247,90 +341,88 @@ struct Accumulated {
   double sum_w = 0.0;
   double sum_W_sq = 0.0;  // sum W_i |r_i|^2
   int num_inliers = 0;    // W_i > 0
-  Matrix6d H = Matrix6d::Zero();
-  Vector6d g = Vector6d::Zero();
+  Eigen::Matrix<double, D, D> H = Eigen::Matrix<double, D, D>::Zero();
+  Eigen::Matrix<double, D, 1> g = Eigen::Matrix<double, D, 1>::Zero();
 };
 
-// One pass at the pose (R, t_c) of the centroid chart about `centroid`.
-template <class View, class Residual>
-Accumulated accumulate(const View& c, const Residual& residual, const RefineOptions& options,
-                       const Eigen::Vector3d& centroid, const Eigen::Matrix3d& R,
-                       const Eigen::Vector3d& t_c) {
-  Accumulated a;
+// One pass at the state s of the parameterization P.
+template <class View, class P>
+Accumulated<P::kDim> accumulate(const View& c, const P& param, const RefineOptions& options,
+                                const typename P::State& s) {
+  Accumulated<P::kDim> a;
   for (int i = 0; i < c.n; ++i) {
     const double w = c.w(i);
     if (w == 0.0) continue;
     Eigen::Vector2d r;
-    Eigen::Matrix<double, 2, 6> J;
-    if (!pose_residual(residual, i, Eigen::Vector3d(c.p(i) - centroid), R, t_c, &r, &J)) {
+    Eigen::Matrix<double, 2, P::kDim> J;
+    if (!param.residual(i, s, &r, &J)) {
       a.in_range = false;
       return a;
     }
-    const double s = r.squaredNorm();
+    const double s2 = r.squaredNorm();
     double d_rho;
-    a.cost += w * loss_value(options.loss, options.loss_scale, s, &d_rho);
-    a.sum_w_sq += w * s;
+    a.cost += w * loss_value(options.loss, options.loss_scale, s2, &d_rho);
+    a.sum_w_sq += w * s2;
     a.sum_w += w;
     const double W = w * d_rho;
     if (!(W > 0.0)) continue;
     ++a.num_inliers;
-    a.sum_W_sq += W * s;
+    a.sum_W_sq += W * s2;
     a.H.noalias() += W * J.transpose() * J;
     a.g.noalias() += W * J.transpose() * r;
   }
   return a;
 }
 
-// Whether J^T W J determines every direction of the pose: the smallest eigenvalue of
-// D^-1/2 H D^-1/2 (D = diag(H), which takes out the units of dw and dt) exceeds kMinEigenvalue.
+// Whether J^T W J determines every direction of the parameters: the smallest eigenvalue of
+// D^-1/2 H D^-1/2 (D = diag(H), which takes out the units of the parameters) exceeds
+// kMinEigenvalue.
 constexpr double kMinEigenvalue = 1e-10;
-inline bool well_conditioned(const Matrix6d& H) {
-  const Vector6d diagonal = H.diagonal();
+template <int D>
+bool well_conditioned(const Eigen::Matrix<double, D, D>& H) {
+  using Vector = Eigen::Matrix<double, D, 1>;
+  using Matrix = Eigen::Matrix<double, D, D>;
+  const Vector diagonal = H.diagonal();
   if (!(diagonal.minCoeff() > 0.0)) return false;
-  const Vector6d inv_sqrt = diagonal.cwiseSqrt().cwiseInverse();
-  const Matrix6d normalized = inv_sqrt.asDiagonal() * H * inv_sqrt.asDiagonal();
-  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(normalized, Eigen::EigenvaluesOnly);
+  const Vector inv_sqrt = diagonal.cwiseSqrt().cwiseInverse();
+  const Matrix normalized = inv_sqrt.asDiagonal() * H * inv_sqrt.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Matrix> eig(normalized, Eigen::EigenvaluesOnly);
   return eig.info() == Eigen::Success && eig.eigenvalues()(0) > kMinEigenvalue;
 }
 
-}  // namespace detail
+// What levenberg_marquardt() returns: the state, the fit there (the fields of RefineResult) and
+// the covariance sigma^2 (J^T W J)^-1 of a step y at the optimum (NaN unless the status is kOk or
+// kNotConverged).
+template <class P>
+struct Solution {
+  typename P::State state;
+  Status status = Status::kDegenerate;
+  int iterations = 0;
+  double cost = std::numeric_limits<double>::quiet_NaN();
+  double reprojection_rms = std::numeric_limits<double>::quiet_NaN();
+  int num_inliers = 0;
+  int dof = 0;  // 2 num_inliers - P::kDim
+  double sigma = std::numeric_limits<double>::quiet_NaN();
+  bool sigma_estimated = false;
+  Eigen::Matrix<double, P::kDim, P::kDim> covariance =
+      Eigen::Matrix<double, P::kDim, P::kDim>::Constant(std::numeric_limits<double>::quiet_NaN());
+};
 
-// Maximum-likelihood refinement of (R, t) over the points of positive weight of the view `c`,
-// with any residual model of the interface of detail::PixelResidual (pixels through a camera),
-// detail::BearingResidual (tangent planes of bearings) or estimate.hpp's first-order pixel
-// residuals: residual(i, X_cam, &r, &dr_dX) sets the 2-vector r of point i and dr/dX_cam, false
-// where point i has no residual (outside the camera's valid range).
-template <class View, class Residual>
-RefineResult refine_residuals(const View& c, const Residual& residual,
-                              const Eigen::Matrix3d& R_start, const Eigen::Vector3d& t_start,
-                              const RefineOptions& options) {
-  RefineResult result;
-  result.R = nearest_rotation(R_start);
-  result.t = t_start;
-  int num_positive = 0;
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (int i = 0; i < c.n; ++i) {
-    if (c.w(i) == 0.0) continue;
-    ++num_positive;
-    centroid += c.p(i);
-  }
-  if (num_positive < 3) {
+// Levenberg-Marquardt on the parameterization P of the view c from the state `start`
+// (num_positive: the points of positive weight), as described at the top of this file.
+template <class View, class P>
+Solution<P> levenberg_marquardt(const View& c, const P& param, const typename P::State& start,
+                                int num_positive, const RefineOptions& options) {
+  constexpr int D = P::kDim;
+  using Step = Eigen::Matrix<double, D, 1>;
+  using Matrix = Eigen::Matrix<double, D, D>;
+  Solution<P> result;
+  result.state = start;
+  if (num_positive < P::kMinPoints) {
     result.status = Status::kTooFewPoints;
     return result;
   }
-  centroid /= num_positive;
-  // The pose in the centroid chart: (R, t_c), t_c = R c + t; t = t_c - R c.
-  Eigen::Vector3d t_c = result.R * centroid + result.t;
-  double sum_w = 0.0, sum_distance_sq = 0.0;
-  for (int i = 0; i < c.n; ++i) {
-    const double w = c.w(i);
-    if (w == 0.0) continue;
-    sum_w += w;
-    sum_distance_sq += w * (result.R * (c.p(i) - centroid) + t_c).squaredNorm();
-  }
-  const double scale = std::sqrt(sum_distance_sq / sum_w);
-
-  detail::Accumulated current = detail::accumulate(c, residual, options, centroid, result.R, t_c);
+  Accumulated<D> current = accumulate(c, param, options, result.state);
   if (!current.in_range) {
     result.status = Status::kBehindCamera;
     result.cost = result.reprojection_rms = std::numeric_limits<double>::infinity();
@@ -345,30 +437,29 @@ RefineResult refine_residuals(const View& c, const Residual& residual,
     result.cost = current.cost;
     result.reprojection_rms = std::sqrt(current.sum_w_sq / current.sum_w);
     result.num_inliers = current.num_inliers;
-    result.dof = 2 * current.num_inliers - 6;
+    result.dof = 2 * current.num_inliers - D;
   };
   double lambda = 1e-4;
   double growth = 2.0;
   bool converged = current.cost == 0.0;
   while (!converged && result.iterations < options.max_iterations) {
     ++result.iterations;
-    Matrix6d A = current.H;
+    Matrix A = current.H;
     const double floor = 1e-12 * current.H.diagonal().maxCoeff();
-    for (int k = 0; k < 6; ++k) A(k, k) += lambda * std::fmax(current.H(k, k), floor);
-    const Eigen::LLT<Matrix6d> llt(A);
+    for (int k = 0; k < D; ++k) A(k, k) += lambda * std::fmax(current.H(k, k), floor);
+    const Eigen::LLT<Matrix> llt(A);
     if (llt.info() != Eigen::Success || !(floor > 0.0)) {
       record_fit();
       result.status = Status::kDegenerate;
       return result;
     }
-    const Vector6d x = -llt.solve(current.g);
-    const Eigen::Matrix3d R_trial = rotation_from_vector(x.head<3>()) * result.R;
-    const Eigen::Vector3d t_trial = t_c + x.tail<3>();
-    const bool small_step =
-        x.head<3>().norm() <= options.step_tol && x.tail<3>().norm() <= options.step_tol * scale;
-    const detail::Accumulated trial =
-        detail::accumulate(c, residual, options, centroid, R_trial, t_trial);
-    if (trial.in_range && trial.cost < current.cost) {
+    const Step x = -llt.solve(current.g);
+    typename P::State trial_state;
+    const bool moved = param.plus(result.state, x, &trial_state);
+    const bool small_step = param.small_step(x, options.step_tol);
+    Accumulated<D> trial;
+    if (moved) trial = accumulate(c, param, options, trial_state);
+    if (moved && trial.in_range && trial.cost < current.cost) {
       converged = small_step || trial.cost == 0.0 ||
                   current.cost - trial.cost <= options.cost_tol * current.cost;
       // Nielsen's update from the gain ratio: the decrease of F over the decrease of its
@@ -378,9 +469,7 @@ RefineResult refine_residuals(const View& c, const Residual& residual,
       const double shrink = 1.0 - std::pow(2.0 * gain - 1.0, 3);
       lambda = std::fmax(lambda * std::fmax(1.0 / 3.0, shrink), 1e-12);
       growth = 2.0;
-      result.R = R_trial;
-      t_c = t_trial;
-      result.t = t_c - result.R * centroid;
+      result.state = trial_state;
       current = trial;
     } else {
       converged = small_step;
@@ -388,25 +477,21 @@ RefineResult refine_residuals(const View& c, const Residual& residual,
       growth *= 2.0;
     }
   }
-  // The polish: the stop on a small decrease of F leaves the pose where a damped step took it,
+  // The polish: the stop on a small decrease of F leaves the state where a damped step took it,
   // up to ~1e-9 rad from the minimum; one undamped Gauss-Newton step from there takes it to
   // g = 0 (so that refining the result again does not move it). Along a weakly determined
   // direction that step changes F by less than its rounding, so it is kept unless it raises F
   // by more than cost_tol F, the change the stop itself treats as none.
   if (converged && current.cost > 0.0 && result.iterations < options.max_iterations) {
     ++result.iterations;
-    const Eigen::LLT<Matrix6d> llt(current.H);
-    const Vector6d x =
-        llt.info() == Eigen::Success ? Vector6d(-llt.solve(current.g)) : Vector6d::Zero();
-    if (llt.info() == Eigen::Success && x.allFinite()) {
-      const Eigen::Matrix3d R_trial = rotation_from_vector(x.head<3>()) * result.R;
-      const Eigen::Vector3d t_trial = t_c + x.tail<3>();
-      const detail::Accumulated trial =
-          detail::accumulate(c, residual, options, centroid, R_trial, t_trial);
+    const Eigen::LLT<Matrix> llt(current.H);
+    const Step x = llt.info() == Eigen::Success ? Step(-llt.solve(current.g)) : Step::Zero();
+    typename P::State trial_state;
+    if (llt.info() == Eigen::Success && x.allFinite() &&
+        param.plus(result.state, x, &trial_state)) {
+      const Accumulated<D> trial = accumulate(c, param, options, trial_state);
       if (trial.in_range && trial.cost <= current.cost * (1.0 + options.cost_tol)) {
-        result.R = R_trial;
-        t_c = t_trial;
-        result.t = t_c - result.R * centroid;
+        result.state = trial_state;
         current = trial;
       }
     }
@@ -418,25 +503,55 @@ RefineResult refine_residuals(const View& c, const Residual& residual,
                      ? (result.dof > 0 ? std::sqrt(current.sum_W_sq / result.dof)
                                        : std::numeric_limits<double>::quiet_NaN())
                      : options.sigma;
-  const Eigen::LLT<Matrix6d> information(current.H);
-  if (current.num_inliers < 3 || information.info() != Eigen::Success ||
-      !detail::well_conditioned(current.H)) {
+  const Eigen::LLT<Matrix> information(current.H);
+  if (current.num_inliers < P::kMinPoints || information.info() != Eigen::Success ||
+      !well_conditioned<D>(current.H)) {
     result.status = Status::kDegenerate;
     return result;
   }
-  Matrix6d chart_covariance =
-      (result.sigma * result.sigma) * information.solve(Matrix6d::Identity());
-  chart_covariance = 0.5 * (chart_covariance + chart_covariance.transpose()).eval();
+  result.covariance = (result.sigma * result.sigma) * information.solve(Matrix::Identity());
+  result.covariance = 0.5 * (result.covariance + result.covariance.transpose()).eval();
+  result.status = converged ? Status::kOk : Status::kNotConverged;
+  return result;
+}
+
+}  // namespace detail
+
+// Maximum-likelihood refinement of (R, t) over the points of positive weight of the view `c`,
+// with any residual model of the interface of detail::PixelResidual (pixels through a camera),
+// detail::BearingResidual (tangent planes of bearings) or estimate.hpp's first-order pixel
+// residuals: residual(i, X_cam, &r, &dr_dX) sets the 2-vector r of point i and dr/dX_cam, false
+// where point i has no residual (outside the camera's valid range).
+template <class View, class Residual>
+RefineResult refine_residuals(const View& c, const Residual& residual,
+                              const Eigen::Matrix3d& R_start, const Eigen::Vector3d& t_start,
+                              const RefineOptions& options) {
+  using Parameterization = detail::PoseParameterization<View, Residual>;
+  const Eigen::Matrix3d R0 = nearest_rotation(R_start);
+  const Parameterization param{c, residual, detail::centroid_chart(c, R0, t_start)};
+  const detail::Solution<Parameterization> s = detail::levenberg_marquardt(
+      c, param, param.chart.at(R0, t_start), param.chart.num_positive, options);
+  RefineResult result;
+  result.R = s.state.R;
+  result.t = s.state.t;
+  result.status = s.status;
+  result.iterations = s.iterations;
+  result.cost = s.cost;
+  result.reprojection_rms = s.reprojection_rms;
+  result.num_inliers = s.num_inliers;
+  result.dof = s.dof;
+  result.sigma = s.sigma;
+  result.sigma_estimated = s.sigma_estimated;
+  if (s.status != Status::kOk && s.status != Status::kNotConverged) return result;
   // To the documented frame: x = T y, T = [I 0; hat(R c) I] (see the top of this file).
   Matrix6d T = Matrix6d::Identity();
-  T.bottomLeftCorner<3, 3>() = hat(result.R * centroid);
-  result.covariance = T * chart_covariance * T.transpose();
+  T.bottomLeftCorner<3, 3>() = hat(result.R * param.chart.centroid);
+  result.covariance = T * s.covariance * T.transpose();
   result.covariance = 0.5 * (result.covariance + result.covariance.transpose()).eval();
   Eigen::Matrix<double, 3, 6> G;
-  G.leftCols<3>() = -result.R.transpose() * hat(t_c);
+  G.leftCols<3>() = -result.R.transpose() * hat(s.state.t_c);
   G.rightCols<3>() = -result.R.transpose();
-  result.camera_center_covariance = G * chart_covariance * G.transpose();
-  result.status = converged ? Status::kOk : Status::kNotConverged;
+  result.camera_center_covariance = G * s.covariance * G.transpose();
   return result;
 }
 
