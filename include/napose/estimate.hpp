@@ -86,10 +86,11 @@
 // its stopping rule take eps^2 for eps^3 (a sample is all inliers more often: at 80 % outliers
 // 1/0.04 rather than 1/0.008 trials per good sample); the local optimization and the kObjectSpace
 // refinement run solve_upright() (the pose of least J that holds the prior, in closed form) on
-// the inliers in place of Theorem 6 and solve(). kMl is not available with a prior
-// (options.check()). The SPRT and the significance test are unchanged (tests counts 2 poses per
-// sample; the test's m - 3 and j - 3, written for samples of 3, leave out one more inlier than
-// a sample of 2 fits, which only makes it stricter). The frame of gravity_cam is that of the
+// the inliers in place of Theorem 6 and solve(), and kMl is the maximum-likelihood pose among
+// those that hold the prior (refine_residuals_upright(), 4 DOF: the angle about the vertical and
+// t, with the residuals above). The SPRT and the significance test are unchanged (tests counts 2
+// poses per sample; the test's m - 3 and j - 3, written for samples of 3, leave out one more inlier
+// than a sample of 2 fits, which only makes it stricter). The frame of gravity_cam is that of the
 // image points' sight rays (of c.b(i) for bearings).
 //
 // Preconditions: validate(c), options.check() and, with scores, validate_scores() hold;
@@ -181,10 +182,6 @@ struct RobustOptions {
       return InputError{"final_refinement", "must be none, object_space or ml", -1};
     if (gravity) {
       if (const auto error = gravity->check()) return error;
-      if (final_refinement == FinalRefinement::kMl)
-        return InputError{"final_refinement",
-                          "ml with a gravity prior is not available (use object_space or none)",
-                          -1};
     }
     return refine.check();
   }
@@ -272,6 +269,16 @@ struct ScoringArrays {
   }
 };
 
+// The maximum-likelihood pose of the residual model from (R, t) (refine.hpp): refine_residuals(),
+// or, given the camera's up (a gravity prior, unit), refine_residuals_upright() (4 DOF).
+template <class View, class Residual>
+RefineResult refine_pose(const View& view, const Residual& residual, const Eigen::Matrix3d& R,
+                         const Eigen::Vector3d& t, const RefineOptions& options,
+                         const Eigen::Vector3d* up_camera) {
+  if (up_camera) return refine_residuals_upright(view, residual, R, t, *up_camera, options);
+  return refine_residuals(view, residual, R, t, options);
+}
+
 // The undistorted image plane, in pixels: the image points as q_i = K2 m_i, m_i the undistorted
 // normalized point (pixels less the principal point for a pinhole camera; view.normalization maps
 // them back to m_i). The error of X_i = R p_i + t is
@@ -315,11 +322,12 @@ struct PlaneProblem {
       *e2 = (ex.square() + ey.square()) / in_front.square();
   }
   // The pixel residuals K2 P2 X_i / z_i - q_i over the points of positive weight in the view; with
-  // distortion, project(camera, X_i) - u_i over the pixels (refine.hpp).
+  // distortion, project(camera, X_i) - u_i over the pixels (refine.hpp); refine_pose().
   RefineResult refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
-                      const RefineOptions& options) const {
-    if (distorted) return napose::refine(*pixels, *distorted, R, t, options);
-    return napose::refine(view, camera, R, t, options);
+                      const RefineOptions& options, const Eigen::Vector3d* up_camera) const {
+    if (distorted)
+      return refine_pose(*pixels, PixelResidual{*pixels, *distorted}, R, t, options, up_camera);
+    return refine_pose(view, PixelResidual{view, camera}, R, t, options, up_camera);
   }
 };
 
@@ -381,12 +389,12 @@ struct BearingProblem {
     }
   }
   // The first-order pixel residuals (with Jacobians), else the tangent-plane residuals
-  // (refine.hpp), over the points of positive weight in the view.
+  // (refine.hpp), over the points of positive weight in the view; refine_pose().
   RefineResult refine(const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
-                      const RefineOptions& options) const {
+                      const RefineOptions& options, const Eigen::Vector3d* up_camera) const {
     if (jacobians)
-      return refine_residuals(view, JacobianPixelResidual{view, jacobians}, R, t, options);
-    return napose::refine(view, R, t, options);
+      return refine_pose(view, JacobianPixelResidual{view, jacobians}, R, t, options, up_camera);
+    return refine_pose(view, BearingResidual{view}, R, t, options, up_camera);
   }
 };
 
@@ -674,16 +682,18 @@ void refine_on_inliers(const Problem& problem, const GravityPrior* prior, double
 }
 
 // The kMl final refinement: the maximum-likelihood pose on the inliers of the best pose
-// (problem.refine() from it, with options.refine), then the inliers of that pose; again from the
+// (problem.refine() from it, with options.refine; with the camera's up, up_camera, among the poses
+// that hold the prior), then the inliers of that pose; again from the
 // pose reached while the inlier set changes, at most kMaxRefineSteps times (after the last one the
 // pose is the optimum on the inlier set before). A refinement that ends in another status than kOk
 // ends it with that status (kNotConverged: its pose is kept; kDegenerate: the inliers do not
 // determine the pose).
 template <class Problem>
-void ml_on_inliers(const Problem& problem, const RefineOptions& options, double T2,
-                   std::uint8_t* mask, double* weights, Best* best) {
+void ml_on_inliers(const Problem& problem, const RefineOptions& options,
+                   const Eigen::Vector3d* up_camera, double T2, std::uint8_t* mask, double* weights,
+                   Best* best) {
   for (int step = 0; step < kMaxRefineSteps; ++step) {
-    const RefineResult r = problem.refine(best->R, best->t, options);
+    const RefineResult r = problem.refine(best->R, best->t, options, up_camera);
     best->iterations += r.iterations;
     best->total_iterations = best->iterations;
     best->status = r.status;
@@ -859,7 +869,8 @@ RobustResult run(Problem problem, const RobustOptions& options, double threshold
   if (options.final_refinement == FinalRefinement::kObjectSpace)
     refine_on_inliers(problem, solver.prior, T2, inlier_mask, weights, &best);
   else if (options.final_refinement == FinalRefinement::kMl)
-    ml_on_inliers(problem, options.refine, T2, inlier_mask, weights, &best);
+    ml_on_inliers(problem, options.refine, solver.prior ? &solver.up_camera : nullptr, T2,
+                  inlier_mask, weights, &best);
 
   // The pose with its cost and reprojection error over the inliers (the weights in the view).
   result.pose = make_pose_result(problem.view, best.R, best.t,

@@ -62,7 +62,8 @@
 // for any parameter block of fixed dimension D: a parameterization gives the state, the residuals
 // and their Jacobian with respect to a step y in R^D, applies a step and tells a small one
 // (detail::PoseParameterization, D = 6, is the pose above; refine_focal.hpp adds the focal length
-// and a radial coefficient). Counts and dof then read D for 6.
+// and a radial coefficient; detail::UprightPoseParameterization, D = 4, holds a known vertical,
+// refine_residuals_upright()). Counts and dof then read D for 6.
 //
 // Preconditions: a valid view (validate.hpp), R a rotation (validate_rotation(); the start is its
 // nearest rotation), t finite, the options valid (RefineOptions::validate()).
@@ -332,6 +333,51 @@ struct PoseParameterization {
   }
 };
 
+// The pose with a known vertical (4 DOF): the rotation keeps R up_world = v, v the camera's up
+// (unit), and the step y = (dtheta, dt_c) turns it about v, R <- exp(dtheta hat(v)) R (which fixes
+// v: the prior holds at every step, to rounding), t_c <- t_c + dt_c. The 6-DOF step it makes is
+// (dw, dt_c) = E y, E = [v 0; 0 I] (6 x 4), so d r_i / dy = [J_w v, J_t] from the pose's
+// [J_w, J_t].
+template <class View, class Residual>
+struct UprightPoseParameterization {
+  static constexpr int kDim = 4;
+  static constexpr int kMinPoints = 3;
+  using State = ChartPose;
+  using Step = Eigen::Matrix<double, kDim, 1>;
+
+  const View& c;
+  const Residual& model;
+  CentroidChart chart;
+  Eigen::Vector3d up;  // v
+
+  bool residual(int i, const State& s, Eigen::Vector2d* r,
+                Eigen::Matrix<double, 2, kDim>* J) const {
+    Eigen::Matrix<double, 2, 6> pose_J;
+    if (!pose_residual(model, i, Eigen::Vector3d(c.p(i) - chart.centroid), s.R, s.t_c, r,
+                       J ? &pose_J : nullptr))
+      return false;
+    if (J) {
+      J->col(0) = pose_J.leftCols<3>() * up;
+      J->rightCols<3>() = pose_J.rightCols<3>();
+    }
+    return true;
+  }
+  bool plus(const State& s, const Step& y, State* moved) const {
+    *moved = chart.moved(rotation_from_vector(y(0) * up) * s.R, s.t_c + y.template tail<3>());
+    return true;
+  }
+  bool small_step(const Step& y, double step_tol) const {
+    return std::fabs(y(0)) <= step_tol && y.template tail<3>().norm() <= step_tol * chart.scale;
+  }
+  // E (see above).
+  Eigen::Matrix<double, 6, kDim> embedding() const {
+    Eigen::Matrix<double, 6, kDim> E = Eigen::Matrix<double, 6, kDim>::Zero();
+    E.template block<3, 1>(0, 0) = up;
+    E.template block<3, 3>(3, 1).setIdentity();
+    return E;
+  }
+};
+
 // What one pass over the points makes of a state (D: the dimension of a step).
 template <int D>
 struct Accumulated {
@@ -515,6 +561,36 @@ Solution<P> levenberg_marquardt(const View& c, const P& param, const typename P:
   return result;
 }
 
+// The RefineResult of a pose solution s of levenberg_marquardt() in the centroid chart, with the
+// covariance of the 6-DOF chart step (dw, dt_c) (the pose's own; a parameterization of fewer
+// degrees of freedom embeds its own), reported in the documented frame (see the top of this file).
+template <class P>
+RefineResult pose_refine_result(const Solution<P>& s, const CentroidChart& chart,
+                                const Matrix6d& chart_covariance) {
+  RefineResult result;
+  result.R = s.state.R;
+  result.t = s.state.t;
+  result.status = s.status;
+  result.iterations = s.iterations;
+  result.cost = s.cost;
+  result.reprojection_rms = s.reprojection_rms;
+  result.num_inliers = s.num_inliers;
+  result.dof = s.dof;
+  result.sigma = s.sigma;
+  result.sigma_estimated = s.sigma_estimated;
+  if (s.status != Status::kOk && s.status != Status::kNotConverged) return result;
+  // To the documented frame: x = T y, T = [I 0; hat(R c) I] (see the top of this file).
+  Matrix6d T = Matrix6d::Identity();
+  T.bottomLeftCorner<3, 3>() = hat(result.R * chart.centroid);
+  result.covariance = T * chart_covariance * T.transpose();
+  result.covariance = 0.5 * (result.covariance + result.covariance.transpose()).eval();
+  Eigen::Matrix<double, 3, 6> G;
+  G.leftCols<3>() = -result.R.transpose() * hat(s.state.t_c);
+  G.rightCols<3>() = -result.R.transpose();
+  result.camera_center_covariance = G * chart_covariance * G.transpose();
+  return result;
+}
+
 }  // namespace detail
 
 // Maximum-likelihood refinement of (R, t) over the points of positive weight of the view `c`,
@@ -531,28 +607,27 @@ RefineResult refine_residuals(const View& c, const Residual& residual,
   const Parameterization param{c, residual, detail::centroid_chart(c, R0, t_start)};
   const detail::Solution<Parameterization> s = detail::levenberg_marquardt(
       c, param, param.chart.at(R0, t_start), param.chart.num_positive, options);
-  RefineResult result;
-  result.R = s.state.R;
-  result.t = s.state.t;
-  result.status = s.status;
-  result.iterations = s.iterations;
-  result.cost = s.cost;
-  result.reprojection_rms = s.reprojection_rms;
-  result.num_inliers = s.num_inliers;
-  result.dof = s.dof;
-  result.sigma = s.sigma;
-  result.sigma_estimated = s.sigma_estimated;
-  if (s.status != Status::kOk && s.status != Status::kNotConverged) return result;
-  // To the documented frame: x = T y, T = [I 0; hat(R c) I] (see the top of this file).
-  Matrix6d T = Matrix6d::Identity();
-  T.bottomLeftCorner<3, 3>() = hat(result.R * param.chart.centroid);
-  result.covariance = T * s.covariance * T.transpose();
-  result.covariance = 0.5 * (result.covariance + result.covariance.transpose()).eval();
-  Eigen::Matrix<double, 3, 6> G;
-  G.leftCols<3>() = -result.R.transpose() * hat(s.state.t_c);
-  G.rightCols<3>() = -result.R.transpose();
-  result.camera_center_covariance = G * s.covariance * G.transpose();
-  return result;
+  return detail::pose_refine_result(s, param.chart, s.covariance);
+}
+
+// refine_residuals() with a known vertical: over the poses with R up_world = up_camera (4 DOF: the
+// angle about the camera's up and t; detail::UprightPoseParameterization), from a start that holds
+// it (R_start up_world = up_camera; its nearest rotation is taken). up_camera: unit. dof = 2
+// num_inliers - 4; the covariance, in the frame of refine_residuals(), has rank 4 (no rotation
+// about axes orthogonal to up_camera).
+template <class View, class Residual>
+RefineResult refine_residuals_upright(const View& c, const Residual& residual,
+                                      const Eigen::Matrix3d& R_start,
+                                      const Eigen::Vector3d& t_start,
+                                      const Eigen::Vector3d& up_camera,
+                                      const RefineOptions& options) {
+  using Parameterization = detail::UprightPoseParameterization<View, Residual>;
+  const Eigen::Matrix3d R0 = nearest_rotation(R_start);
+  const Parameterization param{c, residual, detail::centroid_chart(c, R0, t_start), up_camera};
+  const detail::Solution<Parameterization> s = detail::levenberg_marquardt(
+      c, param, param.chart.at(R0, t_start), param.chart.num_positive, options);
+  const Eigen::Matrix<double, 6, 4> E = param.embedding();
+  return detail::pose_refine_result(s, param.chart, Matrix6d(E * s.covariance * E.transpose()));
 }
 
 // Pixels: c.image_points are pixels of `camera` (c.normalization is not used).

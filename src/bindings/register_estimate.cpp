@@ -104,7 +104,7 @@ void set_robust_state(PyRobustResult* r,
 }
 
 // The gravity prior of estimate() into the options: none when gravity_cam is None (then up_world
-// must be None too); up_world None is +z. ValueErrors name gravity_cam, up_world or refine.
+// must be None too); up_world None is +z. ValueErrors name gravity_cam or up_world.
 void set_gravity(nb::handle gravity_cam, nb::handle up_world, RobustOptions* options) {
   if (gravity_cam.is_none()) {
     if (!up_world.is_none())
@@ -114,9 +114,6 @@ void set_gravity(nb::handle gravity_cam, nb::handle up_world, RobustOptions* opt
   options->gravity = up_world.is_none()
                          ? make_gravity_prior(gravity_cam, nb::make_tuple(0.0, 0.0, 1.0))
                          : make_gravity_prior(gravity_cam, up_world);
-  if (options->final_refinement == FinalRefinement::kMl)
-    throw nb::value_error(
-        "refine: 'ml' is not available with gravity_cam (use 'object_space' or 'none')");
   if (const auto error = options->check()) raise_input_error(*error);
 }
 

@@ -335,9 +335,11 @@ def estimate(
             has ``R @ up_world / |up_world| = -gravity_cam / |gravity_cam|`` (a known vertical,
             e.g. from an IMU). Hypotheses come from 2 points at a time (up2p: docs/math.md,
             sec. 10.5), so far fewer samples are needed (the stopping rule with eps^2 for
-            eps^3), and the local optimization and refine="object_space" run
-            ``solve_upright()`` on the inliers (the pose of least J that holds the prior, in
-            closed form). refine="ml" and covariance=True are not available with it.
+            eps^3); the local optimization and refine="object_space" run ``solve_upright()``
+            on the inliers (the pose of least J that holds the prior, in closed form), and
+            refine="ml" is the maximum-likelihood pose among those that hold it (4 degrees of
+            freedom: the angle about the vertical and t). covariance=True is not available
+            with it.
         up_world: optional (3,) the world's up direction, any non-zero length (default +z);
             only with gravity_cam.
 
@@ -371,7 +373,7 @@ def estimate(
             refine_options not a dict of refine()'s options or with a value refine() refuses,
             covariance not a bool, scores not of n entries or with NaN / Inf, gravity_cam or
             up_world not a finite non-zero (3,) vector, up_world without gravity_cam,
-            refine="ml" or covariance=True with gravity_cam. A pixel
+            covariance=True with gravity_cam. A pixel
             the camera cannot unproject (outside a distorting camera's valid range) is no error
             but a wrong match: an outlier, counted in ``num_unprojectable``.
 

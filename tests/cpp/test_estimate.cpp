@@ -727,7 +727,8 @@ TEST_CASE("estimate with a gravity prior: the pose through 50-90 % outliers, the
       napose::RobustOptions options;
       options.gravity = exact_prior(s.scene.R, trial % 2 ? Eigen::Vector3d::UnitZ() : gauss3(rng));
       for (const napose::FinalRefinement refinement :
-           {napose::FinalRefinement::kObjectSpace, napose::FinalRefinement::kNone}) {
+           {napose::FinalRefinement::kMl, napose::FinalRefinement::kObjectSpace,
+            napose::FinalRefinement::kNone}) {
         options.final_refinement = refinement;
         napose::RobustWorkspace ws;
         std::vector<std::uint8_t> mask(300);
@@ -875,8 +876,7 @@ TEST_CASE("estimate with a gravity prior: checked, and allocates nothing once si
   o.gravity->up_world = Eigen::Vector3d::UnitZ();
   CHECK_FALSE(o.check());
   o.final_refinement = napose::FinalRefinement::kMl;
-  REQUIRE(o.check());
-  CHECK(name() == "final_refinement");
+  CHECK_FALSE(o.check());
 
   Rng rng(53);
   const PixelScene s = pixel_scene(rng, 300, 0.7, false);
@@ -886,13 +886,80 @@ TEST_CASE("estimate with a gravity prior: checked, and allocates nothing once si
   options.final_refinement = napose::FinalRefinement::kObjectSpace;
   options.gravity = exact_prior(s.scene.R, Eigen::Vector3d::UnitY());
   napose::estimate(s.scene.view(), options, &ws, mask.data());  // sizes the workspace
-  options.seed = 9;
-  const long before = g_new_calls.load();
-  Eigen::internal::set_is_malloc_allowed(false);
-  const napose::RobustResult r = napose::estimate(s.scene.view(), options, &ws, mask.data());
-  Eigen::internal::set_is_malloc_allowed(true);
-  CHECK(g_new_calls.load() - before == 0);
-  CHECK(r.success());
+  for (const napose::FinalRefinement refinement :
+       {napose::FinalRefinement::kObjectSpace, napose::FinalRefinement::kMl}) {
+    options.seed = 9;
+    options.final_refinement = refinement;
+    const long before = g_new_calls.load();
+    Eigen::internal::set_is_malloc_allowed(false);
+    const napose::RobustResult r = napose::estimate(s.scene.view(), options, &ws, mask.data());
+    Eigen::internal::set_is_malloc_allowed(true);
+    CHECK(g_new_calls.load() - before == 0);
+    CHECK(r.success());
+  }
+}
+
+TEST_CASE("estimate with a gravity prior: ml is the maximum-likelihood pose that holds the prior") {
+  Rng rng(59);
+  for (int trial = 0; trial < 6; ++trial) {
+    const PixelScene s = pixel_scene(rng, 300, 0.6, trial % 2 == 1);
+    napose::RobustOptions options;
+    options.gravity = exact_prior(s.scene.R, gauss3(rng));
+    napose::RobustWorkspace ws;
+    std::vector<std::uint8_t> mask(300), mask_object_space(300);
+    const napose::RobustResult r = napose::estimate(s.scene.view(), options, &ws, mask.data());
+    REQUIRE(r.success());
+    CHECK(prior_error(r.pose.R, *options.gravity) < 1e-9);
+    // Stationary on the 4-DOF family: no turn about the camera's up nor shift of t lowers the
+    // pixel cost on its inliers.
+    const double cost = pixel_cost(s.scene, mask, r.pose.R, r.pose.t);
+    const Eigen::Vector3d up = -options.gravity->gravity_cam.normalized();
+    for (const double step : {-1e-5, 1e-5}) {
+      CHECK(cost <= pixel_cost(s.scene, mask, exp_so3(step * up) * r.pose.R, r.pose.t));
+      for (int k = 0; k < 3; ++k)
+        CHECK(cost <= pixel_cost(s.scene, mask, r.pose.R,
+                                 r.pose.t + step * r.pose.t.norm() * Eigen::Vector3d::Unit(k)));
+    }
+    // ... and no higher than object_space's pose (least J under the prior) on the same inliers.
+    options.final_refinement = napose::FinalRefinement::kObjectSpace;
+    const napose::RobustResult object_space =
+        napose::estimate(s.scene.view(), options, &ws, mask_object_space.data());
+    REQUIRE(object_space.success());
+    CHECK(cost <=
+          pixel_cost(s.scene, mask, object_space.pose.R, object_space.pose.t) * (1.0 + 1e-12));
+    CHECK(degrees(rotation_error(r.pose.R, s.scene.R)) < 0.5);
+  }
+}
+
+TEST_CASE("refine_residuals_upright: converges within the prior, covariance of rank 4") {
+  Rng rng(61);
+  const PixelScene s = pixel_scene(rng, 100, 0.0, false);
+  napose::Camera camera;
+  camera.fx = camera.fy = 800.0;
+  camera.cx = 320.0;
+  camera.cy = 240.0;
+  const napose::Correspondences c = s.scene.view();
+  const Eigen::Vector3d up = (s.scene.R * Eigen::Vector3d(0.3, 0.1, 1.0)).normalized();
+  // A start that holds the prior: 2 degrees about the camera's up, t off by 5 %.
+  const Eigen::Matrix3d R0 = exp_so3(0.035 * up) * s.scene.R;
+  const Eigen::Vector3d t0 = 1.05 * s.scene.t;
+  const napose::RefineResult r =
+      napose::refine_residuals_upright(c, napose::detail::PixelResidual{c, camera}, R0, t0, up, {});
+  REQUIRE(r.success());
+  CHECK((r.R * s.scene.R.transpose() * up - up).norm() < 1e-9);
+  CHECK(degrees(rotation_error(r.R, s.scene.R)) < 0.2);
+  CHECK(r.dof == 2 * 100 - 4);
+  // Rotations about axes orthogonal to the camera's up have no variance.
+  const Eigen::Vector3d across = up.cross(Eigen::Vector3d::UnitX()).normalized();
+  const Eigen::Matrix3d rotation_covariance = r.covariance.topLeftCorner<3, 3>();
+  CHECK(across.dot(rotation_covariance * across) < 1e-12 * up.dot(rotation_covariance * up));
+  CHECK(up.dot(rotation_covariance * up) > 0.0);
+  // The unconstrained refinement from the result (two more angles free) lowers the cost and moves
+  // the rotation only by the noise (1 px).
+  const napose::RefineResult free = napose::refine(c, camera, r.R, r.t);
+  REQUIRE(free.success());
+  CHECK(free.cost <= r.cost);
+  CHECK(degrees(rotation_error(free.R, r.R)) < 0.2);
 }
 
 }  // namespace napose_test::test_estimate

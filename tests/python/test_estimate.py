@@ -688,7 +688,7 @@ def _prior_error(R, gravity_cam, up_world=(0.0, 0.0, 1.0)):
 
 
 @pytest.mark.parametrize("outlier_ratio", [0.5, 0.7, 0.9])
-@pytest.mark.parametrize("refine", ["object_space", "none"])
+@pytest.mark.parametrize("refine", ["ml", "object_space", "none"])
 def test_gravity_prior_finds_the_pose_and_holds(rng, outlier_ratio, refine):
     """With the exact gravity, 2-point samples (up2p) find the pose through 50-90 % outliers, and
     every pose returned holds the prior to 1e-9."""
@@ -748,12 +748,13 @@ def test_gravity_prior_with_bearings_and_a_camera(rng):
     p, pixels, R, _, is_outlier = pixel_scene(rng, n=300, outlier_ratio=0.7)
     g = _exact_gravity(R)
     bearings = np.column_stack([(pixels - K[:2, 2]) / 800.0, np.ones(len(pixels))])
-    r = napose.estimate_bearings(
-        p, bearings, max_error_rad=4.0 / 800.0, gravity_cam=g, refine="object_space"
-    )
-    assert r.success and _prior_error(r.R, g) < 1e-9
-    assert rotation_angle(r.R, R) < np.radians(0.5)
-    for model in ("radtan", "fisheye"):
+    for refine in ("ml", "object_space"):
+        r = napose.estimate_bearings(
+            p, bearings, max_error_rad=4.0 / 800.0, gravity_cam=g, refine=refine
+        )
+        assert r.success and _prior_error(r.R, g) < 1e-9
+        assert rotation_angle(r.R, R) < np.radians(0.5)
+    for model, refine in (("radtan", "ml"), ("fisheye", "ml"), ("radtan", "object_space")):
         camera = _distorting_camera(model)
         p, pixels, R = _distorted_scene(rng, camera, 300, [3.0, 2.0, 0.5], 1.0)
         is_outlier = rng.random(300) < 0.7
@@ -761,7 +762,7 @@ def test_gravity_prior_with_bearings_and_a_camera(rng):
         pixels[is_outlier] = rng.uniform(low, high, size=(int(is_outlier.sum()), 2))
         g = _exact_gravity(R, (1.0, 0.0, 0.0))
         r = napose.estimate(
-            p, pixels, camera, gravity_cam=g, up_world=(1.0, 0.0, 0.0), refine="object_space"
+            p, pixels, camera, gravity_cam=g, up_world=(1.0, 0.0, 0.0), refine=refine
         )
         assert r.success and _prior_error(r.R, g, (1.0, 0.0, 0.0)) < 1e-9
         assert rotation_angle(r.R, R) < np.radians(0.5)
@@ -776,9 +777,7 @@ def test_gravity_prior_with_bearings_and_a_camera(rng):
         ({"gravity_cam": (0.0, 1.0, 0.0), "up_world": (0.0, 0.0, 0.0)}, "up_world"),
         ({"gravity_cam": (0.0, 1.0, 0.0), "up_world": (np.inf, 0.0, 0.0)}, "up_world"),
         ({"up_world": (0.0, 0.0, 1.0)}, "up_world"),
-        ({"gravity_cam": (0.0, 1.0, 0.0), "refine": "ml"}, "refine"),
-        ({"gravity_cam": (0.0, 1.0, 0.0)}, "refine"),  # the default refine="ml"
-        ({"gravity_cam": (0.0, 1.0, 0.0), "refine": "none", "covariance": True}, "covariance"),
+        ({"gravity_cam": (0.0, 1.0, 0.0), "covariance": True}, "covariance"),
     ],
 )
 def test_gravity_prior_is_checked(rng, kwargs, name):
@@ -788,3 +787,24 @@ def test_gravity_prior_is_checked(rng, kwargs, name):
     bearings = np.column_stack([pixels, np.ones(20)])
     with pytest.raises(ValueError, match=f"^{name}:"):
         napose.estimate_bearings(p, bearings, **kwargs)
+
+
+def test_gravity_prior_ml_is_the_maximum_likelihood_pose_that_holds_it(rng):
+    """refine="ml" (the default) with the prior: no turn about the camera's up nor shift of t
+    lowers the pixel cost on its inliers, which is no higher than object_space's on them."""
+    for planar in (False, True):
+        p, pixels, R, _, _ = pixel_scene(rng, n=300, outlier_ratio=0.6, planar=planar)
+        g = _exact_gravity(R)
+        r = napose.estimate(p, pixels, K, gravity_cam=g)
+        assert r.success and r.method == "upright" and _prior_error(r.R, g) < 1e-9
+        mask = r.inlier_mask
+        cost = _pixel_cost(p, pixels, mask, r.R, r.t)
+        up = -g / np.linalg.norm(g)
+        for step in (-1e-5, 1e-5):
+            turned = cv2.Rodrigues(step * up)[0] @ r.R
+            assert cost <= _pixel_cost(p, pixels, mask, turned, r.t)
+            for k in range(3):
+                shifted = r.t + step * np.linalg.norm(r.t) * np.eye(3)[k]
+                assert cost <= _pixel_cost(p, pixels, mask, r.R, shifted)
+        o = napose.estimate(p, pixels, K, gravity_cam=g, refine="object_space")
+        assert cost <= _pixel_cost(p, pixels, mask, o.R, o.t) * (1.0 + 1e-12)
