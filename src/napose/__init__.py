@@ -338,8 +338,8 @@ def estimate(
             eps^3); the local optimization and refine="object_space" run ``solve_upright()``
             on the inliers (the pose of least J that holds the prior, in closed form), and
             refine="ml" is the maximum-likelihood pose among those that hold it (4 degrees of
-            freedom: the angle about the vertical and t). covariance=True is not available
-            with it.
+            freedom: the angle about the vertical and t). The result's ``method`` is then
+            "upright". covariance=True is not available with it.
         up_world: optional (3,) the world's up direction, any non-zero length (default +z);
             only with gravity_cam.
 
