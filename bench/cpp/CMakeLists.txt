@@ -13,3 +13,8 @@ target_link_libraries(napose_compare_auto PRIVATE napose::napose)
 add_executable(napose_bench_robust bench_robust.cpp)
 target_include_directories(napose_bench_robust PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../../tests/cpp")
 target_link_libraries(napose_bench_robust PRIVATE napose::napose)
+
+# The P4Pf minimal solver (unknown focal length) per call (bench_p4pf.cpp).
+add_executable(napose_bench_p4pf bench_p4pf.cpp)
+target_include_directories(napose_bench_p4pf PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../../tests/cpp")
+target_link_libraries(napose_bench_p4pf PRIVATE napose::napose)

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <random>
@@ -158,6 +159,36 @@ inline double cost_j(const Scene& s, const Eigen::Matrix3d& R, const Eigen::Vect
     J += c.w(i) * (X.head<2>() - X.z() * c.d(i)).squaredNorm();
   }
   return J;
+}
+
+// A minimal sample for an unknown focal length (solvers/p4pf.hpp): four points in a cube of side
+// 2 seen from 4 to 10 units away (a field of view of about 30 degrees), the focal length
+// log-uniform in [200, 5000] px, image points centred on the principal point, the world frame
+// away from the camera's and scaled by world_scale.
+struct FocalSample {
+  std::array<Eigen::Vector3d, 4> X;
+  std::array<Eigen::Vector2d, 4> x;
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  double focal;
+};
+
+inline FocalSample random_focal_sample(Rng& rng, double world_scale = 1.0) {
+  FocalSample s;
+  s.R = random_rotation(rng);
+  s.focal = std::exp(uniform(rng, std::log(200.0), std::log(5000.0)));
+  const Eigen::Vector3d centre(uniform(rng, -0.5, 0.5), uniform(rng, -0.5, 0.5),
+                               uniform(rng, 4.0, 10.0));
+  const Eigen::Vector3d origin = gauss3(rng, 10.0);
+  s.t = world_scale * (centre - s.R * origin);
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d Xc =
+        centre +
+        Eigen::Vector3d(uniform(rng, -1.0, 1.0), uniform(rng, -1.0, 1.0), uniform(rng, -1.0, 1.0));
+    s.x[i] = s.focal * Xc.head<2>() / Xc.z();
+    s.X[i] = world_scale * (s.R.transpose() * (Xc - centre) + origin);
+  }
+  return s;
 }
 
 }  // namespace napose_test
