@@ -3,9 +3,10 @@
 // On the noise-free samples of the tests (tests/cpp/scene.hpp, random_focal_sample: f
 // log-uniform in 200-5000 px, four points in a cube 4 to 10 units away), the median over repeated
 // passes of the CPU time of the thread per call (POSIX CLOCK_THREAD_CPUTIME_ID: time descheduled
-// on a shared machine is not counted), with the share of samples whose best solution is within
-// 1e-9 of the truth (relative focal length and rotation angle) and the mean number of
-// solutions. A benchmark, not a test: nothing here passes or fails.
+// on a shared machine is not counted), with the error of the best solution (the larger of the
+// relative focal error and the rotation angle): its median, 99th percentile and worst, and how
+// many samples are above 1e-9; and the mean number of solutions. A benchmark, not a test: nothing
+// here passes or fails.
 //
 // Usage: bench_p4pf [--samples N] [--passes P]   (defaults 1000 and 15)
 #include <algorithm>
@@ -43,17 +44,19 @@ int main(int argc, char** argv) {
   std::vector<napose_test::FocalSample> data;
   for (int k = 0; k < samples; ++k) data.push_back(napose_test::random_focal_sample(rng));
 
-  int exact = 0;
+  std::vector<double> errors;
   long total_solutions = 0;
   for (const auto& s : data) {
     const napose::P4PfSolutions sol = napose::p4pf(s.X, s.x);
     total_solutions += sol.num_solutions;
-    bool found = false;
+    double best = INFINITY;
     for (int k = 0; k < sol.num_solutions; ++k)
-      found = found || (std::fabs(sol.focal[k] / s.focal - 1.0) < 1e-9 &&
-                        napose_test::rotation_error(sol.R[k], s.R) < 1e-9);
-    exact += found;
+      best = std::min(best, std::max(std::fabs(sol.focal[k] / s.focal - 1.0),
+                                     napose_test::rotation_error(sol.R[k], s.R)));
+    errors.push_back(best);
   }
+  std::sort(errors.begin(), errors.end());
+  const long above = errors.end() - std::upper_bound(errors.begin(), errors.end(), 1e-9);
 
   std::vector<double> per_call_ns;
   double checksum = 0.0;
@@ -69,7 +72,11 @@ int main(int argc, char** argv) {
   std::printf("p4pf: %d samples x %d passes: median %.2f us per call (fastest pass %.2f us)\n",
               samples, passes, 1e-3 * per_call_ns[per_call_ns.size() / 2],
               1e-3 * per_call_ns.front());
-  std::printf("      exact to 1e-9: %d of %d; mean solutions %.2f (checksum %.6g)\n", exact,
-              samples, static_cast<double>(total_solutions) / samples, checksum);
+  std::printf(
+      "      error of the best solution: median %.2g, 99th percentile %.2g, worst %.2g; "
+      "%ld of %d above 1e-9\n",
+      errors[errors.size() / 2], errors[errors.size() * 99 / 100], errors.back(), above, samples);
+  std::printf("      mean solutions %.2f (checksum %.6g)\n",
+              static_cast<double>(total_solutions) / samples, checksum);
   return 0;
 }

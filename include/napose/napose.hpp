@@ -24,6 +24,7 @@
 #include "napose/solvers/lhm.hpp"
 #include "napose/solvers/moments.hpp"
 #include "napose/solvers/p3p.hpp"
+#include "napose/solvers/p4pf.hpp"
 #include "napose/solvers/planar.hpp"
 #include "napose/solvers/theorem4_affine.hpp"
 #include "napose/solvers/theorem5_perspective.hpp"

@@ -80,10 +80,10 @@ TEST_CASE("p4pf: the true focal length and pose are among the solutions (noise-f
     CAPTURE(errors[errors.size() / 2]);
     CAPTURE(errors[errors.size() * 99 / 100]);
     CAPTURE(errors.back());
-    // Measured (seed 16): 99th percentile 2e-12 to 3e-12, and at most one draw per 2000 above
-    // 1e-9: the true solution at a (near-)double root of the three quadrics, where Newton's
-    // method converges linearly and stops at about sqrt(machine epsilon) (4e-4 in one draw of
-    // 5000).
+    // The bound allows 1 draw in 1000 above 1e-9: the true solution at a nearly double root of
+    // det M(x) (docs/math.md#sec-12-4), which rounding can move off the real axis (then it is
+    // lost) or which Newton's method reaches only linearly. napose_bench_p4pf (same sampler)
+    // measures the distribution.
     CHECK(errors[errors.size() * 99 / 100] < 1e-10);
     CHECK(failures <= 2);
     CHECK(max_solutions >= 4);
@@ -167,11 +167,12 @@ TEST_CASE("p4pf: degenerate samples give a status and no solution") {
 
 TEST_CASE("p4pf: corrupt samples never give a non-finite solution") {
   Rng rng(23);
-  for (int trial = 0; trial < 3000; ++trial) {
+  for (int trial = 0; trial < 3500; ++trial) {
     Sample s = random_focal_sample(rng);
     // One corruption per draw: duplicated points or pixels, huge or tiny scales, a pixel at the
-    // principal point, random pixels unrelated to the points.
-    switch (trial % 6) {
+    // principal point, random pixels unrelated to the points, coordinates of random magnitudes
+    // (10^-300 to 10^300, either sign).
+    switch (trial % 7) {
       case 0: s.X[1] = s.X[0]; break;
       case 1: s.x[2] = s.x[1]; break;
       case 2:
@@ -184,6 +185,15 @@ TEST_CASE("p4pf: corrupt samples never give a non-finite solution") {
       case 5:
         for (auto& x : s.x) x = Eigen::Vector2d(gauss(rng, 1000.0), gauss(rng, 1000.0));
         break;
+      case 6: {
+        const auto wild = [&rng] {
+          return (uniform(rng, 0.0, 1.0) < 0.5 ? -1.0 : 1.0) *
+                 std::pow(10.0, uniform(rng, -300.0, 300.0));
+        };
+        for (auto& X : s.X) X = Eigen::Vector3d(wild(), wild(), wild());
+        for (auto& x : s.x) x = Eigen::Vector2d(wild(), wild());
+        break;
+      }
     }
     const napose::P4PfSolutions sol = napose::p4pf(s.X, s.x);
     CHECK(sol.num_solutions <= napose::kMaxP4PfSolutions);

@@ -26,7 +26,6 @@
 #ifdef NAPOSE_DETAIL_EIGEN_INSTANCE
 namespace napose::detail {
 using Matrix23d = Eigen::Matrix<double, 2, 3>;
-using Matrix8d = Eigen::Matrix<double, 8, 8>;
 }  // namespace napose::detail
 
 // Each class, and the compute() of the decompositions whose compute() is a member template (which
@@ -45,11 +44,6 @@ Eigen::LLT<napose::Matrix6d>::compute<napose::Matrix6d>(const Eigen::EigenBase<n
 NAPOSE_DETAIL_EIGEN_INSTANCE class Eigen::FullPivLU<Eigen::Matrix3d>;
 NAPOSE_DETAIL_EIGEN_INSTANCE Eigen::FullPivLU<Eigen::Matrix3d>& Eigen::FullPivLU<
     Eigen::Matrix3d>::compute<Eigen::Matrix3d>(const Eigen::EigenBase<Eigen::Matrix3d>&);
-// The companion matrix of solvers/p4pf.hpp.
-NAPOSE_DETAIL_EIGEN_INSTANCE class Eigen::EigenSolver<napose::detail::Matrix8d>;
-NAPOSE_DETAIL_EIGEN_INSTANCE Eigen::EigenSolver<napose::detail::Matrix8d>&
-Eigen::EigenSolver<napose::detail::Matrix8d>::compute<napose::detail::Matrix8d>(
-    const Eigen::EigenBase<napose::detail::Matrix8d>&, bool);
 NAPOSE_DETAIL_EIGEN_INSTANCE class Eigen::JacobiSVD<Eigen::Matrix3d>;
 NAPOSE_DETAIL_EIGEN_INSTANCE class Eigen::JacobiSVD<napose::detail::Matrix23d>;
 NAPOSE_DETAIL_EIGEN_INSTANCE class Eigen::JacobiSVD<napose::Matrix32d>;

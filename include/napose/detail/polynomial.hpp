@@ -1,5 +1,6 @@
-// napose/detail/polynomial.hpp: real roots of polynomials of low degree by bisection on the
-// monotonic pieces (the camera models' inverse and valid range, camera.hpp). Private.
+// napose/detail/polynomial.hpp: real roots of polynomials of low degree on the monotonic pieces,
+// by bisection (the camera models' inverse and valid range, camera.hpp) or by Newton's method
+// kept inside the bracket (the P4Pf resultant, solvers/p4pf.hpp). Private.
 #pragma once
 
 #include <cmath>
@@ -8,7 +9,7 @@
 namespace napose {
 namespace detail {
 
-constexpr int kMaxPolynomialDegree = 6;
+constexpr int kMaxPolynomialDegree = 8;
 
 // p[0] + p[1] x + ... + p[degree] x^degree.
 inline double polynomial(const double* p, int degree, double x) {
@@ -35,11 +36,40 @@ inline double bisect_root(const double* p, int degree, double a, double b, doubl
   return 0.5 * (a + b);
 }
 
+// A root of p in [a, b], where p is monotonic and p(a) = pa and p(b) have opposite signs, by
+// Newton's method from the midpoint: each step shrinks the bracket by the sign of p, and a step
+// that would leave it is replaced by a bisection. Ends when a step moves x by at most 1e-15 |x|.
+inline double newton_root(const double* p, int degree, double a, double b, double pa) {
+  double x = 0.5 * (a + b);
+  for (int i = 0; i < 200; ++i) {
+    double y = p[degree], dy = 0.0;
+    for (int k = degree - 1; k >= 0; --k) {
+      dy = dy * x + y;
+      y = y * x + p[k];
+    }
+    if (y == 0.0) return x;
+    if ((y < 0.0) == (pa < 0.0)) {
+      a = x;
+    } else {
+      b = x;
+    }
+    double next = x - y / dy;
+    if (!(next > a && next < b)) next = 0.5 * (a + b);
+    if (!(next > a && next < b) || std::fabs(next - x) <= 1e-15 * std::fabs(x)) return next;
+    x = next;
+  }
+  return x;
+}
+
+// How real_roots() refines each root: bisection to the last bit, or newton_root().
+enum class RootRefinement { kBisection, kNewton };
+
 // The real roots of p (degree <= kMaxPolynomialDegree) in [lo, hi], ascending, written to roots
 // (room for kMaxPolynomialDegree); returns how many. p is monotonic between the roots of p', found
 // the same way, so each such piece holds at most one root, found by bisection. A root of even
 // multiplicity counts only where p is exactly 0 at it.
-inline int real_roots(const double* p, int degree, double lo, double hi, double* roots) {
+inline int real_roots(const double* p, int degree, double lo, double hi, double* roots,
+                      RootRefinement refinement = RootRefinement::kBisection) {
   while (degree > 0 && p[degree] == 0.0) --degree;
   if (degree == 0) return 0;
   if (degree == 1) {
@@ -51,7 +81,7 @@ inline int real_roots(const double* p, int degree, double lo, double hi, double*
   double derivative[kMaxPolynomialDegree] = {};
   for (int i = 0; i < degree; ++i) derivative[i] = (i + 1) * p[i + 1];
   double critical[kMaxPolynomialDegree] = {};
-  const int num_critical = real_roots(derivative, degree - 1, lo, hi, critical);
+  const int num_critical = real_roots(derivative, degree - 1, lo, hi, critical, refinement);
 
   int count = 0;
   const auto add = [&](double x) {
@@ -65,7 +95,8 @@ inline int real_roots(const double* p, int degree, double lo, double hi, double*
     if (pa == 0.0) {
       add(a);
     } else if (pb != 0.0 && (pa < 0.0) != (pb < 0.0)) {
-      add(bisect_root(p, degree, a, b, pa));
+      add(refinement == RootRefinement::kNewton ? newton_root(p, degree, a, b, pa)
+                                                : bisect_root(p, degree, a, b, pa));
     }
     a = b;
     pa = pb;

@@ -23,8 +23,9 @@
 // monomials as linear forms in (y, z, 1) with coefficients polynomial in x; the two ways of
 // reducing y^2 z and y z^2, and z times the first of them, give three linear forms
 // M(x) (y, z, 1)^T = 0 of degrees (2, 2, 3), (2, 2, 3), (3, 3, 4): det M(x) has degree 8, its
-// real roots (eigenvalues of the companion matrix) give x, the null vector of M(x) gives (y, z),
-// and Newton's method on (12.3) in homogeneous coordinates polishes each alpha.
+// real roots (Newton's method between the roots of its derivatives, detail/polynomial.hpp) give
+// x, the null vector of M(x) gives (y, z), and Newton's method on (12.3) in homogeneous
+// coordinates polishes each alpha.
 //
 // Coplanar points (12.6; the smallest eigenvalue of their scatter below kP4PfPlanarSpread of the
 // largest): (12.2) loses its rank, and the pose and f come instead in closed form from the
@@ -41,7 +42,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <complex>
 #include <utility>
 
 #include <Eigen/Core>
@@ -50,6 +50,7 @@
 #include <Eigen/QR>
 
 #include "napose/detail/eigen_instances.hpp"
+#include "napose/detail/polynomial.hpp"
 #include "napose/so3.hpp"
 #include "napose/status.hpp"
 
@@ -221,8 +222,9 @@ inline int intersect_three_quadrics(const std::array<Eigen::Matrix4d, 3>& Q,
                                l1.z * (l2.y * l3.one - l2.one * l3.y) +
                                l1.one * (l2.y * l3.z - l2.z * l3.y);
 
-  // The real roots: eigenvalues of the companion matrix of det in x = sigma xi, sigma the
-  // geometric mean of the roots' magnitudes (balances the coefficients).
+  // The real roots, in x = sigma xi with sigma the geometric mean of the roots' magnitudes
+  // (balances the coefficients), within Fujiwara's bound 2 max_k |b_(n-k)|^(1/k) on the roots of
+  // the monic xi^n + b_(n-1) xi^(n-1) + ... + b_0.
   int degree = det.degree;
   double max_coefficient = 0.0;
   for (int k = 0; k <= degree; ++k)
@@ -233,21 +235,20 @@ inline int intersect_three_quadrics(const std::array<Eigen::Matrix4d, 3>& Q,
   double sigma = 1.0;
   if (det.c[0] != 0.0) sigma = std::pow(std::fabs(det.c[0] / det.c[degree]), 1.0 / degree);
   if (!(sigma > 0.0) || !std::isfinite(sigma)) sigma = 1.0;
-  Eigen::Matrix<double, 8, 8> C = Eigen::Matrix<double, 8, 8>::Zero();
-  // xi^n + sum_k b_k xi^k, b_k = c_k sigma^k / (c_n sigma^n). Below degree 8 the padding adds
-  // eigenvalues 0: their alphas fail the residual test or repeat a root.
-  for (int k = 0; k < degree; ++k)
-    C(k, degree - 1) = -det.c[k] / det.c[degree] * std::pow(sigma, k - degree);
-  for (int k = 1; k < degree; ++k) C(k, k - 1) = 1.0;
-  Eigen::EigenSolver<Eigen::Matrix<double, 8, 8>> eig;
-  eig.compute(C, false);
-  if (eig.info() != Eigen::Success) return 0;
+  double monic[kMaxPolynomialDegree + 1];
+  double bound = 0.0;
+  for (int k = 0; k <= degree; ++k) {
+    monic[k] = det.c[k] / det.c[degree] * std::pow(sigma, k - degree);
+    if (k < degree)
+      bound = std::fmax(bound, 2.0 * std::pow(std::fabs(monic[k]), 1.0 / (degree - k)));
+  }
+  if (!(bound > 0.0) || !std::isfinite(bound)) return 0;
+  double xi_roots[kMaxPolynomialDegree];
+  const int num_roots = real_roots(monic, degree, -bound, bound, xi_roots, RootRefinement::kNewton);
 
   int count = 0;
-  for (int e = 0; e < 8; ++e) {
-    const std::complex<double> xi = eig.eigenvalues()(e);
-    if (!(std::fabs(xi.imag()) <= 1e-4 * std::abs(xi) + 1e-12)) continue;
-    const double x = sigma * xi.real();
+  for (int e = 0; e < num_roots; ++e) {
+    const double x = sigma * xi_roots[e];
     // The null vector of M(x): the largest cross product of two of its rows.
     std::array<Eigen::Vector3d, 3> m;
     for (int k = 0; k < 3; ++k) m[k] = {rows[k]->y(x), rows[k]->z(x), rows[k]->one(x)};
@@ -278,7 +279,7 @@ inline int intersect_three_quadrics(const std::array<Eigen::Matrix4d, 3>& Q,
       const Eigen::Vector4d step = J.partialPivLu().solve(F);
       if (!step.allFinite()) break;
       alpha -= step;
-      if (step.norm() < 1e-15) break;
+      if (step.norm() < 1e-12) break;  // quadratic convergence: the next step is ~1e-24
     }
     alpha.normalize();
     double residual = 0.0;
@@ -445,7 +446,7 @@ inline P4PfSolutions p4pf(const std::array<Eigen::Vector3d, 4>& X_world,
     if (P.leftCols<3>().determinant() < 0.0) P = -P;
     P /= P.block<1, 3>(2, 0).norm();
     const double fx = P.block<1, 3>(0, 0).norm(), fy = P.block<1, 3>(1, 0).norm();
-    if (!(fx > 0.0) || !(fy > 0.0) || !P.allFinite()) continue;
+    if (!(fx > 0.0) || !(fy > 0.0) || !P.allFinite() || !std::isfinite(fx / fy)) continue;
     P.row(0) /= fx;
     P.row(1) /= fy;
     const Eigen::Matrix3d R0 = P.leftCols<3>();
