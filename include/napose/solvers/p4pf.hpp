@@ -295,10 +295,10 @@ inline int intersect_three_quadrics(const std::array<Eigen::Matrix4d, 3>& Q,
   return count;
 }
 
-// The homography taking the four plane points z_i (homogeneous) to the image points x_i: the map
-// from each set's projective basis (e_1, e_2, e_3, (1, 1, 1) onto the first three points scaled
-// so that they sum to the fourth) composed; false when three points of a set are (nearly)
-// collinear.
+// The matrix B that takes e_1, e_2, e_3 and (1, 1, 1) to four homogeneous points p_i (up to
+// scale): the first three points as columns, scaled by the lambda of
+// [p_1 p_2 p_3] lambda = p_4; false when three of the points are (nearly) collinear. Two such
+// matrices give the homography between two sets, B_image B_plane^{-1}.
 inline bool projective_basis(const std::array<Eigen::Vector3d, 4>& p, Eigen::Matrix3d* B) {
   Eigen::Matrix3d P;
   P << p[0], p[1], p[2];
@@ -313,8 +313,9 @@ inline bool projective_basis(const std::array<Eigen::Vector3d, 4>& p, Eigen::Mat
 
 // Coplanar points (docs/math.md#sec-12-6): H = mu diag(f, f, 1) [R a, R b, t] from the
 // homography, 1 / f^2 by least squares from the two conditions on its first two columns (equal
-// norms, orthogonal). Adds at most one solution in the normalized frame to (R, t, f); false when
-// the plane is seen frontally (1 / f^2 undetermined) or the homography is degenerate.
+// norms, orthogonal). The one solution (R, t, f) in the normalized frame; false when the plane is
+// seen frontally (1 / f^2 undetermined), when 1 / f^2 <= 0, when a point is behind the camera or
+// when the homography is degenerate.
 inline bool planar_focal_pose(const std::array<Eigen::Vector3d, 4>& X, const Eigen::Matrix3d& axes,
                               const std::array<Eigen::Vector2d, 4>& x, Eigen::Matrix3d* R,
                               Eigen::Vector3d* t, double* f) {
