@@ -38,6 +38,7 @@ void register_camera(nb::module_& m);
 void register_batch(nb::module_& m);
 void register_refine(nb::module_& m);
 void register_estimate(nb::module_& m);
+void register_focal(nb::module_& m);
 
 // A number in messages and reprs as Python writes a float: the shortest text that reads back as
 // the same double ("0.5", "1e-300", "-1.0").
@@ -65,6 +66,10 @@ Enum parse_enum(std::string_view name, const Enum (&values)[N], const char* argu
 // The Method named `name` (one of napose.METHODS; not "lhm" for bearings), or a ValueError naming
 // the argument (register_solve.cpp).
 Method parse_method(std::string_view name, bool bearings = false);
+
+// R (a rotation to 1e-6) and t (finite) of a refinement's start, or a ValueError naming "R" or
+// "t" (register_refine.cpp).
+void read_start(nb::handle R_arg, nb::handle t_arg, Eigen::Matrix3d* R, Eigen::Vector3d* t);
 
 // The options of napose.refine() from its Python arguments, checked, or a ValueError naming the
 // argument: loss_scale_<unit> and sigma_<unit> for unit "px" or "rad", as <container>['<name>']

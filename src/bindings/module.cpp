@@ -9,4 +9,5 @@ NB_MODULE(_core, m) {
   napose::bindings::register_batch(m);
   napose::bindings::register_estimate(m);
   napose::bindings::register_refine(m);
+  napose::bindings::register_focal(m);
 }

@@ -66,6 +66,15 @@ RefineOptions make_refine_options(nb::handle loss, nb::handle loss_scale_arg,
   return options;
 }
 
+void read_start(nb::handle R_arg, nb::handle t_arg, Eigen::Matrix3d* R, Eigen::Vector3d* t) {
+  const InputArray<> R_in(R_arg, "R", {3, 3});
+  const InputArray<> t_in(t_arg, "t", {3});
+  *R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R_in.data());
+  *t = Eigen::Map<const Eigen::Vector3d>(t_in.data());
+  if (const auto error = validate_rotation(*R)) raise_input_error(*error);
+  if (!t->allFinite()) throw nb::value_error("t: contains NaN or Inf");
+}
+
 namespace {
 
 using namespace nb::literals;
@@ -113,16 +122,6 @@ struct PyRefineResult {
         bearings(bearings),
         start(std::move(start)) {}
 };
-
-// R (a rotation to 1e-6) and t (finite) of the start.
-void read_start(nb::handle R_arg, nb::handle t_arg, Eigen::Matrix3d* R, Eigen::Vector3d* t) {
-  const InputArray<> R_in(R_arg, "R", {3, 3});
-  const InputArray<> t_in(t_arg, "t", {3});
-  *R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R_in.data());
-  *t = Eigen::Map<const Eigen::Vector3d>(t_in.data());
-  if (const auto error = validate_rotation(*R)) raise_input_error(*error);
-  if (!t->allFinite()) throw nb::value_error("t: contains NaN or Inf");
-}
 
 // A start from solve() or estimate() (a PoseResult) that did not produce a pose (anything but
 // 'ok' or 'not_converged') is not refined: its status is returned.

@@ -24,6 +24,7 @@ from napose._core import (
     REFINEMENTS,
     STATUSES,
     Camera,
+    FocalResult,
     PoseResult,
     RefineResult,
     RobustResult,
@@ -44,6 +45,7 @@ __all__ = [
     "BatchResult",
     "Camera",
     "EstimateBatchResult",
+    "FocalResult",
     "PoseResult",
     "RefineResult",
     "RobustResult",
@@ -53,9 +55,11 @@ __all__ = [
     "estimate_bearings",
     "refine",
     "refine_bearings",
+    "refine_focal",
     "solve",
     "solve_batch",
     "solve_bearings",
+    "solve_focal",
     "solve_upright",
     "solve_upright_bearings",
 ]
@@ -582,6 +586,112 @@ def refine_bearings(
     return _core.refine_bearings(
         object_points, bearings, R, t, weights, loss, loss_scale_rad, max_iterations, sigma_rad
     )
+
+
+def refine_focal(
+    object_points,
+    image_points,
+    R,
+    t,
+    focal_px,
+    *,
+    principal_point,
+    refine_radial: bool = False,
+    k1: float = 0.0,
+    weights=None,
+    loss: str = "squared",
+    loss_scale_px: float = 1.0,
+    max_iterations: int = 100,
+    sigma_px: float | None = None,
+) -> FocalResult:
+    """Maximum-likelihood pose and focal length (and optionally k1) from pixels, from a start.
+
+    The camera has square pixels, the given principal point pp and the unknown focal length f
+    (COLMAP's SIMPLE_PINHOLE; SIMPLE_RADIAL with k1): ``u_i = f (1 + k1 |m_i|^2) m_i + pp``,
+    ``m_i = (X_x, X_y) / X_z``, ``X_i = R p_i + t``. ``refine()``'s Levenberg-Marquardt (the same
+    stop rules, losses and degeneracy test) minimizes ``sum_i w_i rho(|r_i|^2)`` of the
+    reprojection errors r_i in pixels over the pose, log f (f stays positive) and, with
+    ``refine_radial``, k1 (docs/math.md, section 11).
+
+    Args:
+        object_points: (n, 3) points p_i in the world frame.
+        image_points: (n, 2) their pixels u_i.
+        R: (3, 3) start rotation cam_from_world (a rotation to 1e-6).
+        t: (3,) start translation.
+        focal_px: the start focal length in pixels (finite, > 0).
+        principal_point: (2,) the principal point in pixels (e.g. the image centre).
+        refine_radial: also refine k1 (else k1 is held at its value).
+        k1: the radial coefficient: the start when refined, else the value held (default 0:
+            the pinhole).
+        weights, loss, loss_scale_px, max_iterations, sigma_px: as for ``refine()``.
+
+    Returns:
+        A read-only ``FocalResult``: ``R``, ``t``, ``rvec``, ``focal_px``, ``k1``, ``camera``
+        (the ``napose.Camera`` they make), ``success``, ``status``, ``iterations``, ``cost``,
+        ``reprojection_rms`` (pixels), ``covariance`` (8, 8) of [dw; dt; df; dk1] (the pose as in
+        ``RefineResult.covariance``, df in pixels; k1's row and column zero when it is held),
+        ``camera_center_covariance``, ``sigma``, ``sigma_estimated``, ``dof`` (2 * num_inliers - 7,
+        - 8 with k1), ``num_inliers``, ``loss``. Status "degenerate" when the data do not
+        determine the focal length (e.g. a planar object seen frontally: f trades against its
+        depth) or the pose; "too_few_points" below 4 points of positive weight (5 with k1);
+        "behind_camera" when a point is behind the camera at the start; "not_converged".
+
+    Raises:
+        ValueError: naming the argument: as for ``refine()``, and a principal_point that is not
+            a finite (2,) array, a focal_px that is not a finite number > 0, a k1 that is not
+            finite, a refine_radial that is not a bool.
+    """
+    return _core.refine_focal(
+        object_points,
+        image_points,
+        R,
+        t,
+        focal_px,
+        principal_point,
+        refine_radial,
+        k1,
+        weights,
+        loss,
+        loss_scale_px,
+        max_iterations,
+        sigma_px,
+    )
+
+
+def solve_focal(
+    object_points,
+    image_points,
+    *,
+    principal_point,
+    refine_radial: bool = False,
+    weights=None,
+) -> FocalResult:
+    """Pose and focal length (and optionally k1) from outlier-free pixels, without a start.
+
+    The maximum-likelihood pose and focal length of ``refine_focal()`` (squared loss), started
+    by a search over log f: for each focal length of a geometric grid (ratio 1.25, f / s from 0.1
+    to 1000, s the RMS distance of the pixels from the principal point), ``solve()``'s pose on
+    the pixels normalized by that focal length and its RMS reprojection error; refine_focal()
+    from the three lowest local minima of that profile, the best kept (docs/math.md, section
+    11.3). With ``refine_radial``, k1 is then freed from there (starting at 0).
+
+    Args:
+        object_points: (n, 3) points in the world frame (n >= 4, 5 with k1), planar or not.
+        image_points: (n, 2) their pixels.
+        principal_point: (2,) the principal point in pixels (e.g. the image centre).
+        refine_radial: also estimate k1 (COLMAP's SIMPLE_RADIAL).
+        weights: optional (n,) non-negative weights, not all zero.
+
+    Returns:
+        A read-only ``FocalResult`` as ``refine_focal()`` returns it (sigma estimated). Status
+        "degenerate" also when every pixel is the principal point or no focal length of the grid
+        gives a pose in front of the camera.
+
+    Raises:
+        ValueError: naming the argument: as for ``solve()`` for the arrays, and as for
+            ``refine_focal()`` for principal_point and refine_radial.
+    """
+    return _core.solve_focal(object_points, image_points, principal_point, refine_radial, weights)
 
 
 # The keys and defaults of estimate()'s and estimate_bearings()' refine_options: the options of

@@ -13,7 +13,7 @@ import pytest
 import napose
 
 K = np.array([[800.0, 0.0, 320.0], [0.0, 780.0, 240.0], [0.0, 0.0, 1.0]])
-RESULTS = (napose.PoseResult, napose.RobustResult, napose.RefineResult)
+RESULTS = (napose.PoseResult, napose.RobustResult, napose.RefineResult, napose.FocalResult)
 
 
 def _scene(n=30, outliers=5, planar=False, seed=3):
@@ -54,6 +54,16 @@ def _results():
         "estimate_ml": napose.estimate(P, u, K, covariance=True),
         "refine": napose.refine(P_inliers, u_inliers, K, solved.R, solved.t),
         "solve_ml": napose.solve(P_inliers, u_inliers, K, refine="ml"),
+        "solve_focal": napose.solve_focal(P_inliers, u_inliers, principal_point=[320.0, 240.0]),
+        "refine_focal_radial": napose.refine_focal(
+            P_inliers,
+            u_inliers,
+            solved.R,
+            solved.t,
+            790.0,
+            principal_point=[320.0, 240.0],
+            refine_radial=True,
+        ),
     }
 
 
