@@ -81,7 +81,7 @@ TEST_CASE("p4pf: the true focal length and pose are among the solutions (noise-f
     CAPTURE(errors[errors.size() * 99 / 100]);
     CAPTURE(errors.back());
     // The bound allows 1 draw in 1000 above 1e-9: the true solution at a nearly double root of
-    // det M(x) (docs/math.md#sec-12-4), which rounding can move off the real axis (then it is
+    // det M(x) (docs/math.md#sec-13-4), which rounding can move off the real axis (then it is
     // lost) or which Newton's method reaches only linearly. napose_bench_p4pf (same sampler)
     // measures the distribution.
     CHECK(errors[errors.size() * 99 / 100] < 1e-10);

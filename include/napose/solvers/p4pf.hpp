@@ -3,16 +3,16 @@
 // the focal length f and the pose cam_from_world (R, t) unknown. The formulation is the one of
 // Z. Kukelova, J. Heller and A. Fitzgibbon, "Efficient Intersection of Three Quadrics and
 // Applications in Computer Vision", CVPR 2016 (also in PoseLib's p4pf), derived and
-// written here from its equations (docs/math.md#sec-12).
+// written here from its equations (docs/math.md#sec-13).
 //
 // The camera matrix P = diag(f, f, 1) [R t] (rows p1, p2, p3, each of 4 entries, up to scale)
 // projects X~_i = (X_i, 1) onto (u_i, v_i): u_i p3.X~_i = p1.X~_i, v_i p3.X~_i = p2.X~_i.
-//   (12.1) v_i p1.X~_i - u_i p2.X~_i = 0 (no f, no p3): 4 linear equations in (p1, p2), whose
+//   (13.1) v_i p1.X~_i - u_i p2.X~_i = 0 (no f, no p3): 4 linear equations in (p1, p2), whose
 //          null space is 4-dimensional: (p1; p2) = N alpha, alpha in R^4 (homogeneous).
-//   (12.2) one of the two equations of each point (the one of the larger of |u_i|, |v_i|):
+//   (13.2) one of the two equations of each point (the one of the larger of |u_i|, |v_i|):
 //          X~_i . p3 = X~_i . p1 / u_i (or . p2 / v_i): 4 equations whose matrix [X~_i^T] is
 //          invertible exactly when the points are not coplanar, so p3 = G alpha.
-//   (12.3) the rows of the rotation are orthogonal: p1' . p2' = p1' . p3' = p2' . p3' = 0 (' the
+//   (13.3) the rows of the rotation are orthogonal: p1' . p2' = p1' . p3' = p2' . p3' = 0 (' the
 //          first 3 entries): three homogeneous quadrics alpha^T Q_k alpha = 0 in P^3, at most
 //          8 = 2^3 common points (Bezout).
 // The fourth constraint |p1'| = |p2'| (square pixels) is left out: the 8 points solve the
@@ -24,17 +24,17 @@
 // reducing y^2 z and y z^2, and z times the first of them, give three linear forms
 // M(x) (y, z, 1)^T = 0 of degrees (2, 2, 3), (2, 2, 3), (3, 3, 4): det M(x) has degree 8, its
 // real roots (Newton's method between the roots of its derivatives, detail/polynomial.hpp) give
-// x, the null vector of M(x) gives (y, z), and Newton's method on (12.3) in homogeneous
+// x, the null vector of M(x) gives (y, z), and Newton's method on (13.3) in homogeneous
 // coordinates polishes each alpha.
 //
 // Coplanar points (12.6; the smallest eigenvalue of their scatter below kP4PfPlanarSpread of the
-// largest): (12.2) loses its rank, and the pose and f come instead in closed form from the
+// largest): (13.2) loses its rank, and the pose and f come instead in closed form from the
 // homography of the plane (one solution, aspect 1); a plane seen frontally leaves f undetermined.
 //
 // Preconditions: none (non-finite inputs give kDegenerate). Input scale is normalized inside:
 // world points centred and scaled by their largest coordinate, pixels by their largest.
 // Status::kDegenerate (no solutions) for non-finite inputs, collinear or coincident world points,
-// a rank-deficient (12.1), a degenerate homography or a frontal plane. Solutions have f > 0, every
+// a rank-deficient (13.1), a degenerate homography or a frontal plane. Solutions have f > 0, every
 // depth positive, R a rotation (the nearest to the normalized rows); sorted by |log aspect|.
 // No heap allocation, no exceptions.
 #pragma once
@@ -58,7 +58,7 @@ namespace napose {
 
 constexpr int kMaxP4PfSolutions = 8;
 // Below this ratio of the smallest to the largest eigenvalue of the object points' scatter the
-// points are taken as coplanar (docs/math.md#sec-12-6).
+// points are taken as coplanar (docs/math.md#sec-13-6).
 constexpr double kP4PfPlanarSpread = 1e-12;
 
 struct P4PfSolutions {
@@ -311,7 +311,7 @@ inline bool projective_basis(const std::array<Eigen::Vector3d, 4>& p, Eigen::Mat
   return true;
 }
 
-// Coplanar points (docs/math.md#sec-12-6): H = mu diag(f, f, 1) [R a, R b, t] from the
+// Coplanar points (docs/math.md#sec-13-6): H = mu diag(f, f, 1) [R a, R b, t] from the
 // homography, 1 / f^2 by least squares from the two conditions on its first two columns (equal
 // norms, orthogonal). The one solution (R, t, f) in the normalized frame; false when the plane is
 // seen frontally (1 / f^2 undetermined), when 1 / f^2 <= 0, when a point is behind the camera or
@@ -411,7 +411,7 @@ inline P4PfSolutions p4pf(const std::array<Eigen::Vector3d, 4>& X_world,
     return out;
   }
 
-  // (12.1): rows (v_i X~_i, -u_i X~_i) of the unknowns (p1; p2); N spans their null space.
+  // (13.1): rows (v_i X~_i, -u_i X~_i) of the unknowns (p1; p2); N spans their null space.
   Eigen::Matrix<double, 8, 4> M;
   for (int i = 0; i < 4; ++i) M.col(i) << x[i](1) * Xh[i], -x[i](0) * Xh[i];
   const Eigen::HouseholderQR<Eigen::Matrix<double, 8, 4>> qr(M);
@@ -419,7 +419,7 @@ inline P4PfSolutions p4pf(const std::array<Eigen::Vector3d, 4>& X_world,
   if (!(diagonal.minCoeff() > 1e-10 * diagonal.maxCoeff())) return out;
   const Eigen::Matrix<double, 8, 8> Qfull = qr.householderQ();
   const Eigen::Matrix4d N1 = Qfull.block<4, 4>(0, 4), N2 = Qfull.block<4, 4>(4, 4);
-  // (12.2): X~_i . p3 = X~_i . p1 / u_i or X~_i . p2 / v_i, so p3 = G alpha.
+  // (13.2): X~_i . p3 = X~_i . p1 / u_i or X~_i . p2 / v_i, so p3 = G alpha.
   Eigen::Matrix4d W, B;
   for (int i = 0; i < 4; ++i) {
     W.row(i) = Xh[i].transpose();
@@ -429,7 +429,7 @@ inline P4PfSolutions p4pf(const std::array<Eigen::Vector3d, 4>& X_world,
   const Eigen::Matrix4d G = W.partialPivLu().solve(B);
   if (!G.allFinite()) return out;
   out.status = Status::kOk;
-  // (12.3): the orthogonality of the rows' first three entries.
+  // (13.3): the orthogonality of the rows' first three entries.
   const auto orthogonality = [](const Eigen::Matrix4d& Na, const Eigen::Matrix4d& Nb) {
     const Eigen::Matrix4d S = Na.topRows<3>().transpose() * Nb.topRows<3>();
     return Eigen::Matrix4d(0.5 * (S + S.transpose()));
