@@ -26,6 +26,7 @@
 namespace napose {
 struct RobustOptions;  // napose/estimate.hpp
 struct RefineOptions;  // napose/refine.hpp
+struct GravityPrior;   // napose/solve_upright.hpp
 }  // namespace napose
 
 namespace napose::bindings {
@@ -38,6 +39,7 @@ void register_camera(nb::module_& m);
 void register_batch(nb::module_& m);
 void register_refine(nb::module_& m);
 void register_estimate(nb::module_& m);
+void register_focal(nb::module_& m);
 
 // A number in messages and reprs as Python writes a float: the shortest text that reads back as
 // the same double ("0.5", "1e-300", "-1.0").
@@ -66,11 +68,19 @@ Enum parse_enum(std::string_view name, const Enum (&values)[N], const char* argu
 // the argument (register_solve.cpp).
 Method parse_method(std::string_view name, bool bearings = false);
 
+// R (a rotation to 1e-6) and t (finite) of a refinement's start, or a ValueError naming "R" or
+// "t" (register_refine.cpp).
+void read_start(nb::handle R_arg, nb::handle t_arg, Eigen::Matrix3d* R, Eigen::Vector3d* t);
+
 // The options of napose.refine() from its Python arguments, checked, or a ValueError naming the
 // argument: loss_scale_<unit> and sigma_<unit> for unit "px" or "rad", as <container>['<name>']
 // when they came in a dict of that name (register_refine.cpp).
 RefineOptions make_refine_options(nb::handle loss, nb::handle loss_scale, nb::handle max_iterations,
                                   nb::handle sigma, const char* unit, const char* container);
+
+// The gravity prior from (3,) arrays gravity_cam and up_world, checked (GravityPrior::check()), or
+// a ValueError naming the argument (register_solve.cpp).
+GravityPrior make_gravity_prior(nb::handle gravity_cam, nb::handle up_world);
 
 // The options of napose.estimate() from its Python arguments (arguments.hpp), or a ValueError
 // naming the one that is not a number or out of range (register_estimate.cpp); the threshold is

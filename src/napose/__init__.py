@@ -24,6 +24,7 @@ from napose._core import (
     REFINEMENTS,
     STATUSES,
     Camera,
+    FocalResult,
     PoseResult,
     RefineResult,
     RobustResult,
@@ -44,6 +45,7 @@ __all__ = [
     "BatchResult",
     "Camera",
     "EstimateBatchResult",
+    "FocalResult",
     "PoseResult",
     "RefineResult",
     "RobustResult",
@@ -53,9 +55,11 @@ __all__ = [
     "estimate_bearings",
     "refine",
     "refine_bearings",
+    "refine_focal",
     "solve",
     "solve_batch",
     "solve_bearings",
+    "solve_focal",
     "solve_upright",
     "solve_upright_bearings",
 ]
@@ -271,6 +275,8 @@ def estimate(
     refine: str = "ml",
     refine_options: dict | None = None,
     covariance: bool = False,
+    gravity_cam=None,
+    up_world=None,
 ) -> RobustResult | RefineResult:
     """Camera pose from 2D-3D correspondences with outliers (wrong matches): LO-MSAC.
 
@@ -328,6 +334,18 @@ def estimate(
             already through the camera model), and with a fisheye camera it gives the exact
             maximum-likelihood pose through the model (the estimate's is through the camera's
             Jacobian at each pixel). An estimate that did not succeed is returned as it is.
+        gravity_cam: optional (3,) the direction gravity points in (down), in the camera frame,
+            any non-zero length, as for ``solve_upright()``: every pose tried and returned then
+            has ``R @ up_world / |up_world| = -gravity_cam / |gravity_cam|`` (a known vertical,
+            e.g. from an IMU). Hypotheses come from 2 points at a time (up2p: docs/math.md,
+            sec. 10.5), so far fewer samples are needed (the stopping rule with eps^2 for
+            eps^3); the local optimization and refine="object_space" run ``solve_upright()``
+            on the inliers (the pose of least J that holds the prior, in closed form), and
+            refine="ml" is the maximum-likelihood pose among those that hold it (4 degrees of
+            freedom: the angle about the vertical and t). The result's ``method`` is then
+            "upright". covariance=True is not available with it.
+        up_world: optional (3,) the world's up direction, any non-zero length (default +z);
+            only with gravity_cam.
 
     Returns:
         A ``RobustResult``: the ``PoseResult`` fields (cost and reprojection_rms over the inliers,
@@ -357,7 +375,9 @@ def estimate(
             <= 0, confidence outside (0, 1), min_trials < 1, max_trials < min_trials,
             min_inliers < 3, max_nfa <= 0 or NaN, refine not in ``napose.REFINEMENTS``,
             refine_options not a dict of refine()'s options or with a value refine() refuses,
-            covariance not a bool, scores not of n entries or with NaN / Inf. A pixel
+            covariance not a bool, scores not of n entries or with NaN / Inf, gravity_cam or
+            up_world not a finite non-zero (3,) vector, up_world without gravity_cam,
+            covariance=True with gravity_cam. A pixel
             the camera cannot unproject (outside a distorting camera's valid range) is no error
             but a wrong match: an outlier, counted in ``num_unprojectable``.
 
@@ -371,16 +391,17 @@ def estimate(
     )
     options = (confidence, min_trials, max_trials, min_inliers, max_nfa, seed, refine, refinement)
     if covariance is not False:
-        _check_covariance(covariance)
+        _check_covariance(covariance, gravity_cam)
+    prior = (gravity_cam, up_world)
     if isinstance(camera, Camera):
         result = _core.estimate_camera(
-            object_points, image_points, camera, weights, max_error_px, *options, scores
+            object_points, image_points, camera, weights, max_error_px, *options, scores, *prior
         )
     else:
         if camera is None:
             raise ValueError("camera: a (3, 3) intrinsic matrix or a napose.Camera is required")
         result = _core.estimate(
-            object_points, image_points, camera, weights, max_error_px, *options, scores
+            object_points, image_points, camera, weights, max_error_px, *options, scores, *prior
         )
     if not covariance or not result.success:
         return result
@@ -398,9 +419,13 @@ def estimate(
     )
 
 
-def _check_covariance(covariance) -> None:
+def _check_covariance(covariance, gravity_cam) -> None:
     if not isinstance(covariance, (bool, np.bool_)):
         raise ValueError(f"covariance: must be True or False, got {covariance!r}")
+    if covariance and gravity_cam is not None:
+        raise ValueError(
+            "covariance: not available with gravity_cam (its refinement would drop the prior)"
+        )
 
 
 def _inlier_weights(result, weights) -> np.ndarray:
@@ -428,6 +453,8 @@ def estimate_bearings(
     refine: str = "ml",
     refine_options: dict | None = None,
     covariance: bool = False,
+    gravity_cam=None,
+    up_world=None,
 ) -> RobustResult | RefineResult:
     """``estimate()`` on object points and the bearings of their sight rays (any central camera).
 
@@ -441,7 +468,8 @@ def estimate_bearings(
     and the errors are those of ``estimate()``. ``refine_options`` holds
     ``napose.refine_bearings()``'s options ("loss", "loss_scale_rad", "max_iterations",
     "sigma_rad"); covariance=True finishes with ``napose.refine_bearings()`` on the inliers (the
-    covariance).
+    covariance). gravity_cam (in the frame of the bearings) and up_world: the gravity prior of
+    ``estimate()``.
     """
     refinement = (
         _REFINE_BEARINGS_ARGUMENTS
@@ -450,9 +478,9 @@ def estimate_bearings(
     )
     options = (confidence, min_trials, max_trials, min_inliers, max_nfa, seed, refine, refinement)
     if covariance is not False:
-        _check_covariance(covariance)
+        _check_covariance(covariance, gravity_cam)
     result = _core.estimate_bearings(
-        object_points, bearings, weights, max_error_rad, *options, scores
+        object_points, bearings, weights, max_error_rad, *options, scores, gravity_cam, up_world
     )
     if not covariance or not result.success:
         return result
@@ -582,6 +610,112 @@ def refine_bearings(
     return _core.refine_bearings(
         object_points, bearings, R, t, weights, loss, loss_scale_rad, max_iterations, sigma_rad
     )
+
+
+def refine_focal(
+    object_points,
+    image_points,
+    R,
+    t,
+    focal_px,
+    *,
+    principal_point,
+    refine_radial: bool = False,
+    k1: float = 0.0,
+    weights=None,
+    loss: str = "squared",
+    loss_scale_px: float = 1.0,
+    max_iterations: int = 100,
+    sigma_px: float | None = None,
+) -> FocalResult:
+    """Maximum-likelihood pose and focal length (and optionally k1) from pixels, from a start.
+
+    The camera has square pixels, the given principal point pp and the unknown focal length f
+    (COLMAP's SIMPLE_PINHOLE; SIMPLE_RADIAL with k1): ``u_i = f (1 + k1 |m_i|^2) m_i + pp``,
+    ``m_i = (X_x, X_y) / X_z``, ``X_i = R p_i + t``. ``refine()``'s Levenberg-Marquardt (the same
+    stop rules, losses and degeneracy test) minimizes ``sum_i w_i rho(|r_i|^2)`` of the
+    reprojection errors r_i in pixels over the pose, log f (f stays positive) and, with
+    ``refine_radial``, k1 (docs/math.md, section 11).
+
+    Args:
+        object_points: (n, 3) points p_i in the world frame.
+        image_points: (n, 2) their pixels u_i.
+        R: (3, 3) start rotation cam_from_world (a rotation to 1e-6).
+        t: (3,) start translation.
+        focal_px: the start focal length in pixels (finite, > 0).
+        principal_point: (2,) the principal point in pixels (e.g. the image centre).
+        refine_radial: also refine k1 (else k1 is held at its value).
+        k1: the radial coefficient: the start when refined, else the value held (default 0:
+            the pinhole).
+        weights, loss, loss_scale_px, max_iterations, sigma_px: as for ``refine()``.
+
+    Returns:
+        A read-only ``FocalResult``: ``R``, ``t``, ``rvec``, ``focal_px``, ``k1``, ``camera``
+        (the ``napose.Camera`` they make), ``success``, ``status``, ``iterations``, ``cost``,
+        ``reprojection_rms`` (pixels), ``covariance`` (8, 8) of [dw; dt; df; dk1] (the pose as in
+        ``RefineResult.covariance``, df in pixels; k1's row and column zero when it is held),
+        ``camera_center_covariance``, ``sigma``, ``sigma_estimated``, ``dof`` (2 * num_inliers - 7,
+        - 8 with k1), ``num_inliers``, ``loss``. Status "degenerate" when the data do not
+        determine the focal length (e.g. a planar object seen frontally: f trades against its
+        depth) or the pose; "too_few_points" below 4 points of positive weight (5 with k1);
+        "behind_camera" when a point is behind the camera at the start; "not_converged".
+
+    Raises:
+        ValueError: naming the argument: as for ``refine()``, and a principal_point that is not
+            a finite (2,) array, a focal_px that is not a finite number > 0, a k1 that is not
+            finite, a refine_radial that is not a bool.
+    """
+    return _core.refine_focal(
+        object_points,
+        image_points,
+        R,
+        t,
+        focal_px,
+        principal_point,
+        refine_radial,
+        k1,
+        weights,
+        loss,
+        loss_scale_px,
+        max_iterations,
+        sigma_px,
+    )
+
+
+def solve_focal(
+    object_points,
+    image_points,
+    *,
+    principal_point,
+    refine_radial: bool = False,
+    weights=None,
+) -> FocalResult:
+    """Pose and focal length (and optionally k1) from outlier-free pixels, without a start.
+
+    The maximum-likelihood pose and focal length of ``refine_focal()`` (squared loss), started
+    by a search over log f: for each focal length of a geometric grid (ratio 1.25, f / s from 0.1
+    to 1000, s the RMS distance of the pixels from the principal point), ``solve()``'s pose on
+    the pixels normalized by that focal length and its RMS reprojection error; refine_focal()
+    from the three lowest local minima of that profile, the best kept (docs/math.md, section
+    11.3). With ``refine_radial``, k1 is then freed from there (starting at 0).
+
+    Args:
+        object_points: (n, 3) points in the world frame (n >= 4, 5 with k1), planar or not.
+        image_points: (n, 2) their pixels.
+        principal_point: (2,) the principal point in pixels (e.g. the image centre).
+        refine_radial: also estimate k1 (COLMAP's SIMPLE_RADIAL).
+        weights: optional (n,) non-negative weights, not all zero.
+
+    Returns:
+        A read-only ``FocalResult`` as ``refine_focal()`` returns it (sigma estimated). Status
+        "degenerate" also when every pixel is the principal point or no focal length of the grid
+        gives a pose in front of the camera.
+
+    Raises:
+        ValueError: naming the argument: as for ``solve()`` for the arrays, and as for
+            ``refine_focal()`` for principal_point and refine_radial.
+    """
+    return _core.solve_focal(object_points, image_points, principal_point, refine_radial, weights)
 
 
 # The keys and defaults of estimate()'s and estimate_bearings()' refine_options: the options of
