@@ -196,11 +196,13 @@ TEST_CASE("estimate: the default final refinement is the maximum-likelihood pose
 }
 
 TEST_CASE("estimate: for every final refinement, the mask and the score are the returned pose's") {
-  // A threshold of 1.5 px on 1 px noise puts many inliers near it, so the inlier set changes
-  // from round to round of the final refinement, up to its last.
+  // A threshold of 1 px on 1 px noise puts many inliers near it, so the inlier set changes from
+  // round to round of the final refinement, up to its last (the widened local optimization leaves
+  // the inlier set of the best hypothesis nearer a fixed point than it was: at 1.5 px the
+  // object-space refinement changed it in 4 of 30 scenes).
   Rng rng(11);
   napose::RobustOptions options;
-  options.max_error_px = 1.5;
+  options.max_error_px = 1.0;
   const double T2 = options.max_error_px * options.max_error_px;
   int moved =
       0;  // scenes whose object-space refinement changed the inlier set of the best hypothesis
@@ -208,7 +210,7 @@ TEST_CASE("estimate: for every final refinement, the mask and the score are the 
        {napose::FinalRefinement::kNone, napose::FinalRefinement::kObjectSpace,
         napose::FinalRefinement::kMl}) {
     options.final_refinement = f;
-    for (int trial = 0; trial < 30; ++trial) {
+    for (int trial = 0; trial < 60; ++trial) {
       const PixelScene s = pixel_scene(rng, 150, 0.3, trial % 3 == 0);
       napose::RobustWorkspace ws;
       std::vector<std::uint8_t> mask(150);
